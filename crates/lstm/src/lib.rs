@@ -1,1 +1,65 @@
-//! placeholder
+//! Allocation-free f32 inference for the rotorfdi classifiers: a stack of LSTM layers, a fully
+//! connected layer, and a softmax.
+//!
+//! # Why a hand-written engine
+//!
+//! The detector runs one region classifier and, once a region is flagged, a locator per region,
+//! at 50 Hz on a flight computer. The networks are tiny (a handful of features, hidden widths
+//! in the tens), so a general tensor framework would spend more time dispatching than computing
+//! and would allocate on every call. A real-time loop must not allocate: allocation latency is
+//! unbounded and it can fail. This crate therefore does one thing: it turns weights into a
+//! fixed set of buffers at load time and afterwards only reads and writes those buffers.
+//! `tests/no_alloc.rs` enforces this with a counting global allocator.
+//!
+//! # Interchange with training
+//!
+//! Weights live in safetensors files under PyTorch's own names, shapes and gate order
+//! (`lstm.weight_ih_l{k}` `[4H, I]`, `lstm.weight_hh_l{k}` `[4H, H]`, `lstm.bias_ih_l{k}`,
+//! `lstm.bias_hh_l{k}`, `fc.weight` `[C, H]`, `fc.bias`; gates `i, f, g, o`). A `state_dict`
+//! of `nn.LSTM(batch_first=True)` + `nn.Linear` trained in PyTorch, or weights from candle,
+//! load unchanged; the layer count is the number of `lstm.weight_ih_l*` tensors. The metadata a
+//! detector needs to feed the model correctly (feature order, normalization, window length,
+//! rate, label meanings) travels in the same file, as JSON under the `__metadata__` key
+//! [`METADATA_KEY`], so weights and their interpretation cannot drift apart ([`ModelMeta`]).
+//!
+//! Loading is strict. Anything this engine would otherwise silently misinterpret is an error
+//! naming the tensor and both shapes: a wrong dtype (only F32 is accepted; no implicit
+//! conversion from F16/BF16/F64), an inconsistent shape, a missing tensor, an extra tensor
+//! (a bidirectional `_reverse` or projection weight would change the function computed), or
+//! metadata that disagrees with the tensors. [`save_model`] validates the same way before
+//! writing, so the training crate cannot produce a file this crate refuses.
+//!
+//! # The hot path
+//!
+//! Following RTNeural, each layer's four gates are fused at load into one row-major matrix
+//! `[4H x (I + H + 1)]`: input weights, recurrent weights and the summed bias as a last column.
+//! Each layer keeps a concatenated vector `[x, h, 1]`, so a time step is a single matrix-vector
+//! product followed by an element-wise gate update that writes the new `h` straight back into
+//! that vector. Rows are zero-padded to a multiple of eight floats and the dot product keeps
+//! eight partial sums, which lets LLVM vectorize it from plain safe Rust. The dense layer gets
+//! the same trick: the last layer's `[h, 1]` is contiguous, so fc is a fused `[C x (H + 1)]`
+//! product. Activations use the standard library's `exp` and `tanh`; accuracy is checked against
+//! an independent numpy implementation (`tests/fixtures/make_golden.py`) to 1e-5.
+//!
+//! # Two ways to run
+//!
+//! [`Model::classify_window`] classifies a whole window from zero state, as the networks were
+//! trained. [`Model::step`] streams one row at a time with carried state ([`Model::reset`]
+//! clears it). They use separate state buffers, so mixing them is safe, and feeding a window
+//! row by row after a reset yields exactly the window result. Both expect normalized features;
+//! the `_raw` variants apply the metadata's `(x - mean) / std` on the way in. Bad input lengths
+//! return [`InputError`]; non-finite values are not checked and simply propagate to the output.
+#![forbid(unsafe_code)]
+
+mod error;
+mod format;
+mod kernel;
+mod meta;
+mod model;
+mod weights;
+
+pub use error::{InputError, LoadError, SaveError};
+pub use format::{save_model, to_bytes};
+pub use meta::{FORMAT_VERSION, METADATA_KEY, ModelMeta, ModelRole};
+pub use model::Model;
+pub use weights::{GATES, LayerWeights, ModelWeights, names};

@@ -1,0 +1,360 @@
+//! The inference engine: fused weights plus every buffer inference needs, sized once at load.
+
+use std::path::Path;
+
+use crate::error::{InputError, LoadError, SaveError};
+use crate::format;
+use crate::kernel::{dot, padded_len, sigmoid, softmax};
+use crate::meta::ModelMeta;
+use crate::weights::{GATES, LayerWeights, ModelWeights};
+
+/// One LSTM layer with all four gates fused into a single matrix.
+///
+/// Row `r` of `matrix` is `[w_ih[r, :], w_hh[r, :], b_ih[r] + b_hh[r], 0, ...]`, zero-padded to
+/// `stride`. Multiplying it by the layer's concatenated vector `[x, h, 1, 0, ...]` yields every
+/// gate pre-activation, bias included, in one pass over contiguous memory.
+#[derive(Debug, Clone)]
+struct FusedLayer {
+    input_size: usize,
+    hidden_size: usize,
+    stride: usize,
+    matrix: Vec<f32>,
+}
+
+/// Carried state of one layer. `concat` is laid out `[x (I), h (H), 1, 0-padding]`, so `h` lives
+/// exactly where the fused matrix wants it and updating it in place needs no copy.
+#[derive(Debug, Clone)]
+struct LayerState {
+    concat: Vec<f32>,
+    cell: Vec<f32>,
+}
+
+impl FusedLayer {
+    fn new(weights: &LayerWeights) -> Self {
+        let (input_size, hidden_size) = (weights.input_size, weights.hidden_size);
+        let stride = padded_len(input_size + hidden_size + 1);
+        let mut matrix = vec![0.0; GATES * hidden_size * stride];
+        let rows = matrix
+            .chunks_exact_mut(stride)
+            .zip(weights.w_ih.chunks_exact(input_size))
+            .zip(weights.w_hh.chunks_exact(hidden_size))
+            .zip(weights.b_ih.iter().zip(&weights.b_hh));
+        for (((row, w_ih), w_hh), (b_ih, b_hh)) in rows {
+            let (x_part, rest) = row.split_at_mut(input_size);
+            let (h_part, rest) = rest.split_at_mut(hidden_size);
+            x_part.copy_from_slice(w_ih);
+            h_part.copy_from_slice(w_hh);
+            rest[0] = b_ih + b_hh;
+        }
+        FusedLayer {
+            input_size,
+            hidden_size,
+            stride,
+            matrix,
+        }
+    }
+
+    fn hidden_range(&self) -> std::ops::Range<usize> {
+        self.input_size..self.input_size + self.hidden_size
+    }
+
+    fn zero_state(&self) -> LayerState {
+        let mut state = LayerState {
+            concat: vec![0.0; self.stride],
+            cell: vec![0.0; self.hidden_size],
+        };
+        state.concat[self.input_size + self.hidden_size] = 1.0;
+        state
+    }
+
+    /// Zeroes `x`, `h` and `c`; the constant 1 and the padding are never written elsewhere.
+    fn reset(&self, state: &mut LayerState) {
+        state.concat[..self.input_size + self.hidden_size].fill(0.0);
+        state.cell.fill(0.0);
+    }
+
+    /// One time step. The input part of `state.concat` must already hold this step's input.
+    fn advance(&self, state: &mut LayerState, gates: &mut [f32]) {
+        let hidden = self.hidden_size;
+        let gates = &mut gates[..GATES * hidden];
+        for (gate, row) in gates.iter_mut().zip(self.matrix.chunks_exact(self.stride)) {
+            *gate = dot(row, &state.concat);
+        }
+        // PyTorch gate order along the 4H axis: input, forget, cell candidate, output.
+        let (input_gate, rest) = gates.split_at(hidden);
+        let (forget_gate, rest) = rest.split_at(hidden);
+        let (candidate, output_gate) = rest.split_at(hidden);
+        let h = &mut state.concat[self.hidden_range()];
+        let lanes = state
+            .cell
+            .iter_mut()
+            .zip(h)
+            .zip(input_gate.iter().zip(forget_gate))
+            .zip(candidate.iter().zip(output_gate));
+        for (((c, h), (&i, &f)), (&g, &o)) in lanes {
+            let cell = sigmoid(f) * *c + sigmoid(i) * g.tanh();
+            *c = cell;
+            *h = sigmoid(o) * cell.tanh();
+        }
+    }
+}
+
+/// How the first layer's input is produced from the caller's row.
+#[derive(Clone, Copy)]
+enum Feed<'a> {
+    /// The row is already normalized.
+    AsGiven,
+    /// Apply `(x - mean) / std` on the way in.
+    Normalize { mean: &'a [f32], std: &'a [f32] },
+}
+
+/// Runs one time step through the whole stack, feeding each layer's new `h` to the next.
+fn advance_stack(
+    layers: &[FusedLayer],
+    states: &mut [LayerState],
+    gates: &mut [f32],
+    row: &[f32],
+    feed: Feed<'_>,
+) {
+    let mut previous_hidden: Option<&[f32]> = None;
+    for (layer, state) in layers.iter().zip(states.iter_mut()) {
+        let input = &mut state.concat[..layer.input_size];
+        match (previous_hidden, feed) {
+            (Some(h), _) => input.copy_from_slice(h),
+            (None, Feed::AsGiven) => input.copy_from_slice(row),
+            (None, Feed::Normalize { mean, std }) => {
+                for (((dst, &x), &m), &s) in input.iter_mut().zip(row).zip(mean).zip(std) {
+                    *dst = (x - m) / s;
+                }
+            }
+        }
+        layer.advance(state, gates);
+        previous_hidden = Some(&state.concat[layer.hidden_range()]);
+    }
+}
+
+/// A loaded model: metadata, fused weights and all scratch and state buffers.
+///
+/// Every buffer is allocated in the constructor; [`Model::classify_window`], [`Model::step`] and
+/// [`Model::reset`] (and their `_raw` variants) never allocate. The streaming state used by
+/// `step` and the scratch state used by `classify_window` are separate, so whole-window
+/// classification can be interleaved with streaming without disturbing it.
+#[derive(Debug, Clone)]
+pub struct Model {
+    meta: ModelMeta,
+    source: ModelWeights,
+    hidden_sizes: Vec<usize>,
+    layers: Vec<FusedLayer>,
+    /// `[C x fc_stride]`, row `c` = `[fc_w[c, :], fc_b[c]]`, applied to the last layer's `[h, 1]`.
+    fc: Vec<f32>,
+    fc_stride: usize,
+    stream: Vec<LayerState>,
+    window_state: Vec<LayerState>,
+    gates: Vec<f32>,
+    logits: Vec<f32>,
+    probs: Vec<f32>,
+}
+
+impl Model {
+    /// Loads a safetensors model file. Every error except [`LoadError::Io`] comes wrapped in
+    /// [`LoadError::InFile`], so the message always names the file.
+    pub fn from_file(path: &Path) -> Result<Model, LoadError> {
+        let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Model::from_bytes(&bytes).map_err(|err| LoadError::InFile {
+            path: path.to_owned(),
+            source: Box::new(err),
+        })
+    }
+
+    /// Loads a model from safetensors bytes.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Model, LoadError> {
+        let (meta, weights) = format::parse(bytes)?;
+        Model::from_weights(meta, &weights)
+    }
+
+    /// Builds a model from in-memory weights, validating them against each other and `meta`.
+    pub fn from_weights(meta: ModelMeta, weights: &ModelWeights) -> Result<Model, LoadError> {
+        weights.validate()?;
+        meta.validate()?;
+        meta.check_against(weights.input_size(), weights.num_classes)?;
+
+        let layers: Vec<FusedLayer> = weights.layers.iter().map(FusedLayer::new).collect();
+        let last_hidden = weights.last_hidden_size();
+        let fc_stride = last_hidden + 1;
+        let mut fc = vec![0.0; weights.num_classes * fc_stride];
+        let fc_rows = fc
+            .chunks_exact_mut(fc_stride)
+            .zip(weights.fc_w.chunks_exact(last_hidden))
+            .zip(&weights.fc_b);
+        for ((row, w), &b) in fc_rows {
+            row[..last_hidden].copy_from_slice(w);
+            row[last_hidden] = b;
+        }
+        let max_gates = layers
+            .iter()
+            .map(|layer| GATES * layer.hidden_size)
+            .max()
+            .unwrap_or(0);
+        let fresh_states = || {
+            layers
+                .iter()
+                .map(FusedLayer::zero_state)
+                .collect::<Vec<_>>()
+        };
+        Ok(Model {
+            stream: fresh_states(),
+            window_state: fresh_states(),
+            hidden_sizes: weights.hidden_sizes(),
+            gates: vec![0.0; max_gates],
+            logits: vec![0.0; weights.num_classes],
+            probs: vec![0.0; weights.num_classes],
+            fc,
+            fc_stride,
+            layers,
+            meta,
+            source: weights.clone(),
+        })
+    }
+
+    /// The metadata stored with the weights.
+    pub fn meta(&self) -> &ModelMeta {
+        &self.meta
+    }
+
+    /// Features per time step.
+    pub fn input_size(&self) -> usize {
+        self.layers.first().map_or(0, |layer| layer.input_size)
+    }
+
+    /// Hidden width of each LSTM layer, input side first.
+    pub fn hidden_sizes(&self) -> &[usize] {
+        &self.hidden_sizes
+    }
+
+    /// Number of output classes.
+    pub fn num_classes(&self) -> usize {
+        self.probs.len()
+    }
+
+    /// The exact weights the model was built from (unfused, biases still separate).
+    pub fn weights(&self) -> ModelWeights {
+        self.source.clone()
+    }
+
+    /// Serializes this model (metadata and weights) to safetensors bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, SaveError> {
+        format::to_bytes(&self.meta, &self.source)
+    }
+
+    /// Runs a fresh (zero-state) pass over a whole window of already-normalized features,
+    /// row-major `[steps x input_size]`, and returns the class probabilities (softmax of
+    /// `fc(h_last)`). Any positive number of steps is accepted; the model was trained on
+    /// `meta().window`. Does not touch the streaming state. Never allocates.
+    pub fn classify_window(&mut self, window: &[f32]) -> Result<&[f32], InputError> {
+        self.run_window(window, false)
+    }
+
+    /// Like [`Model::classify_window`], but applies the metadata normalization
+    /// `(x - mean) / std` to each raw feature row on the way in.
+    pub fn classify_raw_window(&mut self, window: &[f32]) -> Result<&[f32], InputError> {
+        self.run_window(window, true)
+    }
+
+    /// Streaming: zeroes the carried `(h, c)` of every layer.
+    pub fn reset(&mut self) {
+        for (layer, state) in self.layers.iter().zip(self.stream.iter_mut()) {
+            layer.reset(state);
+        }
+    }
+
+    /// Streaming: advances one time step of already-normalized features with the carried
+    /// state and returns the probabilities for the new `h`. Never allocates.
+    pub fn step(&mut self, x: &[f32]) -> Result<&[f32], InputError> {
+        self.run_step(x, false)
+    }
+
+    /// Like [`Model::step`], but applies the metadata normalization to the raw row first.
+    pub fn step_raw(&mut self, x: &[f32]) -> Result<&[f32], InputError> {
+        self.run_step(x, true)
+    }
+
+    /// Logits (pre-softmax outputs) of the most recent successful `classify_*` or `step*` call.
+    pub fn logits(&self) -> &[f32] {
+        &self.logits
+    }
+
+    fn feed(meta: &ModelMeta, normalize: bool) -> Feed<'_> {
+        if normalize {
+            Feed::Normalize {
+                mean: &meta.mean,
+                std: &meta.std,
+            }
+        } else {
+            Feed::AsGiven
+        }
+    }
+
+    fn run_window(&mut self, window: &[f32], normalize: bool) -> Result<&[f32], InputError> {
+        let input_size = self.input_size();
+        if window.is_empty() || !window.len().is_multiple_of(input_size) {
+            return Err(InputError::WindowLength {
+                len: window.len(),
+                input_size,
+            });
+        }
+        for (layer, state) in self.layers.iter().zip(self.window_state.iter_mut()) {
+            layer.reset(state);
+        }
+        let feed = Self::feed(&self.meta, normalize);
+        for row in window.chunks_exact(input_size) {
+            advance_stack(
+                &self.layers,
+                &mut self.window_state,
+                &mut self.gates,
+                row,
+                feed,
+            );
+        }
+        self.emit(false);
+        Ok(&self.probs)
+    }
+
+    fn run_step(&mut self, x: &[f32], normalize: bool) -> Result<&[f32], InputError> {
+        let input_size = self.input_size();
+        if x.len() != input_size {
+            return Err(InputError::StepLength {
+                expected: input_size,
+                found: x.len(),
+            });
+        }
+        let feed = Self::feed(&self.meta, normalize);
+        advance_stack(&self.layers, &mut self.stream, &mut self.gates, x, feed);
+        self.emit(true);
+        Ok(&self.probs)
+    }
+
+    /// Applies fc and softmax to the last layer's `h` of the chosen state stack.
+    fn emit(&mut self, streaming: bool) {
+        let states = if streaming {
+            &self.stream
+        } else {
+            &self.window_state
+        };
+        let (Some(layer), Some(state)) = (self.layers.last(), states.last()) else {
+            return;
+        };
+        // `[h, 1]` is contiguous in the concat vector, matching the fused `[fc_w, fc_b]` rows.
+        let h_and_one = &state.concat[layer.input_size..layer.input_size + layer.hidden_size + 1];
+        for (logit, row) in self
+            .logits
+            .iter_mut()
+            .zip(self.fc.chunks_exact(self.fc_stride))
+        {
+            *logit = dot(row, h_and_one);
+        }
+        softmax(&self.logits, &mut self.probs);
+    }
+}
