@@ -1,1 +1,179 @@
-//! placeholder
+#![forbid(unsafe_code)]
+//! Attitude residual features on a fixed-rate grid, and the sliding windows
+//! the fault classifiers read.
+//!
+//! # Why one definition
+//!
+//! The classifiers learn what a fault looks like in the residual between the
+//! attitude the controller asked for and the attitude the vehicle has. If
+//! training, log replay and the live daemon computed that residual even
+//! slightly differently (another interpolation, another wrap, another
+//! derivative on the first step) the model would be judged on features it
+//! never saw. So there is exactly one implementation, the streaming
+//! [`ResidualPipeline`]; the offline helpers [`residuals_of`] and
+//! [`residuals_with_counters`] only merge two recorded streams by time (clock
+//! epoch by clock epoch, so a log spanning a reboot replays like the live
+//! link saw it) and push them through that same pipeline, sample by sample.
+//!
+//! # Features
+//!
+//! Per grid step, six numbers in [`Feature::ALL`] order: roll, pitch and yaw
+//! residuals `setpoint − measured`, each wrapped to (−π, π] (so a setpoint of
+//! 179° against a measured −179° is −2°, not 358°), and the three Euler-rate
+//! residuals `d/dt(setpoint angle) − measured Euler rate`. The measured Euler
+//! rates come from the gyro through the standard kinematic transform
+//! ([`attitude::euler_rates_from_body`], paper eq. 10-11, with `|cos θ|`
+//! clamped to [`attitude::COS_PITCH_MIN`]). The setpoint has no rate signal,
+//! so its derivative is the backward difference of its resampled angles on
+//! the grid (difference wrapped, i.e. unwrapped across ±π).
+//!
+//! **Fallback:** when a measured source carries no body rates (either of the
+//! two samples bracketing a grid point lacks them), the measured Euler rates
+//! are computed exactly like the setpoint's: the backward difference of the
+//! resampled measured angles. Both differences are defined as 0 on a stream's
+//! first grid point in a segment, which has no predecessor to difference
+//! against; a gyro-derived rate needs no predecessor and is used as is.
+//!
+//! # The grid
+//!
+//! Measured attitude (10-250 Hz) and setpoints arrive independently, with
+//! jitter and drops. Features are produced on the absolute grid `t_k = k /
+//! rate_hz` of the sample clock (50 Hz by default), so two replays of the same
+//! log, or a replay and the live run, put steps at identical times whatever
+//! the first sample's phase. Each stream is interpolated onto the grid on its
+//! own: attitude by slerp between the two bracketing samples (quaternions, so
+//! there is no Euler seam to mishandle), gyro rates linearly. A stream keeps
+//! only its previous sample; each new sample yields the grid values it now
+//! brackets into a small fixed-capacity ring. A grid step is emitted when both
+//! rings hold the same index; values the other stream can no longer reach are
+//! discarded. Every buffer is sized from [`PipelineConfig`] and allocated in
+//! [`ResidualPipeline::new`]: pushing, polling and windowing never allocate,
+//! so the daemon's latency does not depend on the allocator.
+//!
+//! # Segments
+//!
+//! Windows must only ever contain uniformly spaced, contiguous steps. Anything
+//! that would break that ends the current *segment*: a gap longer than
+//! `max_gap_s` in either stream (including one stream running so far ahead of
+//! the other that its buffer fills), a timestamp going back by `max_gap_s` or
+//! more (an autopilot reboot), or a non-finite, out-of-range or degenerate
+//! value. The pipeline then emits one [`PipelineEvent::SegmentReset`], forgets
+//! both streams' interpolation state and starts again from the next valid
+//! samples of both; consumers reset their [`Window`]s on that event. Minor
+//! faults of a link do not end segments: a repeated timestamp is dropped as a
+//! duplicate, a sample less than `max_gap_s` late as reordered, both counted
+//! in [`Counters`]. Within a segment, step times strictly increase by one
+//! grid period. The pipeline never panics, whatever it is fed.
+//!
+//! # Windows
+//!
+//! [`Window`] keeps the newest `length` steps of the features a model wants,
+//! normalised with the model's mean and std, in a buffer of twice that length
+//! where each row is written twice; the newest `length` rows are therefore
+//! always one contiguous, oldest-first slice for the model, at O(1) per push.
+
+pub mod attitude;
+mod offline;
+mod pipeline;
+mod resample;
+mod ring;
+mod window;
+
+pub use attitude::{Attitude, AttitudeError, Quaternion};
+pub use offline::{residuals_of, residuals_with_counters};
+pub use pipeline::{
+    ConfigError, Counters, MAX_BODY_RATE_RAD_S, MAX_BUFFER_GRID_POINTS, MAX_GRID_INDEX,
+    MAX_RATE_HZ, MeasuredSample, PipelineConfig, PipelineEvent, ResetReason, ResidualPipeline,
+    SetpointSample, Stream,
+};
+pub use window::{SpecError, Window, WindowSpec};
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Number of features per [`ResidualStep`].
+pub const FEATURE_COUNT: usize = 6;
+
+/// One residual feature. The discriminant order is the column order of
+/// [`ResidualStep::features`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Feature {
+    Roll,
+    Pitch,
+    Yaw,
+    RollRate,
+    PitchRate,
+    YawRate,
+}
+
+impl Feature {
+    /// All features in [`ResidualStep::features`] order.
+    pub const ALL: [Feature; FEATURE_COUNT] = [
+        Feature::Roll,
+        Feature::Pitch,
+        Feature::Yaw,
+        Feature::RollRate,
+        Feature::PitchRate,
+        Feature::YawRate,
+    ];
+
+    /// The name used in model metadata and logs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Feature::Roll => "roll",
+            Feature::Pitch => "pitch",
+            Feature::Yaw => "yaw",
+            Feature::RollRate => "roll_rate",
+            Feature::PitchRate => "pitch_rate",
+            Feature::YawRate => "yaw_rate",
+        }
+    }
+
+    /// Inverse of [`Feature::name`].
+    pub fn from_name(name: &str) -> Option<Feature> {
+        Feature::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// Column of this feature in [`ResidualStep::features`].
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl fmt::Display for Feature {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The features at one grid time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ResidualStep {
+    /// Grid time `k / rate_hz`, seconds on the sample clock.
+    pub time_s: f64,
+    /// Values in [`Feature::ALL`] order: radians, then rad/s.
+    pub features: [f32; FEATURE_COUNT],
+}
+
+impl ResidualStep {
+    pub fn get(&self, feature: Feature) -> f32 {
+        self.features[feature.index()]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn feature_names_round_trip_and_match_indices() {
+        for (i, feature) in Feature::ALL.into_iter().enumerate() {
+            assert_eq!(feature.index(), i);
+            assert_eq!(Feature::from_name(feature.name()), Some(feature));
+            assert_eq!(feature.to_string(), feature.name());
+        }
+        assert_eq!(Feature::from_name("Roll"), None);
+        assert_eq!(Feature::YawRate.name(), "yaw_rate");
+    }
+}
