@@ -25,10 +25,10 @@ pub const QUATERNION_MIN_NORM: f64 = 1e-6;
 /// where Euler angles are meaningless anyway.
 pub const COS_PITCH_MIN: f64 = 1e-3;
 
-/// Below this quaternion dot product slerp degenerates (sin Ω → 0); the two
-/// attitudes are then so close that normalised linear interpolation is exact
-/// to well below sensor noise.
-const SLERP_LINEAR_THRESHOLD: f64 = 0.9995;
+/// Below this angle between the two quaternions (as 4-vectors) slerp's
+/// `sin Ω` denominator is too small to divide by; plain linear weights are
+/// then exact to O(Ω²), far below f64 resolution of the angles.
+const SLERP_LINEAR_BELOW_RAD: f64 = 1e-9;
 
 /// An attitude as it arrives from a log or a link: either form is accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -136,16 +136,16 @@ pub fn rotate_vector(q: Quaternion, v: [f64; 3]) -> [f64; 3] {
 /// (clamped). Takes the short way round (q and −q are the same attitude).
 pub fn slerp(q0: Quaternion, q1: Quaternion, t: f64) -> Quaternion {
     let t = t.clamp(0.0, 1.0);
-    let mut dot: f64 = q0.iter().zip(&q1).map(|(a, b)| a * b).sum();
-    let mut q1 = q1;
-    if dot < 0.0 {
-        q1 = q1.map(|c| -c);
-        dot = -dot;
-    }
-    let (w0, w1) = if dot > SLERP_LINEAR_THRESHOLD {
+    let dot: f64 = q0.iter().zip(&q1).map(|(a, b)| a * b).sum();
+    let q1 = if dot < 0.0 { q1.map(|c| -c) } else { q1 };
+    // Ω from the half-angle formula 2·atan2(|q1 − q0|, |q1 + q0|), which is
+    // accurate for small angles where acos(dot) loses half its digits.
+    let difference = (0..4).map(|i| (q1[i] - q0[i]).powi(2)).sum::<f64>().sqrt();
+    let sum = (0..4).map(|i| (q1[i] + q0[i]).powi(2)).sum::<f64>().sqrt();
+    let omega = 2.0 * difference.atan2(sum);
+    let (w0, w1) = if omega < SLERP_LINEAR_BELOW_RAD {
         (1.0 - t, t)
     } else {
-        let omega = dot.min(1.0).acos();
         let sin_omega = omega.sin();
         (
             ((1.0 - t) * omega).sin() / sin_omega,
@@ -158,8 +158,8 @@ pub fn slerp(q0: Quaternion, q1: Quaternion, t: f64) -> Quaternion {
         w0 * q0[2] + w1 * q1[2],
         w0 * q0[3] + w1 * q1[3],
     ];
-    // Both inputs are unit and close to each other in the nlerp branch, so the
-    // blend's norm is bounded well away from zero; fall back to q0 regardless.
+    // After the hemisphere flip Ω ≤ π/2, so the blend of two unit quaternions
+    // has norm ≥ 1/√2; the fallback to q0 is never taken.
     normalize_quaternion(blended).unwrap_or(q0)
 }
 
@@ -316,6 +316,14 @@ mod tests {
             let yaw = quaternion_to_euler(slerp(q0, q1, t))[2];
             assert!((yaw - (0.2 + 1.2 * t)).abs() < 1e-12);
         }
+        // Small steps (a 20 Hz setpoint) stay exactly linear: no nlerp shortcut.
+        let q0 = euler_to_quaternion(0.0, 0.0, 0.3);
+        let q1 = euler_to_quaternion(0.0, 0.0, 0.325);
+        for t in [0.1, 0.3, 0.77] {
+            let yaw = quaternion_to_euler(slerp(q0, q1, t))[2];
+            assert!((yaw - (0.3 + 0.025 * t)).abs() < 1e-14, "t {t}: {yaw}");
+        }
+        assert_eq!(slerp(q0, q0, 0.5), q0);
         // Across the ±π seam it takes the short way.
         let q0 = euler_to_quaternion(0.0, 0.0, 179f64.to_radians());
         let q1 = euler_to_quaternion(0.0, 0.0, -179f64.to_radians());

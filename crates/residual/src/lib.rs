@@ -57,9 +57,10 @@
 //! `max_gap_s` in either stream (including one stream running so far ahead of
 //! the other that its buffer fills), a timestamp going back by `max_gap_s` or
 //! more (an autopilot reboot), or a non-finite, out-of-range or degenerate
-//! value. The pipeline then emits one [`PipelineEvent::SegmentReset`], forgets
-//! both streams' interpolation state and starts again from the next valid
-//! samples of both; consumers reset their [`Window`]s on that event. Minor
+//! value. The pipeline then emits one [`PipelineEvent::SegmentReset`] (only if
+//! the segment emitted steps, so an outage yields one event, not a burst),
+//! forgets both streams' interpolation state and starts again from the next
+//! valid samples of both; consumers reset their [`Window`]s on that event. Minor
 //! faults of a link do not end segments: a repeated timestamp is dropped as a
 //! duplicate, a sample less than `max_gap_s` late as reordered, both counted
 //! in [`Counters`]. Within a segment, step times strictly increase by one

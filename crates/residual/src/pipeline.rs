@@ -159,7 +159,7 @@ pub struct Counters {
     pub setpoint_samples: u64,
     /// Steps emitted.
     pub steps: u64,
-    /// SegmentReset events emitted.
+    /// SegmentReset events emitted (one per segment that produced steps).
     pub resets: u64,
     /// Samples dropped for repeating their stream's previous timestamp.
     pub duplicates: u64,
@@ -192,6 +192,8 @@ pub struct ResidualPipeline {
     streams: [StreamState; 2],
     events: FixedRing<PipelineEvent>,
     counters: Counters,
+    /// Whether a step was emitted since the last SegmentReset (or the start).
+    segment_has_steps: bool,
 }
 
 /// Why a sample was rejected before it reached the resampler.
@@ -222,6 +224,7 @@ impl ResidualPipeline {
             // reset, so this never overflows when polled after every push.
             events: FixedRing::new(capacity + 4, filler),
             counters: Counters::default(),
+            segment_has_steps: false,
         })
     }
 
@@ -267,6 +270,7 @@ impl ResidualPipeline {
             stream.last_time = None;
         }
         self.events.clear();
+        self.segment_has_steps = false;
     }
 
     fn validate(
@@ -377,13 +381,28 @@ impl ResidualPipeline {
             }
             // Cannot fail: a slot was freed above if the ring was full.
             let _ = self.streams[this].pending.push_back(value);
-            if let Err(reason) = self.combine() {
-                self.counters.invalid += 1;
-                self.end_segment(sample.time_s, reason);
+            if !self.combine_or_end(sample.time_s) {
                 return;
             }
         }
         self.streams[this].resampler.commit(sample);
+        // A stream's first sample fixes where it starts: the other stream's
+        // pending values before that point are now unreachable, and must not
+        // linger to fill its buffer.
+        self.combine_or_end(sample.time_s);
+    }
+
+    /// [`Self::combine`], ending the segment if a step came out non-finite.
+    /// Returns whether the segment goes on.
+    fn combine_or_end(&mut self, time_s: f64) -> bool {
+        match self.combine() {
+            Ok(()) => true,
+            Err(reason) => {
+                self.counters.invalid += 1;
+                self.end_segment(time_s, reason);
+                false
+            }
+        }
     }
 
     /// Pair up pending grid values with equal indices into steps and discard
@@ -403,6 +422,7 @@ impl ResidualPipeline {
                         self.streams[1].pending.pop_front();
                         let step = self.build_step(&m, &s)?;
                         self.counters.steps += 1;
+                        self.segment_has_steps = true;
                         self.emit(PipelineEvent::Step(step));
                     }
                 }
@@ -461,12 +481,14 @@ impl ResidualPipeline {
         }
     }
 
-    /// End the current segment: one SegmentReset if a segment was in
-    /// progress (repeated bad samples do not repeat the event), then forget
-    /// both streams' resampling state.
+    /// End the current segment, then forget both streams' resampling state.
+    /// SegmentReset is emitted only if steps went out since the last one:
+    /// that is exactly when a consumer holds steps it must discard, and it
+    /// keeps one outage (say a run of bad samples while the other stream is
+    /// still arriving) from producing a burst of resets.
     fn end_segment(&mut self, time_s: f64, reason: ResetReason) {
-        let active = self.streams.iter().any(|s| s.resampler.is_started());
-        if active {
+        if self.segment_has_steps {
+            self.segment_has_steps = false;
             self.counters.resets += 1;
             self.emit(PipelineEvent::SegmentReset { time_s, reason });
         }

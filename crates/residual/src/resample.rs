@@ -58,11 +58,6 @@ impl StreamResampler {
         self.next_index = 0;
     }
 
-    /// Whether this stream has a sample in the current segment.
-    pub(crate) fn is_started(&self) -> bool {
-        self.previous.is_some()
-    }
-
     pub(crate) fn previous_time(&self) -> Option<f64> {
         self.previous.map(|p| p.time_s)
     }
@@ -170,7 +165,7 @@ mod tests {
         let second = drain(&mut r, sample(0.4, 0.85, None));
         assert_eq!(second.iter().map(|v| v.index).collect::<Vec<_>>(), [4]);
         r.clear();
-        assert!(!r.is_started());
+        assert_eq!(r.previous_time(), None);
     }
 
     #[test]
