@@ -1,0 +1,472 @@
+//! One simulated flight: physics, control, sensors, faults and publication tied together.
+//!
+//! The loop runs at the physics rate (1 kHz by default). Every `control_divider` steps the
+//! estimator and the rate/attitude loops run and anything due is published; every
+//! `position_divider` steps the position loop runs. Published samples queue in an outbox the
+//! caller drains, so the same simulation serves a log writer, the dataset generator and a live
+//! MAVLink front end. Randomness comes from one seed split into independent streams, so a seed
+//! reproduces a flight bit for bit.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::airframe::Airframe;
+use crate::allocation::Allocator;
+use crate::control::{AttitudeController, AttitudeTarget, PositionController, RateController};
+use crate::dynamics::{BodyState, Dynamics};
+use crate::effectiveness::Effectiveness;
+use crate::faults::{Fault, FaultKind};
+use crate::mission::MissionPlan;
+use crate::randomize::{DrawnWorld, draw_world};
+use crate::scenario::Scenario;
+use crate::sensors::{Schedule, Sensors};
+use crate::wind::Wind;
+use crate::{GRAVITY, SimError};
+
+/// Loop rates and fault management.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimOptions {
+    /// Physics rate, Hz.
+    pub physics_rate_hz: f64,
+    /// Control loops run every this many physics steps.
+    pub control_divider: u32,
+    /// Position loop runs every this many physics steps.
+    pub position_divider: u32,
+    /// If set, the fault manager is told about each stopped motor this long after it stops
+    /// (an oracle standing in for a detector), and reallocates on `B_f`.
+    pub oracle_reallocation_delay_s: Option<f64>,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        Self {
+            physics_rate_hz: 1000.0,
+            control_divider: 2,
+            position_divider: 10,
+            oracle_reallocation_delay_s: None,
+        }
+    }
+}
+
+/// Estimated attitude and gyro rates as published (PX4 `VehicleAttitude` + `VehicleAngularVelocity`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AttitudeSample {
+    /// Vehicle clock, µs since boot.
+    pub timestamp_us: u64,
+    /// Estimated attitude, [w, x, y, z], body FRD → NED.
+    pub q: [f64; 4],
+    /// Gyro body rates, rad/s.
+    pub rates: [f64; 3],
+}
+
+/// Attitude and rate setpoints as published (PX4 `VehicleAttitudeSetpoint` + `VehicleRatesSetpoint`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SetpointSample {
+    /// Vehicle clock, µs since boot.
+    pub timestamp_us: u64,
+    /// Attitude setpoint, [w, x, y, z].
+    pub q_d: [f64; 4],
+    /// Body-rate setpoint, rad/s.
+    pub rates: [f64; 3],
+    /// Normalized thrust setpoint in body FRD (z negative up).
+    pub thrust_body: [f64; 3],
+}
+
+/// Motor commands as published (PX4 `ActuatorMotors`/`ActuatorOutputs`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MotorSample {
+    /// Vehicle clock, µs since boot.
+    pub timestamp_us: u64,
+    /// Commands in [0, 1], one per rotor.
+    pub commands: Vec<f64>,
+}
+
+/// Something the simulation published.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Published {
+    /// An attitude estimate with gyro rates.
+    Attitude(AttitudeSample),
+    /// An attitude setpoint with rate setpoint.
+    Setpoint(SetpointSample),
+    /// Motor commands.
+    Motors(MotorSample),
+}
+
+/// Ground truth of one flight: what was drawn and what happened.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GroundTruth {
+    /// The seed.
+    pub seed: u64,
+    /// Airframe name.
+    pub airframe: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Vehicle clock at flight time 0, µs.
+    pub boot_offset_us: u64,
+    /// The drawn mission.
+    pub plan: MissionPlan,
+    /// The drawn vehicle, gains, sensors and wind.
+    pub world: DrawnWorld,
+    /// Faults, in flight seconds.
+    pub faults: Vec<Fault>,
+    /// Loop rates and fault management.
+    pub options: SimOptions,
+}
+
+impl GroundTruth {
+    /// Vehicle-clock timestamp of flight time `t`.
+    pub fn timestamp_us(&self, t: f64) -> u64 {
+        self.boot_offset_us + (t.max(0.0) * 1e6).round() as u64
+    }
+}
+
+/// A whole flight's published output.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Flight {
+    /// What was drawn and injected.
+    pub truth: GroundTruth,
+    /// Attitude estimates.
+    pub attitude: Vec<AttitudeSample>,
+    /// Setpoints.
+    pub setpoint: Vec<SetpointSample>,
+    /// Motor commands.
+    pub motors: Vec<MotorSample>,
+}
+
+/// A running simulation.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    truth: GroundTruth,
+    dynamics: Dynamics,
+    sensors: Sensors,
+    wind: Wind,
+    allocator: Allocator,
+    position_controller: PositionController,
+    attitude_controller: AttitudeController,
+    rate_controller: RateController,
+    attitude_schedule: Schedule,
+    setpoint_schedule: Schedule,
+    publish_rng: ChaCha8Rng,
+    step: u64,
+    dt: f64,
+    target: AttitudeTarget,
+    rate_sp: Vector3<f64>,
+    estimate: (UnitQuaternion<f64>, Vector3<f64>),
+    thrusts: Vec<f64>,
+    commands: Vec<f64>,
+    applied: Vec<f64>,
+    effectiveness: Vec<f64>,
+    saturated: [bool; 3],
+    reallocated: Vec<bool>,
+    outbox: Vec<Published>,
+}
+
+/// Independent random streams drawn from one seed.
+fn stream(seed: u64, id: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(id);
+    rng
+}
+
+impl Simulation {
+    /// Sets up a flight of `scenario` on `airframe` with `faults`, every random draw from `seed`.
+    pub fn new(
+        airframe: &Airframe,
+        scenario: &Scenario,
+        faults: Vec<Fault>,
+        seed: u64,
+        options: SimOptions,
+    ) -> Result<Self, SimError> {
+        for f in &faults {
+            if f.motor == 0 || f.motor > airframe.rotor_count() {
+                return Err(SimError::Invalid(format!(
+                    "fault on motor {} but airframe {:?} has motors 1..={}",
+                    f.motor,
+                    airframe.name,
+                    airframe.rotor_count()
+                )));
+            }
+        }
+        if !(options.physics_rate_hz.is_finite()
+            && (100.0..=10_000.0).contains(&options.physics_rate_hz))
+            || options.control_divider == 0
+            || options.position_divider == 0
+        {
+            return Err(SimError::Invalid(format!("bad loop rates {options:?}")));
+        }
+        let mut draw = stream(seed, 0);
+        let plan = MissionPlan::draw(scenario, &mut draw);
+        let world = draw_world(
+            airframe,
+            &scenario.randomization,
+            plan.duration_s,
+            &mut draw,
+        );
+        let boot_offset_us = 10_000_000 + (rand::RngExt::random_range(&mut draw, 0..50_000_000u64));
+        let dt = 1.0 / options.physics_rate_hz;
+        let control_dt = dt * f64::from(options.control_divider);
+        let nominal = Effectiveness::from_airframe(airframe);
+        let mut allocator = Allocator::new(nominal);
+        let n = airframe.rotor_count();
+        // Start in trimmed hover: the rotors already carry the vehicle.
+        let mut thrusts = vec![0.0; n];
+        allocator.allocate(
+            [world.vehicle.mass_kg * GRAVITY, 0.0, 0.0, 0.0],
+            &mut thrusts,
+        );
+        let commands: Vec<f64> = thrusts.iter().map(|u| u.sqrt()).collect();
+        let speeds = commands
+            .iter()
+            .zip(&world.vehicle.max_speed_rad_s)
+            .map(|(c, w)| c * w)
+            .collect();
+        let body = BodyState::at_rest(Vector3::from(plan.start), plan.start_yaw);
+        let sensor_params = world.sensors.clone();
+        let truth = GroundTruth {
+            seed,
+            airframe: airframe.name.clone(),
+            scenario: scenario.name.clone(),
+            boot_offset_us,
+            plan,
+            faults,
+            options,
+            world,
+        };
+        let gains = truth.world.gains.clone();
+        Ok(Self {
+            dynamics: Dynamics::new(truth.world.vehicle.clone(), body, speeds),
+            sensors: Sensors::new(sensor_params.clone(), stream(seed, 1)),
+            wind: Wind::new(truth.world.wind.clone(), stream(seed, 2)),
+            allocator,
+            position_controller: PositionController::new(gains.clone(), airframe.mass_kg),
+            attitude_controller: AttitudeController::new(gains.clone()),
+            rate_controller: RateController::new(gains, airframe.inertia_kg_m2),
+            attitude_schedule: Schedule::new(
+                sensor_params.attitude_rate_hz,
+                sensor_params.timestamp_jitter_s,
+                sensor_params.drop_probability,
+                control_dt,
+            ),
+            setpoint_schedule: Schedule::new(
+                sensor_params.setpoint_rate_hz,
+                sensor_params.timestamp_jitter_s,
+                sensor_params.drop_probability,
+                control_dt,
+            ),
+            publish_rng: stream(seed, 3),
+            step: 0,
+            dt,
+            target: AttitudeTarget {
+                attitude: body.attitude,
+                thrust_n: airframe.mass_kg * GRAVITY,
+                yaw_rate: 0.0,
+            },
+            rate_sp: Vector3::zeros(),
+            estimate: (body.attitude, Vector3::zeros()),
+            thrusts,
+            applied: commands.clone(),
+            commands,
+            effectiveness: vec![1.0; n],
+            saturated: [false; 3],
+            reallocated: vec![false; n],
+            outbox: Vec::new(),
+            truth,
+        })
+    }
+
+    /// Flight time, seconds.
+    pub fn time_s(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// True once the scenario's duration has been flown.
+    pub fn finished(&self) -> bool {
+        self.time_s() >= self.truth.plan.duration_s
+    }
+
+    /// Ground truth so far.
+    pub fn truth(&self) -> &GroundTruth {
+        &self.truth
+    }
+
+    /// True body state.
+    pub fn body(&self) -> &BodyState {
+        &self.dynamics.body
+    }
+
+    /// Current rotor speeds, rad/s.
+    pub fn rotor_speeds(&self) -> &[f64] {
+        &self.dynamics.rotor_speed
+    }
+
+    /// Adds a fault while flying (e.g. MAV_CMD_INJECT_FAILURE). Its time is clamped to now or later.
+    pub fn inject_fault(&mut self, mut fault: Fault) -> Result<(), SimError> {
+        if fault.motor == 0 || fault.motor > self.allocator.rotor_count() {
+            return Err(SimError::Invalid(format!(
+                "no motor {} on this airframe",
+                fault.motor
+            )));
+        }
+        fault.time_s = fault.time_s.max(self.time_s());
+        self.truth.faults.push(fault);
+        Ok(())
+    }
+
+    /// Clears every fault of `motor` from now on (FAILURE_TYPE_OK).
+    pub fn clear_faults(&mut self, motor: usize) {
+        let now = self.time_s();
+        self.truth
+            .faults
+            .retain(|f| f.motor != motor || f.time_s > now);
+    }
+
+    /// Tells the fault manager which motors have failed: the allocator reallocates on `B_f`.
+    pub fn set_failed_mask(&mut self, failed: &[bool]) {
+        self.allocator.set_failed(failed);
+    }
+
+    /// The fault manager's current mask.
+    pub fn failed_mask(&self) -> &[bool] {
+        self.allocator.failed()
+    }
+
+    /// Takes everything published since the last call.
+    pub fn drain(&mut self) -> std::vec::Drain<'_, Published> {
+        self.outbox.drain(..)
+    }
+
+    /// Flies to the end and returns everything published.
+    pub fn run(mut self) -> Flight {
+        let mut flight = Flight {
+            truth: self.truth.clone(),
+            attitude: Vec::new(),
+            setpoint: Vec::new(),
+            motors: Vec::new(),
+        };
+        while !self.finished() {
+            self.step();
+            for p in self.outbox.drain(..) {
+                match p {
+                    Published::Attitude(a) => flight.attitude.push(a),
+                    Published::Setpoint(s) => flight.setpoint.push(s),
+                    Published::Motors(m) => flight.motors.push(m),
+                }
+            }
+        }
+        flight.truth = self.truth;
+        flight
+    }
+
+    /// Advances one physics step.
+    pub fn step(&mut self) {
+        let t = self.time_s();
+        let options = &self.truth.options;
+        let control_tick = self.step % u64::from(options.control_divider) == 0;
+        let position_tick = self.step % u64::from(options.position_divider) == 0;
+        if control_tick {
+            self.control(t, position_tick);
+        }
+        self.apply_faults(t);
+        self.dynamics.update_motors(&self.applied, self.dt);
+        let wrench = self.dynamics.rotor_wrench(&self.effectiveness);
+        let airspeed = self.dynamics.body.velocity.norm();
+        let wind = self.wind.update(t, airspeed, self.dt);
+        self.dynamics.integrate(&wrench, &wind, self.dt);
+        self.step += 1;
+    }
+
+    fn control(&mut self, t: f64, position_tick: bool) {
+        let control_dt = self.dt * f64::from(self.truth.options.control_divider);
+        let body = self.dynamics.body;
+        self.estimate = self
+            .sensors
+            .measure(&body.attitude, &body.rates, control_dt);
+        let (attitude, gyro) = self.estimate;
+        if position_tick {
+            let position_dt = self.dt * f64::from(self.truth.options.position_divider);
+            let setpoint = self.truth.plan.setpoint(t);
+            self.target = self.position_controller.update(
+                &setpoint,
+                &body.position,
+                &body.velocity,
+                &attitude,
+                position_dt,
+            );
+        }
+        self.rate_sp = self.attitude_controller.update(&attitude, &self.target);
+        let torque = self
+            .rate_controller
+            .update(&self.rate_sp, &gyro, &self.saturated, control_dt);
+        let demand = [self.target.thrust_n, torque.x, torque.y, torque.z];
+        let allocation = self.allocator.allocate(demand, &mut self.thrusts);
+        for axis in 0..3 {
+            let want = demand[axis + 1];
+            self.saturated[axis] =
+                (allocation.achieved[axis + 1] - want).abs() > 1e-3 * (1.0 + want.abs());
+        }
+        for (c, u) in self.commands.iter_mut().zip(&self.thrusts) {
+            *c = u.sqrt();
+        }
+        self.publish(t);
+    }
+
+    fn apply_faults(&mut self, t: f64) {
+        self.applied.copy_from_slice(&self.commands);
+        self.effectiveness.fill(1.0);
+        let mut newly_failed = false;
+        for fault in &self.truth.faults {
+            let i = fault.motor - 1;
+            let (command_scale, effectiveness) = fault.effect(t);
+            self.applied[i] *= command_scale;
+            self.effectiveness[i] *= effectiveness;
+            if let Some(delay) = self.truth.options.oracle_reallocation_delay_s
+                && fault.kind == FaultKind::Stop
+                && t >= fault.time_s + delay
+                && !self.reallocated[i]
+            {
+                self.reallocated[i] = true;
+                newly_failed = true;
+            }
+        }
+        if newly_failed {
+            let mask = self.reallocated.clone();
+            self.allocator.set_failed(&mask);
+        }
+    }
+
+    fn publish(&mut self, t: f64) {
+        let timestamp_us = self.truth.timestamp_us(t);
+        if self.attitude_schedule.due(t, &mut self.publish_rng) {
+            let (q, gyro) = self.estimate;
+            self.outbox.push(Published::Attitude(AttitudeSample {
+                timestamp_us,
+                q: [q.w, q.i, q.j, q.k],
+                rates: [gyro.x, gyro.y, gyro.z],
+            }));
+        }
+        if self.setpoint_schedule.due(t, &mut self.publish_rng) {
+            let q = self.target.attitude;
+            let max_thrust: f64 = self
+                .truth
+                .world
+                .vehicle
+                .thrust_coefficient
+                .iter()
+                .zip(&self.truth.world.vehicle.max_speed_rad_s)
+                .map(|(k, w)| k * w * w)
+                .sum();
+            self.outbox.push(Published::Setpoint(SetpointSample {
+                timestamp_us,
+                q_d: [q.w, q.i, q.j, q.k],
+                rates: [self.rate_sp.x, self.rate_sp.y, self.rate_sp.z],
+                thrust_body: [0.0, 0.0, -self.target.thrust_n / max_thrust],
+            }));
+            self.outbox.push(Published::Motors(MotorSample {
+                timestamp_us,
+                commands: self.commands.clone(),
+            }));
+        }
+    }
+}

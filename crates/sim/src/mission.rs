@@ -1,0 +1,335 @@
+//! A scenario's manoeuvre with every range drawn: the setpoint generator for one flight.
+
+use nalgebra::Vector3;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::control::Setpoint;
+use crate::scenario::{Scenario, Trajectory, YawMode};
+
+/// Acceleration used to ramp path speed up from rest, m/s².
+const RAMP_ACCEL_M_S2: f64 = 1.5;
+
+/// One attitude step of the direct attitude mode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AttitudeStep {
+    /// Start, flight seconds.
+    pub start_s: f64,
+    /// End, flight seconds.
+    pub end_s: f64,
+    /// Roll setpoint during the step, rad.
+    pub roll: f64,
+    /// Pitch setpoint during the step, rad.
+    pub pitch: f64,
+}
+
+/// The manoeuvre of one flight, every range drawn.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Mission {
+    /// Hold the start position, rotating at `yaw_rate` rad/s.
+    Hold {
+        /// Yaw rate, rad/s.
+        yaw_rate: f64,
+    },
+    /// Polyline through absolute NED points at `speed` m/s.
+    Waypoints {
+        /// Absolute NED points, start first.
+        points: Vec<[f64; 3]>,
+        /// Path speed, m/s.
+        speed: f64,
+        /// Face the direction of travel.
+        tangent_yaw: bool,
+    },
+    /// Circle of `radius` m around `centre` at `speed` m/s.
+    Orbit {
+        /// Centre, NED.
+        centre: [f64; 3],
+        /// Radius, m.
+        radius: f64,
+        /// Speed, m/s.
+        speed: f64,
+        /// Face the direction of travel.
+        tangent_yaw: bool,
+    },
+    /// Lemniscate of Gerono through the start.
+    FigureEight {
+        /// Half-length, m.
+        half_length: f64,
+        /// Period, s.
+        period: f64,
+    },
+    /// Attitude steps with altitude hold.
+    AttitudeSteps {
+        /// The steps in time order.
+        steps: Vec<AttitudeStep>,
+    },
+}
+
+/// A drawn mission plus where and how it starts.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MissionPlan {
+    /// Start position, NED, m.
+    pub start: [f64; 3],
+    /// Start heading, rad.
+    pub start_yaw: f64,
+    /// Flight length, s.
+    pub duration_s: f64,
+    /// The manoeuvre.
+    pub mission: Mission,
+}
+
+impl MissionPlan {
+    /// Draws every range of `scenario`.
+    pub fn draw(scenario: &Scenario, rng: &mut ChaCha8Rng) -> Self {
+        let duration_s = scenario.duration_s.sample(rng);
+        let altitude = scenario.altitude_m.sample(rng);
+        let start_yaw = scenario.start_yaw_deg.sample(rng).to_radians();
+        let start = [0.0, 0.0, -altitude];
+        let mission = match &scenario.trajectory {
+            Trajectory::Hold { yaw_rate_deg_s } => Mission::Hold {
+                yaw_rate: yaw_rate_deg_s.sample(rng).to_radians(),
+            },
+            Trajectory::Waypoints {
+                points_m,
+                speed_m_s,
+                yaw,
+            } => {
+                let mut points = vec![start];
+                points.extend(
+                    points_m
+                        .iter()
+                        .map(|p| [start[0] + p[0], start[1] + p[1], start[2] + p[2]]),
+                );
+                Mission::Waypoints {
+                    points,
+                    speed: speed_m_s.sample(rng),
+                    tangent_yaw: *yaw == YawMode::Tangent,
+                }
+            }
+            Trajectory::Orbit {
+                radius_m,
+                speed_m_s,
+                yaw,
+            } => {
+                let radius = radius_m.sample(rng);
+                Mission::Orbit {
+                    centre: [start[0] - radius, start[1], start[2]],
+                    radius,
+                    speed: speed_m_s.sample(rng),
+                    tangent_yaw: *yaw == YawMode::Tangent,
+                }
+            }
+            Trajectory::FigureEight {
+                half_length_m,
+                period_s,
+            } => Mission::FigureEight {
+                half_length: half_length_m.sample(rng),
+                period: period_s.sample(rng),
+            },
+            Trajectory::AttitudeSteps {
+                amplitude_deg,
+                hold_s,
+                rest_s,
+            } => {
+                let mut steps = Vec::new();
+                let mut t = 2.0 + rest_s.sample(rng);
+                while t < duration_s {
+                    let amplitude = amplitude_deg.sample(rng).to_radians();
+                    let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                    let (roll, pitch) = match rng.random_range(0..3) {
+                        0 => (sign * amplitude, 0.0),
+                        1 => (0.0, sign * amplitude),
+                        _ => {
+                            let other = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                            (sign * amplitude * 0.7, other * amplitude * 0.7)
+                        }
+                    };
+                    let hold = hold_s.sample(rng);
+                    // A step is followed by its mirror image so the vehicle does not run away.
+                    steps.push(AttitudeStep {
+                        start_s: t,
+                        end_s: t + hold,
+                        roll,
+                        pitch,
+                    });
+                    steps.push(AttitudeStep {
+                        start_s: t + hold,
+                        end_s: t + 2.0 * hold,
+                        roll: -roll,
+                        pitch: -pitch,
+                    });
+                    t += 2.0 * hold + rest_s.sample(rng);
+                }
+                Mission::AttitudeSteps { steps }
+            }
+        };
+        Self {
+            start,
+            start_yaw,
+            duration_s,
+            mission,
+        }
+    }
+
+    /// The setpoint at flight time `t`.
+    pub fn setpoint(&self, t: f64) -> Setpoint {
+        let start = Vector3::from(self.start);
+        let hold = |position: Vector3<f64>, yaw: f64, yaw_rate: f64| Setpoint::Position {
+            position,
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            yaw,
+            yaw_rate,
+        };
+        match &self.mission {
+            Mission::Hold { yaw_rate } => {
+                hold(start, wrap(self.start_yaw + yaw_rate * t), *yaw_rate)
+            }
+            Mission::Waypoints {
+                points,
+                speed,
+                tangent_yaw,
+            } => {
+                let s = ramped_distance(*speed, t);
+                let (position, direction) = along_polyline(points, s);
+                let moving = direction.norm() > 0.0 && s < polyline_length(points);
+                let velocity = if moving {
+                    direction * ramped_speed(*speed, t)
+                } else {
+                    Vector3::zeros()
+                };
+                let yaw = if *tangent_yaw && direction.xy().norm() > 0.1 {
+                    direction.y.atan2(direction.x)
+                } else {
+                    self.start_yaw
+                };
+                Setpoint::Position {
+                    position,
+                    velocity,
+                    acceleration: Vector3::zeros(),
+                    yaw,
+                    yaw_rate: 0.0,
+                }
+            }
+            Mission::Orbit {
+                centre,
+                radius,
+                speed,
+                tangent_yaw,
+            } => {
+                let phase = ramped_distance(*speed, t) / radius;
+                let omega = ramped_speed(*speed, t) / radius;
+                let (s, c) = phase.sin_cos();
+                let centre = Vector3::from(*centre);
+                let position = centre + Vector3::new(radius * c, radius * s, 0.0);
+                let velocity = Vector3::new(-s, c, 0.0) * (radius * omega);
+                let acceleration = -Vector3::new(c, s, 0.0) * (radius * omega * omega);
+                let yaw = if *tangent_yaw {
+                    wrap(phase + std::f64::consts::FRAC_PI_2)
+                } else {
+                    self.start_yaw
+                };
+                let yaw_rate = if *tangent_yaw { omega } else { 0.0 };
+                Setpoint::Position {
+                    position,
+                    velocity,
+                    acceleration,
+                    yaw,
+                    yaw_rate,
+                }
+            }
+            Mission::FigureEight {
+                half_length,
+                period,
+            } => {
+                let nominal_omega = std::f64::consts::TAU / period;
+                let peak_speed = half_length * nominal_omega;
+                let phase = ramped_distance(peak_speed, t) / half_length;
+                let omega = ramped_speed(peak_speed, t) / half_length;
+                let a = *half_length;
+                let position =
+                    start + Vector3::new(a * phase.sin(), 0.5 * a * (2.0 * phase).sin(), 0.0);
+                let velocity = Vector3::new(
+                    a * omega * phase.cos(),
+                    a * omega * (2.0 * phase).cos(),
+                    0.0,
+                );
+                let acceleration = Vector3::new(
+                    -a * omega * omega * phase.sin(),
+                    -2.0 * a * omega * omega * (2.0 * phase).sin(),
+                    0.0,
+                );
+                Setpoint::Position {
+                    position,
+                    velocity,
+                    acceleration,
+                    yaw: self.start_yaw,
+                    yaw_rate: 0.0,
+                }
+            }
+            Mission::AttitudeSteps { steps } => {
+                let (roll, pitch) = steps
+                    .iter()
+                    .find(|s| (s.start_s..s.end_s).contains(&t))
+                    .map_or((0.0, 0.0), |s| (s.roll, s.pitch));
+                Setpoint::Attitude {
+                    euler: Vector3::new(roll, pitch, self.start_yaw),
+                    down: self.start[2],
+                }
+            }
+        }
+    }
+}
+
+fn wrap(angle: f64) -> f64 {
+    let a = angle.rem_euclid(std::f64::consts::TAU);
+    if a > std::f64::consts::PI {
+        a - std::f64::consts::TAU
+    } else {
+        a
+    }
+}
+
+/// Speed along a path that accelerates from rest at `RAMP_ACCEL_M_S2` to `speed`.
+fn ramped_speed(speed: f64, t: f64) -> f64 {
+    (RAMP_ACCEL_M_S2 * t).min(speed)
+}
+
+/// Distance covered by `ramped_speed` after `t` seconds.
+fn ramped_distance(speed: f64, t: f64) -> f64 {
+    let t_ramp = speed / RAMP_ACCEL_M_S2;
+    if t <= t_ramp {
+        0.5 * RAMP_ACCEL_M_S2 * t * t
+    } else {
+        0.5 * speed * t_ramp + speed * (t - t_ramp)
+    }
+}
+
+fn polyline_length(points: &[[f64; 3]]) -> f64 {
+    points
+        .windows(2)
+        .map(|w| (Vector3::from(w[1]) - Vector3::from(w[0])).norm())
+        .sum()
+}
+
+/// Point at arc length `s` along the polyline and the unit direction of its segment.
+fn along_polyline(points: &[[f64; 3]], mut s: f64) -> (Vector3<f64>, Vector3<f64>) {
+    for w in points.windows(2) {
+        let (a, b) = (Vector3::from(w[0]), Vector3::from(w[1]));
+        let length = (b - a).norm();
+        if length <= 1e-9 {
+            continue;
+        }
+        let direction = (b - a) / length;
+        if s <= length {
+            return (a + direction * s, direction);
+        }
+        s -= length;
+    }
+    let last = points
+        .last()
+        .map_or(Vector3::zeros(), |p| Vector3::from(*p));
+    (last, Vector3::zeros())
+}

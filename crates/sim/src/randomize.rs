@@ -1,0 +1,118 @@
+//! Drawing one flight's world from the scenario's randomization ranges.
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::airframe::Airframe;
+use crate::control::Gains;
+use crate::dynamics::VehicleParams;
+use crate::scenario::Randomization;
+use crate::sensors::SensorParams;
+use crate::wind::{WindParams, draw_gusts};
+
+/// Everything drawn for one flight, kept for the ground-truth channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DrawnWorld {
+    /// The true vehicle.
+    pub vehicle: VehicleParams,
+    /// Controller gains.
+    pub gains: Gains,
+    /// Sensor parameters.
+    pub sensors: SensorParams,
+    /// Wind.
+    pub wind: WindParams,
+}
+
+/// Draws vehicle, gains, sensors and wind for a flight of `duration_s`.
+pub fn draw_world(
+    airframe: &Airframe,
+    r: &Randomization,
+    duration_s: f64,
+    rng: &mut ChaCha8Rng,
+) -> DrawnWorld {
+    let inertia = airframe.inertia_kg_m2;
+    let c_scale = r.yaw_moment_ratio_scale.sample(rng);
+    let vehicle = VehicleParams {
+        mass_kg: airframe.mass_kg * r.mass_scale.sample(rng),
+        inertia_kg_m2: [
+            inertia[0] * r.inertia_scale.sample(rng),
+            inertia[1] * r.inertia_scale.sample(rng),
+            inertia[2] * r.inertia_scale.sample(rng),
+        ],
+        drag_n_per_m_s: airframe.drag_n_per_m_s,
+        thrust_coefficient: airframe
+            .rotor
+            .iter()
+            .map(|rotor| rotor.thrust_coefficient * r.thrust_coefficient_scale.sample(rng))
+            .collect(),
+        yaw_moment_ratio_m: airframe
+            .rotor
+            .iter()
+            .map(|rotor| rotor.yaw_moment_ratio_m * c_scale)
+            .collect(),
+        max_speed_rad_s: airframe
+            .rotor
+            .iter()
+            .map(|rotor| rotor.max_speed_rad_s)
+            .collect(),
+        time_constant_s: airframe
+            .rotor
+            .iter()
+            .map(|rotor| {
+                r.motor_time_constant_s
+                    .map_or(rotor.time_constant_s, |tau| tau.sample(rng))
+            })
+            .collect(),
+        position_m: airframe
+            .rotor
+            .iter()
+            .map(|rotor| rotor.position_m)
+            .collect(),
+        yaw_sign: airframe
+            .rotor
+            .iter()
+            .map(|rotor| rotor.spin.yaw_sign())
+            .collect(),
+    };
+    let gains = Gains::default().scaled(|| r.gain_scale.sample(rng));
+    let mut bias = || {
+        let magnitude = r.gyro_bias_deg_s.sample(rng).to_radians();
+        if rng.random_bool(0.5) {
+            magnitude
+        } else {
+            -magnitude
+        }
+    };
+    let gyro_bias_rad_s = [bias(), bias(), bias()];
+    let sensors = SensorParams {
+        attitude_noise_rad: r.attitude_noise_deg.sample(rng).to_radians(),
+        attitude_noise_correlation_s: r.attitude_noise_correlation_s.sample(rng),
+        gyro_noise_rad_s: r.gyro_noise_deg_s.sample(rng).to_radians(),
+        gyro_bias_rad_s,
+        attitude_rate_hz: r.attitude_rate_hz.sample(rng),
+        setpoint_rate_hz: r.setpoint_rate_hz.sample(rng),
+        timestamp_jitter_s: r.timestamp_jitter_s.sample(rng),
+        drop_probability: r.drop_probability.sample(rng),
+    };
+    let speed = r.wind_mean_m_s.sample(rng);
+    let heading: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+    let turbulence_sigma_m_s = r.turbulence_sigma_m_s.sample(rng);
+    let per_minute = r.gusts_per_minute.sample(rng);
+    let peak = r.gust_peak_m_s.sample(rng);
+    let (gust_times_s, gust_peaks_m_s, gust_durations_s) =
+        draw_gusts(rng, duration_s, per_minute, peak);
+    let wind = WindParams {
+        mean_m_s: [speed * heading.cos(), speed * heading.sin(), 0.0],
+        turbulence_sigma_m_s,
+        gust_times_s,
+        gust_peaks_m_s,
+        gust_durations_s,
+    };
+    DrawnWorld {
+        vehicle,
+        gains,
+        sensors,
+        wind,
+    }
+}

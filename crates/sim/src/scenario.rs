@@ -1,0 +1,387 @@
+//! Scenario files: what a flight does and how broadly its vehicle and world are randomized.
+//!
+//! A number in a scenario may be written as a value (`3.0`) or as a range (`[2.0, 5.0]`) from
+//! which each flight draws uniformly. That one rule covers both the manoeuvre itself (orbit
+//! radius, step amplitude, ...) and the domain randomization in `[randomization]`.
+
+use std::path::Path;
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+
+/// A value or a uniform range `[lo, hi]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Range {
+    /// Always this value.
+    Fixed(f64),
+    /// Uniform in `[lo, hi]`.
+    Between([f64; 2]),
+}
+
+impl Range {
+    /// Draws a value.
+    pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        match *self {
+            Range::Fixed(v) => v,
+            Range::Between([lo, hi]) if hi > lo => rng.random_range(lo..=hi),
+            Range::Between([lo, _]) => lo,
+        }
+    }
+
+    /// The middle of the range (the nominal value).
+    pub fn nominal(&self) -> f64 {
+        match *self {
+            Range::Fixed(v) => v,
+            Range::Between([lo, hi]) => 0.5 * (lo + hi),
+        }
+    }
+
+    fn valid(&self) -> bool {
+        match *self {
+            Range::Fixed(v) => v.is_finite(),
+            Range::Between([lo, hi]) => lo.is_finite() && hi.is_finite() && lo <= hi,
+        }
+    }
+}
+
+/// Domain randomization ranges. Every field is drawn once per flight (per rotor or per axis
+/// where the name says so). Defaults are the ranges the product is trained on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Randomization {
+    /// Mass scale factor.
+    pub mass_scale: Range,
+    /// Inertia scale factor, drawn per axis.
+    pub inertia_scale: Range,
+    /// Thrust-coefficient scale factor, drawn per rotor.
+    pub thrust_coefficient_scale: Range,
+    /// Motor time constant in seconds, drawn per rotor; absent = the airframe's own values.
+    pub motor_time_constant_s: Option<Range>,
+    /// Yaw-moment ratio scale factor (one per flight: same propellers).
+    pub yaw_moment_ratio_scale: Range,
+    /// Controller gain scale factor, drawn per gain.
+    pub gain_scale: Range,
+    /// Attitude estimate noise σ, degrees, per axis.
+    pub attitude_noise_deg: Range,
+    /// Correlation time of the attitude estimate error, seconds (0 = white).
+    pub attitude_noise_correlation_s: Range,
+    /// Gyro white noise σ, degrees per second.
+    pub gyro_noise_deg_s: Range,
+    /// Gyro bias magnitude per axis, degrees per second (random sign).
+    pub gyro_bias_deg_s: Range,
+    /// Mean wind speed, m/s, from a uniformly random direction.
+    pub wind_mean_m_s: Range,
+    /// Turbulence σ, m/s, per axis.
+    pub turbulence_sigma_m_s: Range,
+    /// Discrete gusts per minute.
+    pub gusts_per_minute: Range,
+    /// Peak gust speed, m/s.
+    pub gust_peak_m_s: Range,
+    /// Attitude (and gyro) publication rate, Hz.
+    pub attitude_rate_hz: Range,
+    /// Attitude-setpoint publication rate, Hz.
+    pub setpoint_rate_hz: Range,
+    /// Timestamp jitter, seconds (uniform ± this).
+    pub timestamp_jitter_s: Range,
+    /// Probability that a published sample is dropped.
+    pub drop_probability: Range,
+}
+
+impl Default for Randomization {
+    fn default() -> Self {
+        use Range::{Between, Fixed};
+        Self {
+            mass_scale: Between([0.85, 1.15]),
+            inertia_scale: Between([0.8, 1.2]),
+            thrust_coefficient_scale: Between([0.9, 1.1]),
+            motor_time_constant_s: Some(Between([0.02, 0.06])),
+            yaw_moment_ratio_scale: Between([0.8, 1.2]),
+            gain_scale: Between([0.8, 1.2]),
+            attitude_noise_deg: Between([0.05, 0.3]),
+            attitude_noise_correlation_s: Between([0.0, 0.5]),
+            gyro_noise_deg_s: Between([0.2, 1.0]),
+            gyro_bias_deg_s: Between([0.0, 0.3]),
+            wind_mean_m_s: Between([0.0, 6.0]),
+            turbulence_sigma_m_s: Between([0.0, 3.0]),
+            gusts_per_minute: Between([0.0, 2.0]),
+            gust_peak_m_s: Between([0.0, 5.0]),
+            attitude_rate_hz: Fixed(50.0),
+            setpoint_rate_hz: Fixed(50.0),
+            timestamp_jitter_s: Between([0.0, 0.003]),
+            drop_probability: Between([0.0, 0.01]),
+        }
+    }
+}
+
+impl Randomization {
+    /// No randomization at all: the nominal vehicle, still air, noise-free sensors at 50 Hz.
+    pub fn none() -> Self {
+        use Range::Fixed;
+        Self {
+            mass_scale: Fixed(1.0),
+            inertia_scale: Fixed(1.0),
+            thrust_coefficient_scale: Fixed(1.0),
+            motor_time_constant_s: None,
+            yaw_moment_ratio_scale: Fixed(1.0),
+            gain_scale: Fixed(1.0),
+            attitude_noise_deg: Fixed(0.0),
+            attitude_noise_correlation_s: Fixed(0.0),
+            gyro_noise_deg_s: Fixed(0.0),
+            gyro_bias_deg_s: Fixed(0.0),
+            wind_mean_m_s: Fixed(0.0),
+            turbulence_sigma_m_s: Fixed(0.0),
+            gusts_per_minute: Fixed(0.0),
+            gust_peak_m_s: Fixed(0.0),
+            attitude_rate_hz: Fixed(50.0),
+            setpoint_rate_hz: Fixed(50.0),
+            timestamp_jitter_s: Fixed(0.0),
+            drop_probability: Fixed(0.0),
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let fields = [
+            ("mass_scale", self.mass_scale),
+            ("inertia_scale", self.inertia_scale),
+            ("thrust_coefficient_scale", self.thrust_coefficient_scale),
+            ("yaw_moment_ratio_scale", self.yaw_moment_ratio_scale),
+            ("gain_scale", self.gain_scale),
+            ("attitude_noise_deg", self.attitude_noise_deg),
+            (
+                "attitude_noise_correlation_s",
+                self.attitude_noise_correlation_s,
+            ),
+            ("gyro_noise_deg_s", self.gyro_noise_deg_s),
+            ("gyro_bias_deg_s", self.gyro_bias_deg_s),
+            ("wind_mean_m_s", self.wind_mean_m_s),
+            ("turbulence_sigma_m_s", self.turbulence_sigma_m_s),
+            ("gusts_per_minute", self.gusts_per_minute),
+            ("gust_peak_m_s", self.gust_peak_m_s),
+            ("timestamp_jitter_s", self.timestamp_jitter_s),
+            ("drop_probability", self.drop_probability),
+        ];
+        for (name, range) in fields {
+            if !range.valid() || range_lo(range) < 0.0 {
+                return Err(format!(
+                    "randomization.{name}: {range:?} is not a non-negative range"
+                ));
+            }
+        }
+        for (name, range) in [
+            ("attitude_rate_hz", self.attitude_rate_hz),
+            ("setpoint_rate_hz", self.setpoint_rate_hz),
+        ] {
+            if !range.valid() || range_lo(range) < 1.0 || range_hi(range) > 1000.0 {
+                return Err(format!(
+                    "randomization.{name}: {range:?} must lie in [1, 1000] Hz"
+                ));
+            }
+        }
+        if let Some(tau) = self.motor_time_constant_s
+            && (!tau.valid() || range_lo(tau) <= 0.0)
+        {
+            return Err(format!(
+                "randomization.motor_time_constant_s: {tau:?} must be positive"
+            ));
+        }
+        if range_hi(self.drop_probability) >= 1.0 {
+            return Err("randomization.drop_probability must be below 1".into());
+        }
+        Ok(())
+    }
+}
+
+fn range_lo(r: Range) -> f64 {
+    match r {
+        Range::Fixed(v) => v,
+        Range::Between([lo, _]) => lo,
+    }
+}
+
+fn range_hi(r: Range) -> f64 {
+    match r {
+        Range::Fixed(v) => v,
+        Range::Between([_, hi]) => hi,
+    }
+}
+
+/// How the yaw setpoint is chosen along a path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum YawMode {
+    /// Keep the start yaw.
+    #[default]
+    Fixed,
+    /// Face the direction of travel.
+    Tangent,
+}
+
+/// What the vehicle is asked to do.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Trajectory {
+    /// Hold position, optionally rotating in yaw.
+    Hold {
+        /// Yaw rate while holding, degrees per second (0 = no rotation).
+        #[serde(default = "zero")]
+        yaw_rate_deg_s: Range,
+    },
+    /// Fly a polyline of waypoints (NED offsets from the start, metres) at a constant speed.
+    Waypoints {
+        /// Offsets from the start position, NED metres.
+        points_m: Vec<[f64; 3]>,
+        /// Path speed, m/s.
+        speed_m_s: Range,
+        /// Yaw along the path.
+        #[serde(default)]
+        yaw: YawMode,
+    },
+    /// Circle around a centre `radius_m` north of the start, at constant speed.
+    Orbit {
+        /// Radius, metres.
+        radius_m: Range,
+        /// Speed along the circle, m/s.
+        speed_m_s: Range,
+        /// Yaw along the circle.
+        #[serde(default)]
+        yaw: YawMode,
+    },
+    /// Lemniscate of Gerono through the start position.
+    FigureEight {
+        /// Half-length of the eight, metres.
+        half_length_m: Range,
+        /// Time for one full eight, seconds.
+        period_s: Range,
+    },
+    /// Attitude setpoint steps with altitude hold (the direct attitude-setpoint mode).
+    AttitudeSteps {
+        /// Step amplitude, degrees (sign and axis drawn per step).
+        amplitude_deg: Range,
+        /// Time spent at each step, seconds.
+        hold_s: Range,
+        /// Time level between steps, seconds.
+        rest_s: Range,
+    },
+}
+
+fn zero() -> Range {
+    Range::Fixed(0.0)
+}
+
+/// A flight type: where it starts, what it does, for how long, and how it is randomized.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// One line for humans.
+    #[serde(default)]
+    pub description: String,
+    /// Flight length, seconds.
+    pub duration_s: Range,
+    /// Altitude above the start point, metres (positive up).
+    pub altitude_m: Range,
+    /// Initial heading, degrees (a range draws it per flight).
+    #[serde(default = "zero")]
+    pub start_yaw_deg: Range,
+    /// The manoeuvre.
+    pub trajectory: Trajectory,
+    /// Domain randomization ranges.
+    #[serde(default)]
+    pub randomization: Randomization,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn from_file(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text).map_err(|e| e.in_file(path))
+    }
+
+    /// Parses and validates scenario TOML text.
+    pub fn from_toml(text: &str) -> Result<Self, SimError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| SimError::Toml {
+            path: None,
+            message: e.to_string(),
+        })?;
+        scenario
+            .validate()
+            .map_err(|m| SimError::Invalid(format!("scenario {:?}: {m}", scenario.name)))?;
+        Ok(scenario)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if !self.duration_s.valid()
+            || range_lo(self.duration_s) <= 0.0
+            || range_hi(self.duration_s) > 3600.0
+        {
+            return Err(format!(
+                "duration_s {:?} must lie in (0, 3600] s",
+                self.duration_s
+            ));
+        }
+        if !self.altitude_m.valid() || !self.start_yaw_deg.valid() {
+            return Err("altitude_m and start_yaw_deg must be finite".into());
+        }
+        let positive = |name: &str, r: &Range| {
+            if r.valid() && range_lo(*r) > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("trajectory.{name} must be positive"))
+            }
+        };
+        match &self.trajectory {
+            Trajectory::Hold { yaw_rate_deg_s } => {
+                if !yaw_rate_deg_s.valid() {
+                    return Err("trajectory.yaw_rate_deg_s must be finite".into());
+                }
+            }
+            Trajectory::Waypoints {
+                points_m,
+                speed_m_s,
+                ..
+            } => {
+                if points_m.is_empty() || points_m.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err("trajectory.points_m needs at least one finite point".into());
+                }
+                positive("speed_m_s", speed_m_s)?;
+            }
+            Trajectory::Orbit {
+                radius_m,
+                speed_m_s,
+                ..
+            } => {
+                positive("radius_m", radius_m)?;
+                positive("speed_m_s", speed_m_s)?;
+            }
+            Trajectory::FigureEight {
+                half_length_m,
+                period_s,
+            } => {
+                positive("half_length_m", half_length_m)?;
+                positive("period_s", period_s)?;
+            }
+            Trajectory::AttitudeSteps {
+                amplitude_deg,
+                hold_s,
+                rest_s,
+            } => {
+                positive("amplitude_deg", amplitude_deg)?;
+                positive("hold_s", hold_s)?;
+                positive("rest_s", rest_s)?;
+                if range_hi(*amplitude_deg) > 45.0 {
+                    return Err(
+                        "trajectory.amplitude_deg above 45 degrees is not flyable here".into(),
+                    );
+                }
+            }
+        }
+        self.randomization.validate()
+    }
+}
