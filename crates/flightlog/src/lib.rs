@@ -1,1 +1,82 @@
-//! placeholder
+//! Flight-log formats shared by the rotorfdi simulator (writer) and replay tool (reader).
+//!
+//! # Why PX4's ROS 2 messages in MCAP
+//!
+//! The detector must run unchanged on simulated flights and on logs from real PX4 vehicles.
+//! Real vehicles reach ROS 2 through PX4's uXRCE-DDS bridge, and `ros2 bag record /fmu/out/*`
+//! stores those topics as CDR-encoded `px4_msgs` in MCAP. If the simulator writes *the same*
+//! thing, one reader serves both, and every sim log is also a file Foxglove Studio opens
+//! natively (profile `ros2`, schema encoding `ros2msg`, message encoding `cdr`). Inventing a
+//! private format would have meant two readers and no off-the-shelf viewer.
+//!
+//! Ground truth the vehicle cannot know (injected faults, true motor efficiencies) goes on a
+//! separate JSON channel (message encoding `json`, schema encoding `jsonschema`): it is
+//! self-describing, Foxglove plots it, and it keeps truth strictly apart from the PX4 topics
+//! the detector is allowed to see.
+//!
+//! # Layouts are data, not topic names
+//!
+//! CDR has no field names or tags: the struct order *is* the wire format, and a payload decoded
+//! with the wrong layout usually decodes "successfully" into nonsense. PX4 changed
+//! `VehicleAttitudeSetpoint` twice (v1.14/v1.15 with Euler angles, v1.16 `MESSAGE_VERSION = 0`
+//! without them, `main` `MESSAGE_VERSION = 1` without the flags), and topic names are not a
+//! reliable guide (namespaces such as `/px4_1/`, `_v1` suffixes, renamed recordings). So the
+//! reader recognises a channel by its schema *name* and then checks the schema *text*: it
+//! parses the `ros2msg` field list ([`schema`]) and decodes only if it equals one of the
+//! layouts in [`msgs`] exactly. Anything else is listed in [`Px4Log::topics`] with a warning and
+//! left alone. The same mechanism absorbs the `ActuatorOutputs.noutputs` type change.
+//!
+//! # Robustness over strictness
+//!
+//! A single corrupt message should not cost a whole flight: messages that fail to decode are
+//! counted ([`Px4Log::skipped`], [`TopicInfo::skipped`]) and skipped, with the first failure per
+//! topic described in [`Px4Log::warnings`]. A damaged *container* (bad magic, truncated chunk)
+//! is an error, because then we cannot know what is missing. Nothing here panics on input,
+//! which took two workarounds for mcap 0.26: its `MessageStream` sets no record length limit
+//! (a corrupt length inside a compressed chunk aborts the process on allocation), so the
+//! reader drives the sans-io `MessageReader` with a limit instead; and it trusts the lengths
+//! of records inside uncompressed chunks (overflow panic), so `guard` checks their framing
+//! first. `tests/robustness.rs` truncates files at every byte and corrupts them at random.
+//! A file with no PX4 topics is a valid, empty log; deciding that "no attitude" is fatal is the
+//! caller's business.
+//!
+//! # Determinism
+//!
+//! Sim logs are test fixtures and experiment artefacts, so the same calls must yield the same
+//! bytes: no wall clock is read (MCAP log and publish time are the message's own `timestamp`
+//! in µs × 1000), the library string is fixed per crate version, channels are registered
+//! lazily in call order, and zstd runs single-threaded (multi-threaded zstd frames depend on
+//! the host's core count).
+//!
+//! # CDR
+//!
+//! [`codec`] wraps the `cdr` crate, which was checked to follow ROS 2's rules: encapsulation
+//! header `00 01 00 00` and alignment counted from the byte after it (see `tests/cdr_layout.rs`
+//! for hand-computed byte sequences).
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod codec;
+mod error;
+mod guard;
+pub mod msgs;
+mod reader;
+pub mod schema;
+mod writer;
+
+pub use error::LogError;
+pub use msgs::{
+    ACTUATOR_MOTORS_NUM_CONTROLS, ACTUATOR_MOTORS_SCHEMA, ACTUATOR_OUTPUTS_NUM_OUTPUTS,
+    ACTUATOR_OUTPUTS_SCHEMA, ActuatorMotors, ActuatorOutputs, AttitudeSetpoint, Px4Message,
+    SetpointLayout, VEHICLE_ANGULAR_VELOCITY_SCHEMA, VEHICLE_ATTITUDE_SCHEMA,
+    VEHICLE_ATTITUDE_SETPOINT_SCHEMA, VEHICLE_ATTITUDE_SETPOINT_UNVERSIONED_SCHEMA,
+    VEHICLE_ATTITUDE_SETPOINT_V0_SCHEMA, VEHICLE_RATES_SETPOINT_SCHEMA, VehicleAngularVelocity,
+    VehicleAttitude, VehicleAttitudeSetpoint, VehicleAttitudeSetpointUnversioned,
+    VehicleAttitudeSetpointV0, VehicleRatesSetpoint,
+};
+pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};
+pub use writer::{
+    CDR_MESSAGE_ENCODING, Compression, DEFAULT_CHUNK_SIZE, DEFAULT_TOPIC_PREFIX,
+    JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, LIBRARY, LogWriter, ROS2_PROFILE,
+    ROS2MSG_SCHEMA_ENCODING, WriterOptions,
+};
