@@ -1,1 +1,46 @@
-fn main() {}
+//! The `rotorfdi` command line: simulator front end, and (as they land) the live daemon,
+//! log replay, evaluation and the demo. Each subcommand lives in its own module under `cli/`;
+//! this file only parses arguments and sets up logging.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+#[derive(Parser)]
+#[command(
+    name = "rotorfdi",
+    version,
+    about = "Actuator fault detection and isolation for multirotors"
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate one flight (or a batch of randomized flights) and write MCAP logs.
+    Sim(cli::sim::SimArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .init();
+    let args = Args::parse();
+    let result = match args.command {
+        Command::Sim(a) => cli::sim::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

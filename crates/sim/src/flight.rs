@@ -337,7 +337,7 @@ impl Simulation {
         self.outbox.drain(..)
     }
 
-    /// Flies to the end and returns everything published.
+    /// Flies to the end and returns everything published (including anything not yet drained).
     pub fn run(mut self) -> Flight {
         let mut flight = Flight {
             truth: self.truth.clone(),
@@ -345,8 +345,7 @@ impl Simulation {
             setpoint: Vec::new(),
             motors: Vec::new(),
         };
-        while !self.finished() {
-            self.step();
+        loop {
             for p in self.outbox.drain(..) {
                 match p {
                     Published::Attitude(a) => flight.attitude.push(a),
@@ -354,6 +353,10 @@ impl Simulation {
                     Published::Motors(m) => flight.motors.push(m),
                 }
             }
+            if self.finished() {
+                break;
+            }
+            self.step();
         }
         flight.truth = self.truth;
         flight
@@ -363,8 +366,8 @@ impl Simulation {
     pub fn step(&mut self) {
         let t = self.time_s();
         let options = &self.truth.options;
-        let control_tick = self.step % u64::from(options.control_divider) == 0;
-        let position_tick = self.step % u64::from(options.position_divider) == 0;
+        let control_tick = self.step.is_multiple_of(u64::from(options.control_divider));
+        let position_tick = self.step.is_multiple_of(u64::from(options.position_divider));
         if control_tick {
             self.control(t, position_tick);
         }

@@ -1,6 +1,48 @@
 //! Rigid-body multirotor simulator for training and testing actuator fault detection.
 //!
-//! placeholder essay (rewritten below once the crate settles)
+//! # Why a simulator of our own
+//! The detector learns what a rotor failure does to the attitude residual (setpoint − measured)
+//! of a vehicle under closed-loop control. To learn that robustly it needs many thousands of
+//! flights across vehicles, controllers, winds and sensors, each reproducible from a seed; and
+//! the tests need to fly a failure and check the physics. This crate is that simulator, small
+//! enough to read in an afternoon and fast enough (over 1000× real time at 1 kHz physics on one
+//! core) to generate a training set in minutes.
+//!
+//! # Layers, as in PX4's control allocator
+//! - [`airframe`]: the vehicle as data (TOML in `sim/airframes/`). Nothing else in the code
+//!   assumes a rotor count.
+//! - [`effectiveness`]: what the actuators can do: the 4×N matrix `B` (thrust, roll, pitch, yaw
+//!   per unit normalized thrust), the faulted `B_f = B·diag(¬f)`, and the regional partition
+//!   derived from the signs of `B`'s roll and pitch columns.
+//! - [`allocation`]: the algorithm: pseudo-inverse plus PX4-style sequential desaturation that
+//!   keeps roll/pitch before yaw and thrust; reallocation on `B_f` when told of a failure.
+//! - [`dynamics`], [`control`], [`sensors`], [`wind`], [`faults`]: the 6-DOF body with motor lag
+//!   (RK4 at 1 kHz), the PX4-like cascade (position → velocity → attitude → rate → torque), the
+//!   estimator/gyro model and publication schedule, turbulence and gusts, and the fault model.
+//! - [`scenario`], [`mission`], [`randomize`]: flight types and domain-randomization ranges from
+//!   `sim/scenarios/`, drawn per flight.
+//! - [`flight`] ties them into a [`Simulation`] whose published samples queue in an outbox;
+//!   [`log`] writes a flight as MCAP in the PX4 ROS 2 message layouts.
+//!
+//! # The reference vehicle and its conventions
+//! Body frame FRD, world NED, Euler ZYX; roll + is right side down, pitch + is nose up; residual =
+//! setpoint − measured. The reference airframe `sim/airframes/hexadecarotor.toml` is the paper's
+//! 16-rotor coaxial octocopter: 8 arms `k = 1..8` at azimuth `22.5° + 45°·(k−1)` from +x towards
+//! +y (clockwise seen from above), `L = 0.45 m`; top motor `k` at `z = −0.05 m`, bottom motor
+//! `k + 8` at `z = +0.05 m` (motor 1 is top front-right, motor 8 top front-left). Top motors on
+//! odd arms spin CCW seen from above, even arms CW, each bottom motor opposite to its top one.
+//! Thrust `T = k_t·ω²` along body −z; reaction torque `s·c·T` about body +z with `s = +1` for
+//! CCW rotors. Nominal: 5.0 kg, inertia diag(0.18, 0.18, 0.32) kg·m², 8 N per top rotor at
+//! ω_max = 1100 rad/s, bottom rotors 0.85 of that, `c = 0.015 m`, motor time constant 0.04 s,
+//! commands in [0, 1] linear in ω.
+//!
+//! Its derived regions are the paper's: R1 = {1, 2, 9, 10} front-right, R2 = {3, 4, 11, 12}
+//! rear-right, R3 = {5, 6, 13, 14} rear-left, R4 = {7, 8, 15, 16} front-left. A failure pushes
+//! the residual the way the lost moment pushed: R1 roll −, pitch +; R2 −, −; R3 +, −; R4 +, +.
+//!
+//! # Determinism
+//! One seed drives every draw through independent ChaCha8 streams (world, sensors, wind,
+//! publication); the same seed gives the same flight and the same log bytes.
 #![forbid(unsafe_code)]
 
 pub mod airframe;
@@ -10,6 +52,7 @@ pub mod dynamics;
 pub mod effectiveness;
 pub mod faults;
 pub mod flight;
+pub mod log;
 pub mod mission;
 pub mod randomize;
 pub mod scenario;
@@ -31,7 +74,7 @@ pub const GRAVITY: f64 = 9.80665;
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// A file could not be read.
-    #[error("{path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: PathBuf,

@@ -1,0 +1,222 @@
+//! Closed-loop flight behaviour: hover quality, failure signatures, controllability, determinism.
+
+mod common;
+
+use common::{airframe, clean_hover, euler, residuals, sim_dir};
+use rotorfdi_sim::{Effectiveness, Fault, Scenario, SimOptions, Simulation};
+
+const FAULT_TIME_S: f64 = 8.0;
+
+fn fly(motor: Option<usize>, duration_s: f64, options: SimOptions) -> rotorfdi_sim::Flight {
+    let faults = motor
+        .map(|m| vec![Fault::stop(m, FAULT_TIME_S)])
+        .unwrap_or_default();
+    Simulation::new(
+        &airframe("hexadecarotor"),
+        &clean_hover(duration_s),
+        faults,
+        7,
+        options,
+    )
+    .expect("valid flight")
+    .run()
+}
+
+#[test]
+fn hover_without_wind_holds_altitude_and_attitude() {
+    let mut scenario = clean_hover(30.0);
+    // Realistic but small estimator and gyro noise, still no wind.
+    scenario.randomization.attitude_noise_deg = rotorfdi_sim::Range::Fixed(0.05);
+    scenario.randomization.gyro_noise_deg_s = rotorfdi_sim::Range::Fixed(0.2);
+    let mut sim = Simulation::new(
+        &airframe("hexadecarotor"),
+        &scenario,
+        vec![],
+        3,
+        SimOptions::default(),
+    )
+    .unwrap();
+    let mut worst_altitude_error: f64 = 0.0;
+    while !sim.finished() {
+        sim.step();
+        worst_altitude_error = worst_altitude_error.max((sim.body().position.z + 10.0).abs());
+    }
+    assert!(
+        worst_altitude_error < 0.1,
+        "altitude error {worst_altitude_error} m"
+    );
+    let flight = sim.run();
+    let r = residuals(&flight);
+    assert!(
+        r.len() > 1400,
+        "expected 30 s of paired 50 Hz samples, got {}",
+        r.len()
+    );
+    let mean_square: f64 = r
+        .iter()
+        .map(|(_, e)| e.iter().map(|x| x * x).sum::<f64>())
+        .sum::<f64>()
+        / r.len() as f64;
+    let rms_deg = mean_square.sqrt().to_degrees();
+    assert!(rms_deg < 0.2, "attitude residual RMS {rms_deg}°");
+}
+
+/// Mean residual over the first 0.3 s after the failure.
+fn early_mean_residual(flight: &rotorfdi_sim::Flight) -> [f64; 3] {
+    let r: Vec<_> = residuals(flight)
+        .into_iter()
+        .filter(|(t, _)| *t >= FAULT_TIME_S && *t < FAULT_TIME_S + 0.3)
+        .map(|(_, e)| e)
+        .collect();
+    assert!(r.len() >= 14, "{} samples in the first 0.3 s", r.len());
+    let mut mean = [0.0; 3];
+    for e in &r {
+        for axis in 0..3 {
+            mean[axis] += e[axis] / r.len() as f64;
+        }
+    }
+    mean
+}
+
+#[test]
+fn each_failure_in_hover_has_its_regions_residual_signs() {
+    // The table: R1 roll −, pitch +; R2 −, −; R3 +, −; R4 +, +.
+    let table = [(-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (1.0, 1.0)];
+    let partition = Effectiveness::from_airframe(&airframe("hexadecarotor")).partition();
+    let mut yaw = Vec::new();
+    for motor in 1..=16 {
+        let mean =
+            early_mean_residual(&fly(Some(motor), FAULT_TIME_S + 0.5, SimOptions::default()));
+        let region = partition
+            .region_of(motor)
+            .expect("every motor has a region");
+        let (roll_sign, pitch_sign) = table[region.number - 1];
+        assert_eq!(
+            mean[0].signum(),
+            roll_sign,
+            "motor {motor}: roll residual {mean:?}"
+        );
+        assert_eq!(
+            mean[1].signum(),
+            pitch_sign,
+            "motor {motor}: pitch residual {mean:?}"
+        );
+        assert!(
+            mean[0].abs().to_degrees() > 0.2 && mean[1].abs().to_degrees() > 0.2,
+            "motor {motor}: {mean:?}"
+        );
+        yaw.push(mean[2]);
+    }
+    for k in 0..8 {
+        assert!(
+            yaw[k] * yaw[k + 8] < 0.0,
+            "motors {} and {}: yaw residuals {} and {}",
+            k + 1,
+            k + 9,
+            yaw[k],
+            yaw[k + 8]
+        );
+    }
+}
+
+#[test]
+fn any_single_failure_stays_controllable_without_reallocation() {
+    for motor in 1..=16 {
+        let flight = fly(Some(motor), FAULT_TIME_S + 10.0, SimOptions::default());
+        for a in flight.attitude.iter() {
+            let [roll, pitch, _] = euler(a.q);
+            assert!(
+                roll.abs().to_degrees() < 30.0 && pitch.abs().to_degrees() < 30.0,
+                "motor {motor}: roll {roll} pitch {pitch}"
+            );
+        }
+    }
+}
+
+#[test]
+fn reallocation_on_faulted_matrix_settles_within_two_seconds() {
+    let options = SimOptions {
+        oracle_reallocation_delay_s: Some(0.25),
+        ..SimOptions::default()
+    };
+    for motor in 1..=16 {
+        let flight = fly(Some(motor), FAULT_TIME_S + 6.0, options.clone());
+        let worst = residuals(&flight)
+            .into_iter()
+            .filter(|(t, _)| *t >= FAULT_TIME_S + 2.0)
+            .map(|(_, e)| e.iter().map(|x| x * x).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        assert!(
+            worst.to_degrees() < 1.0,
+            "motor {motor}: residual {}° 2 s after the failure",
+            worst.to_degrees()
+        );
+    }
+}
+
+#[test]
+fn same_seed_same_flight_different_seed_different_flight() {
+    let scenario = Scenario::from_file(&sim_dir().join("scenarios/orbit.toml")).unwrap();
+    let a = airframe("hexadecarotor");
+    let fly = |seed| {
+        Simulation::new(
+            &a,
+            &scenario,
+            vec![Fault::stop(8, 5.0)],
+            seed,
+            SimOptions::default(),
+        )
+        .unwrap()
+        .run()
+    };
+    let (first, again, other) = (fly(11), fly(11), fly(12));
+    assert_eq!(first, again);
+    assert_ne!(first.attitude, other.attitude);
+}
+
+#[test]
+fn every_shipped_scenario_flies_under_randomization() {
+    let a = airframe("hexadecarotor");
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(sim_dir().join("scenarios")).unwrap() {
+        let path = entry.unwrap().path();
+        let scenario =
+            Scenario::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        for seed in 0..2 {
+            let flight = Simulation::new(&a, &scenario, vec![], seed, SimOptions::default())
+                .unwrap()
+                .run();
+            let duration = flight.truth.plan.duration_s;
+            assert!(
+                (20.0..=60.0).contains(&duration),
+                "{}: {duration} s",
+                scenario.name
+            );
+            let worst_tilt = flight.attitude.iter().map(|s| {
+                let [r, p, _] = euler(s.q);
+                r.abs().max(p.abs()).to_degrees()
+            });
+            let worst_tilt = worst_tilt.fold(0.0, f64::max);
+            assert!(
+                worst_tilt < 45.0,
+                "{} seed {seed}: tilt {worst_tilt}°",
+                scenario.name
+            );
+        }
+        names.push(scenario.name);
+    }
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "attitude_steps",
+            "climb_descent",
+            "figure_eight",
+            "hover_high",
+            "hover_low",
+            "hover_yaw",
+            "orbit",
+            "waypoints"
+        ]
+    );
+}

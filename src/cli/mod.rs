@@ -1,0 +1,3 @@
+//! Subcommand implementations. They are thin: parse, call the library, report.
+
+pub mod sim;
