@@ -1,0 +1,528 @@
+//! The detector state machine: windows, votes, confirmation, location, latch.
+
+use rotorfdi_lstm::Model;
+use rotorfdi_residual::{PipelineEvent, ResidualStep, Window};
+use rotorfdi_sim::Partition;
+
+use super::config::DetectorConfig;
+use super::error::DetectorError;
+use super::events::{
+    DecisionBasis, DetectorCounters, DetectorEvent, DetectorEvents, DetectorStatus, FaultDecision,
+};
+use super::flags::FaultFlags;
+
+/// The region classifier with its window. `class_regions[c]` is the index into
+/// `partition.regions` that class `c` stands for, `None` for "no fault".
+#[derive(Debug, Clone)]
+pub(super) struct RegionStage {
+    pub(super) model: Model,
+    pub(super) window: Window,
+    pub(super) class_regions: Vec<Option<usize>>,
+}
+
+/// One region's locator with its window. `class_motors[c]` is the 1-based motor of class `c`.
+#[derive(Debug, Clone)]
+pub(super) struct LocatorStage {
+    pub(super) model: Model,
+    pub(super) window: Window,
+    pub(super) class_motors: Vec<usize>,
+}
+
+/// The latest output of one model, in a buffer sized at construction.
+#[derive(Debug, Clone)]
+pub(super) struct Probabilities {
+    values: Vec<f32>,
+    len: usize,
+    time_s: Option<f64>,
+}
+
+impl Probabilities {
+    pub(super) fn with_capacity(capacity: usize) -> Self {
+        Probabilities {
+            values: vec![0.0; capacity],
+            len: 0,
+            time_s: None,
+        }
+    }
+
+    fn store(&mut self, probabilities: &[f32], time_s: f64) {
+        let len = probabilities.len().min(self.values.len());
+        self.values[..len].copy_from_slice(&probabilities[..len]);
+        self.len = len;
+        self.time_s = Some(time_s);
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+        self.time_s = None;
+    }
+
+    fn as_slice(&self) -> &[f32] {
+        &self.values[..self.len]
+    }
+}
+
+/// A run of consecutive votes for one class (region index or locator class).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Run {
+    target: usize,
+    votes: u32,
+    first_time_s: f64,
+}
+
+impl Run {
+    /// The run after one more classification: extended by a vote for the same target, restarted
+    /// by a vote for another, ended by no vote.
+    fn after(run: Option<Run>, vote: Option<usize>, time_s: f64) -> Option<Run> {
+        match (run, vote) {
+            (Some(run), Some(target)) if run.target == target => Some(Run {
+                votes: run.votes.saturating_add(1),
+                ..run
+            }),
+            (_, Some(target)) => Some(Run {
+                target,
+                votes: 1,
+                first_time_s: time_s,
+            }),
+            (_, None) => None,
+        }
+    }
+}
+
+/// Locating the motor inside a confirmed region.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Locating {
+    /// Index into `partition.regions` (and `locators`).
+    region: usize,
+    first_evidence_time_s: f64,
+    confirmed_time_s: f64,
+    /// Locator runs with finite output so far.
+    runs: u32,
+    streak: Option<Run>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// Some window is not full.
+    Filling,
+    /// Running the region model; `since_ready` counts steps since the windows filled.
+    Watching { since_ready: u64, run: Option<Run> },
+    /// Running the confirmed region's locator.
+    Locating(Locating),
+    /// Decided; waiting for `reset`.
+    Latched,
+}
+
+/// The region → locator cascade for one airframe. See the module documentation.
+#[derive(Debug, Clone)]
+pub struct Detector {
+    pub(super) config: DetectorConfig,
+    pub(super) partition: Partition,
+    pub(super) airframe: String,
+    pub(super) rate_hz: f64,
+    pub(super) region: RegionStage,
+    /// In `partition.regions` order.
+    pub(super) locators: Vec<LocatorStage>,
+    pub(super) flags: FaultFlags,
+    pub(super) region_probabilities: Probabilities,
+    pub(super) locator_probabilities: Probabilities,
+    /// Per-class sums of locator probabilities since the confirmation (mean-probability rule).
+    pub(super) locator_sums: Vec<f32>,
+    pub(super) counters: DetectorCounters,
+    pub(super) decision: Option<FaultDecision>,
+    phase: Phase,
+}
+
+/// Index and value of the largest probability (first one on ties), or `None` when any is not
+/// finite: such an output carries no evidence.
+fn top_class(probabilities: &[f32]) -> Option<(usize, f32)> {
+    let mut best: Option<(usize, f32)> = None;
+    for (index, &p) in probabilities.iter().enumerate() {
+        if !p.is_finite() {
+            return None;
+        }
+        if best.is_none_or(|(_, top)| p > top) {
+            best = Some((index, p));
+        }
+    }
+    best
+}
+
+impl Detector {
+    /// Assembles a detector from validated parts (see `build.rs`).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn assemble(
+        config: DetectorConfig,
+        partition: Partition,
+        airframe: String,
+        rate_hz: f64,
+        region: RegionStage,
+        locators: Vec<LocatorStage>,
+        flags: FaultFlags,
+    ) -> Detector {
+        let region_probabilities = Probabilities::with_capacity(region.model.num_classes());
+        let widest = locators
+            .iter()
+            .map(|l| l.model.num_classes())
+            .max()
+            .unwrap_or(0);
+        Detector {
+            config,
+            partition,
+            airframe,
+            rate_hz,
+            region,
+            locators,
+            flags,
+            region_probabilities,
+            locator_probabilities: Probabilities::with_capacity(widest),
+            locator_sums: vec![0.0; widest],
+            counters: DetectorCounters::default(),
+            decision: None,
+            phase: Phase::Filling,
+        }
+    }
+
+    /// Feeds one pipeline event and returns what it caused, oldest first. Never allocates,
+    /// except to build the [`FaultDecision`] on the one step that decides.
+    pub fn update(&mut self, event: &PipelineEvent) -> DetectorEvents {
+        let mut events = DetectorEvents::new();
+        match event {
+            PipelineEvent::SegmentReset { .. } => {
+                self.counters.segment_resets += 1;
+                if self.phase != Phase::Latched {
+                    self.restart();
+                }
+            }
+            PipelineEvent::Step(step) => self.on_step(step, &mut events),
+        }
+        events
+    }
+
+    /// Back to the freshly built state: flags cleared, latch released, windows emptied, votes
+    /// forgotten. Counters are kept.
+    pub fn reset(&mut self) {
+        self.flags.clear();
+        self.decision = None;
+        self.restart();
+    }
+
+    /// Replaces the thresholds (validated first) and [`Detector::reset`]s, so no run of votes
+    /// straddles two configurations.
+    pub fn set_config(&mut self, config: DetectorConfig) -> Result<(), DetectorError> {
+        config.validate()?;
+        self.config = config;
+        self.reset();
+        Ok(())
+    }
+
+    /// The fault flags: all clear until a decision, then exactly the decided motor.
+    pub fn flags(&self) -> &FaultFlags {
+        &self.flags
+    }
+
+    pub fn status(&self) -> DetectorStatus {
+        match self.phase {
+            Phase::Filling => DetectorStatus::NoData,
+            Phase::Watching { .. } | Phase::Locating(_) => DetectorStatus::Ready,
+            Phase::Latched => DetectorStatus::Latched,
+        }
+    }
+
+    /// The latched decision, if any.
+    pub fn decision(&self) -> Option<&FaultDecision> {
+        self.decision.as_ref()
+    }
+
+    /// The confirmed region's number while locating, or the decided one once latched.
+    pub fn confirmed_region(&self) -> Option<usize> {
+        match self.phase {
+            Phase::Locating(locating) => self.partition.regions.get(locating.region),
+            Phase::Latched => self
+                .decision
+                .as_ref()
+                .and_then(|d| self.partition.regions.iter().find(|r| r.number == d.region)),
+            Phase::Filling | Phase::Watching { .. } => None,
+        }
+        .map(|region| region.number)
+    }
+
+    /// Probabilities of the latest region-model run, in its class order; empty until the first
+    /// run after a (segment) reset.
+    pub fn region_probabilities(&self) -> &[f32] {
+        self.region_probabilities.as_slice()
+    }
+
+    /// Time of the step whose window gave [`Detector::region_probabilities`].
+    pub fn region_probabilities_time_s(&self) -> Option<f64> {
+        self.region_probabilities.time_s
+    }
+
+    /// Probabilities of the latest locator run (the confirmed region's locator), in its class
+    /// order; empty until a locator has run since the last (segment) reset.
+    pub fn locator_probabilities(&self) -> &[f32] {
+        self.locator_probabilities.as_slice()
+    }
+
+    /// Time of the step whose window gave [`Detector::locator_probabilities`].
+    pub fn locator_probabilities_time_s(&self) -> Option<f64> {
+        self.locator_probabilities.time_s
+    }
+
+    pub fn config(&self) -> &DetectorConfig {
+        &self.config
+    }
+
+    pub fn partition(&self) -> &Partition {
+        &self.partition
+    }
+
+    /// The airframe name every model was checked against.
+    pub fn airframe(&self) -> &str {
+        &self.airframe
+    }
+
+    /// The grid rate every model was trained on, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// The region classifier (its metadata holds the class labels and targets).
+    pub fn region_model(&self) -> &Model {
+        &self.region.model
+    }
+
+    /// The locator of region `number`, if the partition has that region.
+    pub fn locator_model(&self, number: usize) -> Option<&Model> {
+        let index = self.region_index(number)?;
+        self.locators.get(index).map(|l| &l.model)
+    }
+
+    /// Steps after a (segment) reset until every window is full and classification starts.
+    pub fn steps_to_ready(&self) -> usize {
+        self.locators
+            .iter()
+            .map(|l| l.window.spec().length)
+            .fold(self.region.window.spec().length, usize::max)
+    }
+
+    pub fn counters(&self) -> &DetectorCounters {
+        &self.counters
+    }
+
+    fn region_index(&self, number: usize) -> Option<usize> {
+        self.partition
+            .regions
+            .iter()
+            .position(|r| r.number == number)
+    }
+
+    /// Empties every window and forgets every vote; flags and latch are the caller's business.
+    fn restart(&mut self) {
+        self.region.window.reset();
+        for locator in &mut self.locators {
+            locator.window.reset();
+        }
+        self.region_probabilities.clear();
+        self.locator_probabilities.clear();
+        self.locator_sums.fill(0.0);
+        self.phase = Phase::Filling;
+    }
+
+    fn windows_full(&self) -> bool {
+        self.region.window.is_full() && self.locators.iter().all(|l| l.window.is_full())
+    }
+
+    fn on_step(&mut self, step: &ResidualStep, events: &mut DetectorEvents) {
+        self.counters.steps += 1;
+        if self.phase == Phase::Latched {
+            return;
+        }
+        // The pipeline only emits finite steps; a non-finite one can only come from another
+        // producer, and would poison every window it enters for a whole window length. Treat
+        // it as the end of the segment.
+        if !step.time_s.is_finite() || step.features.iter().any(|f| !f.is_finite()) {
+            self.counters.invalid_steps += 1;
+            self.restart();
+            return;
+        }
+        self.region.window.push(step);
+        for locator in &mut self.locators {
+            locator.window.push(step);
+        }
+        let time_s = step.time_s;
+        if self.phase == Phase::Filling {
+            if !self.windows_full() {
+                return;
+            }
+            self.phase = Phase::Watching {
+                since_ready: 0,
+                run: None,
+            };
+            events.push(DetectorEvent::Ready { time_s });
+        }
+        if let Phase::Watching { since_ready, run } = self.phase {
+            self.phase = self.watch(since_ready, run, time_s, events);
+        }
+        if let Phase::Locating(locating) = self.phase {
+            self.phase = self.locate(locating, time_s, events);
+        }
+    }
+
+    /// One step of the watching phase: run the region model if due, count the vote, confirm.
+    fn watch(
+        &mut self,
+        since_ready: u64,
+        run: Option<Run>,
+        time_s: f64,
+        events: &mut DetectorEvents,
+    ) -> Phase {
+        let due = since_ready.is_multiple_of(u64::from(self.config.region_every));
+        let since_ready = since_ready.saturating_add(1);
+        if !due {
+            return Phase::Watching { since_ready, run };
+        }
+        let vote = self.classify_region(time_s);
+        let run = Run::after(run, vote, time_s);
+        match run {
+            Some(run) if run.votes >= self.config.region_consecutive => {
+                self.counters.region_confirmations += 1;
+                self.locator_sums.fill(0.0);
+                if let Some(region) = self.partition.regions.get(run.target) {
+                    events.push(DetectorEvent::RegionConfirmed {
+                        region: region.number,
+                        first_evidence_time_s: run.first_time_s,
+                        time_s,
+                    });
+                }
+                Phase::Locating(Locating {
+                    region: run.target,
+                    first_evidence_time_s: run.first_time_s,
+                    confirmed_time_s: time_s,
+                    runs: 0,
+                    streak: None,
+                })
+            }
+            run => Phase::Watching { since_ready, run },
+        }
+    }
+
+    /// Runs the region model; returns the index of the region it votes for, if any.
+    fn classify_region(&mut self, time_s: f64) -> Option<usize> {
+        let window = self.region.window.as_contiguous()?;
+        let probabilities = self.region.model.classify_window(window).ok()?;
+        self.counters.region_runs += 1;
+        self.region_probabilities.store(probabilities, time_s);
+        let Some((class, p)) = top_class(probabilities) else {
+            self.counters.nonfinite_outputs += 1;
+            return None;
+        };
+        // "No fault" on top, or a region without enough confidence: no vote.
+        let region = self.region.class_regions.get(class).copied().flatten()?;
+        if p >= self.config.region_confidence {
+            self.counters.region_votes += 1;
+            Some(region)
+        } else {
+            None
+        }
+    }
+
+    /// One step of the locating phase: run the locator, count the vote, decide.
+    fn locate(
+        &mut self,
+        mut locating: Locating,
+        time_s: f64,
+        events: &mut DetectorEvents,
+    ) -> Phase {
+        let Some(stage) = self.locators.get_mut(locating.region) else {
+            return Phase::Locating(locating);
+        };
+        // Always full once ready (all windows fill and reset together); wait if not.
+        let Some(window) = stage.window.as_contiguous() else {
+            return Phase::Locating(locating);
+        };
+        let Ok(probabilities) = stage.model.classify_window(window) else {
+            return Phase::Locating(locating);
+        };
+        self.counters.locator_runs += 1;
+        self.locator_probabilities.store(probabilities, time_s);
+        let Some((class, p)) = top_class(probabilities) else {
+            // No evidence: neither a run towards the wait limit nor part of a streak.
+            self.counters.nonfinite_outputs += 1;
+            locating.streak = None;
+            return Phase::Locating(locating);
+        };
+        for (sum, &p) in self.locator_sums.iter_mut().zip(probabilities) {
+            *sum += p;
+        }
+        locating.runs = locating.runs.saturating_add(1);
+        let vote = (p >= self.config.locator_confidence).then_some(class);
+        locating.streak = Run::after(locating.streak, vote, time_s);
+        let classes = probabilities.len();
+        let decided = match locating.streak {
+            Some(streak) if streak.votes >= self.config.locator_consecutive => {
+                Some((streak.target, DecisionBasis::ConsecutiveVotes))
+            }
+            _ if locating.runs >= self.config.locator_max_wait_steps => {
+                top_class(&self.locator_sums[..classes])
+                    .map(|(class, _)| (class, DecisionBasis::MeanProbability))
+            }
+            _ => None,
+        };
+        match decided {
+            Some((class, basis)) => match self.decide(&locating, class, basis, time_s) {
+                Some(decision) => {
+                    events.push(DetectorEvent::FaultDetected(decision));
+                    Phase::Latched
+                }
+                None => Phase::Locating(locating),
+            },
+            None => Phase::Locating(locating),
+        }
+    }
+
+    /// Sets the flag and builds the decision (the only allocation of the hot path).
+    fn decide(
+        &mut self,
+        locating: &Locating,
+        class: usize,
+        basis: DecisionBasis,
+        time_s: f64,
+    ) -> Option<FaultDecision> {
+        let region = self.partition.regions.get(locating.region)?;
+        let motor = *self
+            .locators
+            .get(locating.region)?
+            .class_motors
+            .get(class)?;
+        // Cannot fail: construction checked every locator motor against the rotor count.
+        self.flags.set_failed(motor).ok()?;
+        let locator_probabilities = match basis {
+            DecisionBasis::ConsecutiveVotes => self.locator_probabilities.as_slice().to_vec(),
+            DecisionBasis::MeanProbability => {
+                let runs = locating.runs.max(1) as f32;
+                let classes = self.locator_probabilities.len;
+                self.locator_sums[..classes]
+                    .iter()
+                    .map(|sum| sum / runs)
+                    .collect()
+            }
+        };
+        let decision = FaultDecision {
+            region: region.number,
+            region_name: region.name.to_string(),
+            motor,
+            mask: self.flags.clone(),
+            basis,
+            region_probabilities: self.region_probabilities.as_slice().to_vec(),
+            locator_probabilities,
+            first_evidence_time_s: locating.first_evidence_time_s,
+            region_confirmed_time_s: locating.confirmed_time_s,
+            decision_time_s: time_s,
+            locator_runs: locating.runs,
+        };
+        self.counters.decisions += 1;
+        self.decision = Some(decision.clone());
+        Some(decision)
+    }
+}

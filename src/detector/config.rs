@@ -1,0 +1,157 @@
+//! The cascade's thresholds.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::DetectorError;
+
+/// Thresholds of the voting cascade (see the module documentation for the semantics).
+///
+/// **The defaults are provisional.** They are reasonable starting points for 50 Hz models whose
+/// outputs are well calibrated, chosen before any evaluation data existed; they are meant to be
+/// re-tuned from the evaluation's detection-delay versus false-alarm curves and will change.
+/// Anything that depends on them (front-end configuration files, documentation of expected
+/// latency) should read them from here rather than copy the numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectorConfig {
+    /// Run the region model on every k-th step once the windows are full (default 1 = every
+    /// step). Consecutive votes count region-model runs, so the time a confirmation takes grows
+    /// with k.
+    pub region_every: u32,
+    /// A region-model run votes for a region only if that region is the top class with at least
+    /// this probability (default 0.9).
+    pub region_confidence: f32,
+    /// Consecutive votes for the same region that confirm it (default 5).
+    pub region_consecutive: u32,
+    /// A locator run votes for a motor only if it is the top class with at least this
+    /// probability (default 0.6).
+    pub locator_confidence: f32,
+    /// Consecutive votes for the same motor that decide it (default 3).
+    pub locator_consecutive: u32,
+    /// If no motor has been decided after this many locator runs following the region
+    /// confirmation, decide the motor with the highest mean probability over those runs
+    /// (default 25, half a second at 50 Hz).
+    pub locator_max_wait_steps: u32,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            region_every: 1,
+            region_confidence: 0.9,
+            region_consecutive: 5,
+            locator_confidence: 0.6,
+            locator_consecutive: 3,
+            locator_max_wait_steps: 25,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// Checks every field: counts at least 1, confidences finite and in `(0, 1]`.
+    pub fn validate(&self) -> Result<(), DetectorError> {
+        let counts = [
+            ("region_every", self.region_every),
+            ("region_consecutive", self.region_consecutive),
+            ("locator_consecutive", self.locator_consecutive),
+            ("locator_max_wait_steps", self.locator_max_wait_steps),
+        ];
+        for (field, value) in counts {
+            if value == 0 {
+                return Err(DetectorError::InvalidConfig {
+                    field,
+                    value: f64::from(value),
+                    requirement: "at least 1",
+                });
+            }
+        }
+        let confidences = [
+            ("region_confidence", self.region_confidence),
+            ("locator_confidence", self.locator_confidence),
+        ];
+        for (field, value) in confidences {
+            // Negated so that NaN fails too. A threshold of 0 would let any output vote; above 1
+            // nothing ever could.
+            if !(value.is_finite() && value > 0.0 && value <= 1.0) {
+                return Err(DetectorError::InvalidConfig {
+                    field,
+                    value: f64::from(value),
+                    requirement: "finite and in (0, 1]",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_documented_values() {
+        let config = DetectorConfig::default();
+        config.validate().unwrap();
+        assert_eq!(config.region_every, 1);
+        assert_eq!(config.region_consecutive, 5);
+        assert_eq!(config.locator_consecutive, 3);
+        assert_eq!(config.locator_max_wait_steps, 25);
+        assert_eq!(config.region_confidence, 0.9);
+        assert_eq!(config.locator_confidence, 0.6);
+    }
+
+    #[test]
+    fn invalid_fields_are_named() {
+        let cases = [
+            (
+                DetectorConfig {
+                    region_every: 0,
+                    ..Default::default()
+                },
+                "region_every",
+            ),
+            (
+                DetectorConfig {
+                    locator_max_wait_steps: 0,
+                    ..Default::default()
+                },
+                "locator_max_wait_steps",
+            ),
+            (
+                DetectorConfig {
+                    region_confidence: f32::NAN,
+                    ..Default::default()
+                },
+                "region_confidence",
+            ),
+            (
+                DetectorConfig {
+                    locator_confidence: 1.5,
+                    ..Default::default()
+                },
+                "locator_confidence",
+            ),
+            (
+                DetectorConfig {
+                    region_confidence: 0.0,
+                    ..Default::default()
+                },
+                "region_confidence",
+            ),
+        ];
+        for (config, name) in cases {
+            match config.validate() {
+                Err(DetectorError::InvalidConfig { field, .. }) => assert_eq!(field, name),
+                other => panic!("{name}: expected InvalidConfig, got {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn serde_fills_missing_fields_and_rejects_unknown_ones() {
+        let config: DetectorConfig = serde_json::from_str(r#"{"region_consecutive": 7}"#).unwrap();
+        assert_eq!(config.region_consecutive, 7);
+        assert_eq!(config.locator_consecutive, 3);
+        assert!(serde_json::from_str::<DetectorConfig>(r#"{"region_votes": 7}"#).is_err());
+    }
+}

@@ -1,0 +1,165 @@
+//! What the detector reports: its status, its events and the fault decision.
+
+use serde::{Deserialize, Serialize};
+
+use super::flags::FaultFlags;
+
+/// Where the detector stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum DetectorStatus {
+    /// Some window is not full (after start, a segment reset or [`super::Detector::reset`]);
+    /// nothing is classified and nothing can be decided.
+    NoData,
+    /// Every window is full: the cascade is watching (and possibly locating).
+    Ready,
+    /// A fault was decided; flags stay set and nothing more is decided until
+    /// [`super::Detector::reset`].
+    Latched,
+}
+
+/// Which rule produced a [`FaultDecision`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum DecisionBasis {
+    /// The locator named the motor with enough confidence on `locator_consecutive` consecutive
+    /// runs.
+    ConsecutiveVotes,
+    /// No motor was confident enough in time: after `locator_max_wait_steps` runs the motor
+    /// with the highest mean probability was taken.
+    MeanProbability,
+}
+
+/// The one decision a detector makes before it latches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultDecision {
+    /// Confirmed region number (as in the partition, 1-based).
+    pub region: usize,
+    /// The region's name in the partition, e.g. "front-right".
+    pub region_name: String,
+    /// The failed motor, 1-based.
+    pub motor: usize,
+    /// The flags after the decision (exactly `motor` set).
+    pub mask: FaultFlags,
+    /// Which rule decided the motor.
+    pub basis: DecisionBasis,
+    /// Region-model probabilities of the run that confirmed the region, in the model's class
+    /// order (see its metadata's `labels`).
+    pub region_probabilities: Vec<f32>,
+    /// The locator probabilities the decision rests on, in the locator's class order: those of
+    /// the last run for [`DecisionBasis::ConsecutiveVotes`], the mean over all runs since the
+    /// confirmation for [`DecisionBasis::MeanProbability`].
+    pub locator_probabilities: Vec<f32>,
+    /// Time of the first region vote of the run of votes that confirmed the region.
+    pub first_evidence_time_s: f64,
+    /// Time of the step whose vote confirmed the region.
+    pub region_confirmed_time_s: f64,
+    /// Time of the step on which the motor was decided.
+    pub decision_time_s: f64,
+    /// Locator runs (with finite output) from confirmation to decision, inclusive.
+    pub locator_runs: u32,
+}
+
+/// Something that happened on one [`super::Detector::update`]. All times are step times, on the
+/// samples' own clock.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum DetectorEvent {
+    /// Every window just became full: classification starts with this step.
+    Ready {
+        /// Time of the step that filled the last window.
+        time_s: f64,
+    },
+    /// `region_consecutive` consecutive votes for one region: its locator runs from this step.
+    RegionConfirmed {
+        /// The region number.
+        region: usize,
+        /// Time of the first vote of the run.
+        first_evidence_time_s: f64,
+        /// Time of the confirming vote.
+        time_s: f64,
+    },
+    /// The motor was decided and the detector latched.
+    FaultDetected(FaultDecision),
+}
+
+/// Most events one update can produce: the step that fills the windows can, with thresholds
+/// of one vote, also confirm a region and decide a motor.
+pub const MAX_EVENTS_PER_UPDATE: usize = 3;
+
+/// The events of one [`super::Detector::update`], in the order they happened. A fixed-size
+/// inline buffer, so updating never allocates (only building a [`FaultDecision`] does, once).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorEvents {
+    slots: [Option<DetectorEvent>; MAX_EVENTS_PER_UPDATE],
+    len: usize,
+    next: usize,
+}
+
+impl DetectorEvents {
+    pub(super) fn new() -> Self {
+        DetectorEvents {
+            slots: std::array::from_fn(|_| None),
+            len: 0,
+            next: 0,
+        }
+    }
+
+    pub(super) fn push(&mut self, event: DetectorEvent) {
+        // The state machine emits at most one event of each kind per update, so there is always
+        // a slot; were there not, dropping is better than panicking in the control loop.
+        if let Some(slot) = self.slots.get_mut(self.len) {
+            *slot = Some(event);
+            self.len += 1;
+        }
+    }
+
+    /// Events not yet taken by iteration.
+    pub fn remaining(&self) -> usize {
+        self.len - self.next
+    }
+
+    /// Whether no events remain.
+    pub fn is_empty(&self) -> bool {
+        self.remaining() == 0
+    }
+}
+
+impl Iterator for DetectorEvents {
+    type Item = DetectorEvent;
+
+    fn next(&mut self) -> Option<DetectorEvent> {
+        if self.next >= self.len {
+            return None;
+        }
+        let event = self.slots.get_mut(self.next).and_then(Option::take);
+        self.next += 1;
+        event
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.remaining(), Some(self.remaining()))
+    }
+}
+
+impl ExactSizeIterator for DetectorEvents {}
+
+/// Running totals, for diagnostics and evaluation. Kept across [`super::Detector::reset`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DetectorCounters {
+    /// Step events received (including those ignored while latched).
+    pub steps: u64,
+    /// Steps with a non-finite time or feature; each restarted the windows.
+    pub invalid_steps: u64,
+    /// Segment resets received.
+    pub segment_resets: u64,
+    /// Region-model runs.
+    pub region_runs: u64,
+    /// Region-model runs that voted for a region.
+    pub region_votes: u64,
+    /// Regions confirmed.
+    pub region_confirmations: u64,
+    /// Locator runs.
+    pub locator_runs: u64,
+    /// Model runs whose probabilities were not all finite (no evidence either way).
+    pub nonfinite_outputs: u64,
+    /// Faults decided.
+    pub decisions: u64,
+}
