@@ -1,0 +1,192 @@
+//! The per-step path never touches the heap: pushing samples, polling events, voting,
+//! confirming, locating, segment resets and `reset()` all run on buffers allocated at
+//! construction. Only building the one `FaultDecision` allocates.
+//!
+//! A counting global allocator records allocations made on the test thread while counting is
+//! enabled (a `const`-initialised thread-local flag, which itself never allocates), so the test
+//! harness's other threads cannot cause false failures.
+
+#[path = "detector_support.rs"]
+mod support;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rotorfdi::detector::{DetectorConfig, Monitor, MonitorEvent};
+use rotorfdi_residual::{Attitude, MeasuredSample, PipelineConfig, SetpointSample};
+use support::*;
+
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note_allocation() {
+    if COUNTING.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
+// SAFETY: every method forwards unchanged to `System`, which upholds the `GlobalAlloc`
+// contract; the only addition is bumping an atomic counter, which does not allocate.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTING.with(|flag| flag.set(true));
+    f();
+    COUNTING.with(|flag| flag.set(false));
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+/// `(steps, roll, pitch, gap_before_s)` segments as samples of both streams at 50 Hz.
+fn flight(segments: &[(usize, f32, f32, f64)]) -> Vec<(MeasuredSample, SetpointSample)> {
+    let mut samples = Vec::new();
+    let mut t = 3.0;
+    for &(steps, roll, pitch, gap) in segments {
+        t += gap;
+        for _ in 0..steps {
+            t += 1.0 / RATE_HZ;
+            samples.push((
+                MeasuredSample {
+                    time_s: t,
+                    attitude: Attitude::Euler {
+                        roll: 0.0,
+                        pitch: 0.0,
+                        yaw: 0.0,
+                    },
+                    body_rates: Some([0.0; 3]),
+                },
+                SetpointSample {
+                    time_s: t,
+                    attitude: Attitude::Euler {
+                        roll: f64::from(roll),
+                        pitch: f64::from(pitch),
+                        yaw: 0.0,
+                    },
+                },
+            ));
+        }
+    }
+    samples
+}
+
+#[derive(Default, Debug)]
+struct Seen {
+    steps: usize,
+    resets: usize,
+    ready: usize,
+    confirmations: usize,
+    decisions: usize,
+}
+
+fn drive(monitor: &mut Monitor, samples: &[(MeasuredSample, SetpointSample)], seen: &mut Seen) {
+    for (measured, setpoint) in samples {
+        monitor.push_measured(measured);
+        monitor.push_setpoint(setpoint);
+        while let Some(event) = monitor.poll() {
+            match event {
+                MonitorEvent::Step(_) => seen.steps += 1,
+                MonitorEvent::SegmentReset { .. } => seen.resets += 1,
+                MonitorEvent::Ready { .. } => seen.ready += 1,
+                MonitorEvent::RegionConfirmed { .. } => seen.confirmations += 1,
+                MonitorEvent::FaultDetected(_) => seen.decisions += 1,
+            }
+        }
+    }
+}
+
+#[test]
+fn the_hot_path_never_allocates() {
+    let counted = allocations_during(|| drop(std::hint::black_box(vec![1u8; 16])));
+    assert_eq!(
+        counted, 1,
+        "the counting allocator must see a Vec allocation"
+    );
+
+    let rig = Rig::hexadecarotor();
+    let motor = 9;
+    let (roll, pitch) = (
+        rig.roll_for(Some(rig.region_of(motor))),
+        rig.pitch_for(motor),
+    );
+    let quiet = rig.roll_for(None);
+    // The locator never gets confident and never gives up: the detector confirms regions and
+    // locates, but never decides.
+    let config = DetectorConfig {
+        locator_confidence: 1.0,
+        locator_max_wait_steps: u32::MAX,
+        ..DetectorConfig::default()
+    };
+    let mut monitor = Monitor::new(rig.detector(config), PipelineConfig::default()).unwrap();
+    monitor.set_step_events(true);
+    let samples = flight(&[
+        (60, quiet, 0.0, 0.0),
+        (40, roll, pitch, 0.0),
+        (30, roll, pitch, 0.5), // a gap: segment reset while locating
+        (30, quiet, 0.0, 0.0),
+    ]);
+    let mut seen = Seen::default();
+    let allocations = allocations_during(|| {
+        drive(&mut monitor, &samples, &mut seen);
+        monitor.reset();
+        drive(&mut monitor, &samples[..80], &mut seen);
+    });
+    assert_eq!(allocations, 0, "{seen:?}");
+    assert!(seen.steps > 200 && seen.resets == 1, "{seen:?}");
+    assert_eq!((seen.ready, seen.confirmations, seen.decisions), (3, 3, 0));
+    assert!(monitor.counters().detector.locator_runs > 20);
+}
+
+#[test]
+fn only_the_decision_allocates_and_latched_steps_do_not() {
+    let rig = Rig::hexadecarotor();
+    let motor = 4;
+    let (roll, pitch) = (
+        rig.roll_for(Some(rig.region_of(motor))),
+        rig.pitch_for(motor),
+    );
+    let mut monitor = Monitor::new(
+        rig.detector(DetectorConfig::default()),
+        PipelineConfig::default(),
+    )
+    .unwrap();
+    let samples = flight(&[(60, roll, pitch, 0.0), (60, roll, pitch, 0.0)]);
+    let mut seen = Seen::default();
+    let deciding = allocations_during(|| drive(&mut monitor, &samples[..60], &mut seen));
+    assert_eq!(seen.decisions, 1);
+    assert!(deciding > 0, "the decision's vectors are allocated");
+    let latched = allocations_during(|| drive(&mut monitor, &samples[60..], &mut seen));
+    assert_eq!(latched, 0);
+    assert!(monitor.flags().is_failed(motor));
+}
