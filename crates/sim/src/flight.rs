@@ -367,7 +367,9 @@ impl Simulation {
         let t = self.time_s();
         let options = &self.truth.options;
         let control_tick = self.step.is_multiple_of(u64::from(options.control_divider));
-        let position_tick = self.step.is_multiple_of(u64::from(options.position_divider));
+        let position_tick = self
+            .step
+            .is_multiple_of(u64::from(options.position_divider));
         if control_tick {
             self.control(t, position_tick);
         }
