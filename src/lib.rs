@@ -13,7 +13,10 @@
 //! replay is the decision the daemon would have made.
 #![forbid(unsafe_code)]
 
+pub mod baseline;
 pub mod detector;
+pub mod eval;
+pub mod feed;
 pub use detector::{
     Detector, DetectorConfig, DetectorError, FaultDecision, FaultFlags, Monitor, MonitorEvent,
 };

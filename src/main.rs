@@ -23,6 +23,8 @@ struct Args {
 enum Command {
     /// Simulate one flight (or a batch of randomized flights) and write MCAP logs.
     Sim(cli::sim::SimArgs),
+    /// Evaluate the weights end to end on fresh simulated flights (and the baseline beside them).
+    Eval(cli::eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +37,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     let result = match args.command {
         Command::Sim(a) => cli::sim::run(a),
+        Command::Eval(a) => cli::eval::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,3 +1,5 @@
 //! Subcommand implementations. They are thin: parse, call the library, report.
 
+pub mod common;
+pub mod eval;
 pub mod sim;

@@ -11,6 +11,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi_sim::{Airframe, Fault, Randomization, Scenario, SimOptions, Simulation};
 
+use super::common::scenario_files;
+
 /// Arguments of `rotorfdi sim`.
 #[derive(Args, Debug)]
 pub struct SimArgs {
@@ -100,28 +102,6 @@ fn write_flight(flight: &rotorfdi_sim::Flight, path: &Path) -> Result<()> {
     std::fs::rename(&tmp, path)
         .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())
-}
-
-/// Every scenario file named directly or inside a named folder, sorted for determinism.
-fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("reading {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-                .collect();
-            inside.sort();
-            files.extend(inside);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    if files.is_empty() {
-        bail!("no scenario files found in {paths:?}");
-    }
-    Ok(files)
 }
 
 fn batch(

@@ -1,0 +1,105 @@
+//! `rotorfdi eval`: how good are the shipped weights, on flights they have never seen.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use rotorfdi::baseline::BaselineConfig;
+use rotorfdi::eval::{EvalPlan, evaluate, markdown, summarize};
+use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
+
+use super::common::{load_monitor, scenario_files};
+
+/// Arguments of `rotorfdi eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// Folder with region.safetensors and locator-r*.safetensors.
+    #[arg(long, default_value = "weights")]
+    pub weights: PathBuf,
+    /// Airframe file the weights were trained for.
+    #[arg(long, default_value = "sim/airframes/hexadecarotor.toml")]
+    pub airframe: PathBuf,
+    /// Scenario files or folders.
+    #[arg(long, num_args = 1.., default_value = "sim/scenarios")]
+    pub scenarios: Vec<PathBuf>,
+    /// Failure flights (motors and scenarios cycle).
+    #[arg(long, default_value_t = 512)]
+    pub failure_flights: usize,
+    /// Fault-free flight-hours.
+    #[arg(long, default_value_t = 10.0)]
+    pub fault_free_hours: f64,
+    /// Offset in the evaluation seed space.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print JSON instead of Markdown.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: EvalArgs) -> Result<ExitCode> {
+    let airframe = Airframe::from_file(&args.airframe)?;
+    let scenarios: Vec<Scenario> = scenario_files(&args.scenarios)?
+        .iter()
+        .map(|p| Scenario::from_file(p))
+        .collect::<Result<_, _>>()?;
+    let monitor = load_monitor(&args.weights, &airframe)?;
+    let plan = EvalPlan {
+        failure_flights: args.failure_flights,
+        fault_free_hours: args.fault_free_hours,
+        seed: args.seed,
+        ..EvalPlan::default()
+    };
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} flights {elapsed_precise} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let started = std::time::Instant::now();
+    let results = evaluate(
+        &plan,
+        &airframe,
+        &scenarios,
+        &monitor,
+        BaselineConfig::default(),
+        &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )
+    .context("evaluation")?;
+    bar.finish_and_clear();
+    let cascade = summarize(&results, |r| r.cascade);
+    let baseline = summarize(&results, |r| r.baseline);
+    if args.json {
+        let report = serde_json::json!({
+            "plan": plan, "cascade": cascade, "baseline": baseline, "flights": results,
+            "wall_time_s": started.elapsed().as_secs_f64(),
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "## rotorfdi eval: {} on {}\n",
+            args.weights.display(),
+            airframe.name
+        );
+        println!(
+            "{} failure flights, {:.1} fault-free hours, seed {}, {:.0} s wall time\n",
+            plan.failure_flights,
+            cascade.fault_free_hours,
+            plan.seed,
+            started.elapsed().as_secs_f64()
+        );
+        print!(
+            "{}",
+            markdown(
+                &results,
+                &cascade,
+                &baseline,
+                Effectiveness::from_airframe(&airframe).rotor_count()
+            )
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

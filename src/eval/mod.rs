@@ -1,0 +1,306 @@
+//! End-to-end evaluation: fresh simulated flights through the full cascade, streaming, on the
+//! injected (vehicle) clock, exactly as the daemon runs it — and the non-learned baseline beside
+//! it on the same residual steps.
+//!
+//! Flights are planned from an evaluation seed space that training never uses (see
+//! [`EVAL_SEED_BASE`]): failure flights cycle through every motor and every scenario, and
+//! fault-free flights are added until the requested flight-hours are reached. Each flight is
+//! simulated, its published samples are pushed through a fresh [`Monitor`] one by one, and the
+//! first decision is compared with the ground truth.
+
+mod report;
+mod stats;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rotorfdi_residual::PipelineEvent;
+use rotorfdi_sim::{Airframe, Effectiveness, Fault, Scenario, SimOptions, Simulation};
+use serde::Serialize;
+
+use crate::baseline::{Baseline, BaselineConfig};
+use crate::feed::{drive, seconds, sim_samples};
+use crate::{Monitor, MonitorEvent};
+
+pub use report::markdown;
+pub use stats::{DetectorSummary, Latency, summarize};
+
+/// Evaluation seeds live in their own space: training derives its flight seeds by hashing
+/// with the top bit cleared (`rotorfdi-train` masks them), evaluation sets it.
+pub const EVAL_SEED_BASE: u64 = 1 << 63;
+
+/// What to fly.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalPlan {
+    /// Number of flights with one motor stop.
+    pub failure_flights: usize,
+    /// Fault-free flight time to accumulate, hours.
+    pub fault_free_hours: f64,
+    /// Offset into the evaluation seed space (different runs, different flights).
+    pub seed: u64,
+    /// Earliest failure time, flight seconds (after the windows have filled).
+    pub earliest_fault_s: f64,
+    /// Failures happen no later than this before the end of the flight, seconds.
+    pub latest_fault_margin_s: f64,
+}
+
+impl Default for EvalPlan {
+    fn default() -> Self {
+        Self {
+            failure_flights: 512,
+            fault_free_hours: 10.0,
+            seed: 0,
+            earliest_fault_s: 5.0,
+            latest_fault_margin_s: 5.0,
+        }
+    }
+}
+
+/// How one detector did on one flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutcomeKind {
+    /// The failed motor was flagged after the failure.
+    Correct,
+    /// Another motor was flagged after the failure.
+    WrongMotor,
+    /// Nothing was flagged after the failure.
+    Missed,
+    /// A flag before the failure, or on a fault-free flight.
+    FalseAlarm,
+    /// Fault-free flight, nothing flagged.
+    Quiet,
+}
+
+/// One detector's verdict on one flight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Outcome {
+    /// What happened.
+    pub kind: OutcomeKind,
+    /// The motor flagged, if any.
+    pub motor: Option<usize>,
+    /// Flag time minus failure time, seconds (failure flights with a flag after the failure).
+    pub latency_s: Option<f64>,
+}
+
+/// One evaluated flight.
+#[derive(Debug, Clone, Serialize)]
+pub struct FlightResult {
+    /// Simulation seed.
+    pub seed: u64,
+    /// Scenario name.
+    pub scenario: String,
+    /// Flight length, seconds.
+    pub duration_s: f64,
+    /// The injected failure, flight seconds.
+    pub fault: Option<Fault>,
+    /// The cascade's verdict.
+    pub cascade: Outcome,
+    /// The baseline's verdict.
+    pub baseline: Outcome,
+    /// Vehicle times of every cascade decision event (the first decides the outcome).
+    pub decision_time_s: Option<f64>,
+}
+
+/// One planned flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Planned {
+    seed: u64,
+    scenario: usize,
+    motor: Option<usize>,
+    fault_fraction: f64,
+}
+
+fn plan_flights(
+    plan: &EvalPlan,
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+) -> Result<Vec<Planned>, rotorfdi_sim::SimError> {
+    let n = airframe.rotor_count();
+    let mut rng = ChaCha8Rng::seed_from_u64(EVAL_SEED_BASE ^ plan.seed);
+    let mut flights = Vec::new();
+    let mut next_seed = EVAL_SEED_BASE | (plan.seed << 32);
+    for i in 0..plan.failure_flights {
+        flights.push(Planned {
+            seed: next_seed,
+            scenario: (i / n) % scenarios.len(),
+            motor: Some(i % n + 1),
+            fault_fraction: rng.random_range(0.0..1.0),
+        });
+        next_seed += 1;
+    }
+    // Fault-free flights until the requested hours: the drawn durations decide how many.
+    let mut hours = 0.0;
+    let mut i = 0;
+    while hours < plan.fault_free_hours {
+        let scenario = i % scenarios.len();
+        let sim = Simulation::new(
+            airframe,
+            &scenarios[scenario],
+            vec![],
+            next_seed,
+            SimOptions::default(),
+        )?;
+        hours += sim.truth().plan.duration_s / 3600.0;
+        flights.push(Planned {
+            seed: next_seed,
+            scenario,
+            motor: None,
+            fault_fraction: 0.0,
+        });
+        next_seed += 1;
+        i += 1;
+    }
+    Ok(flights)
+}
+
+/// Flies and evaluates every planned flight; `monitor` is cloned fresh for each flight.
+/// `progress` is called once per finished flight.
+pub fn evaluate(
+    plan: &EvalPlan,
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    monitor: &Monitor,
+    baseline: BaselineConfig,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<FlightResult>, rotorfdi_sim::SimError> {
+    if scenarios.is_empty() {
+        return Err(rotorfdi_sim::SimError::Invalid(
+            "evaluation needs at least one scenario".into(),
+        ));
+    }
+    let planned = plan_flights(plan, airframe, scenarios)?;
+    let b = Effectiveness::from_airframe(airframe);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(planned.len().max(1));
+    let mut results: Vec<Option<Result<FlightResult, rotorfdi_sim::SimError>>> =
+        (0..planned.len()).map(|_| None).collect();
+    let done: Vec<(usize, Result<FlightResult, rotorfdi_sim::SimError>)> =
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..workers)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut mine = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(p) = planned.get(i) else { return mine };
+                            let r = fly_one(
+                                p,
+                                plan,
+                                airframe,
+                                &scenarios[p.scenario],
+                                monitor,
+                                &b,
+                                baseline,
+                            );
+                            mine.push((i, r));
+                            progress(
+                                next.load(std::sync::atomic::Ordering::Relaxed)
+                                    .min(planned.len()),
+                                planned.len(),
+                            );
+                        }
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        });
+    for (i, r) in done {
+        results[i] = Some(r);
+    }
+    results
+        .into_iter()
+        .map(|r| {
+            r.unwrap_or_else(|| {
+                Err(rotorfdi_sim::SimError::Invalid(
+                    "an evaluation worker died".into(),
+                ))
+            })
+        })
+        .collect()
+}
+
+fn fly_one(
+    p: &Planned,
+    plan: &EvalPlan,
+    airframe: &Airframe,
+    scenario: &Scenario,
+    prototype: &Monitor,
+    b: &Effectiveness,
+    baseline_config: BaselineConfig,
+) -> Result<FlightResult, rotorfdi_sim::SimError> {
+    let mut sim = Simulation::new(airframe, scenario, vec![], p.seed, SimOptions::default())?;
+    let duration_s = sim.truth().plan.duration_s;
+    let fault = p.motor.map(|motor| {
+        let latest = (duration_s - plan.latest_fault_margin_s).max(plan.earliest_fault_s);
+        Fault::stop(
+            motor,
+            plan.earliest_fault_s + p.fault_fraction * (latest - plan.earliest_fault_s),
+        )
+    });
+    if let Some(f) = fault {
+        sim.inject_fault(f)?;
+    }
+    let flight = sim.run();
+    let fault_time = fault.map(|f| seconds(flight.truth.timestamp_us(f.time_s)));
+    let mut monitor = prototype.clone();
+    monitor.reset();
+    monitor.set_step_events(true);
+    let mut baseline = Baseline::new(b, baseline_config);
+    let mut cascade_decision = None;
+    let mut baseline_decision = None;
+    drive(&mut monitor, &sim_samples(&flight), |event| match event {
+        MonitorEvent::Step(step) => {
+            if let Some(d) = baseline.update(&PipelineEvent::Step(step)) {
+                baseline_decision.get_or_insert((d.motor, d.decision_time_s));
+            }
+        }
+        MonitorEvent::SegmentReset { time_s, reason } => {
+            baseline.update(&PipelineEvent::SegmentReset { time_s, reason });
+        }
+        MonitorEvent::FaultDetected(d) => {
+            cascade_decision.get_or_insert((d.motor, d.decision_time_s));
+        }
+        MonitorEvent::Ready { .. } | MonitorEvent::RegionConfirmed { .. } => {}
+    });
+    let judge =
+        |decision: Option<(usize, f64)>| judge(fault.map(|f| f.motor), fault_time, decision);
+    Ok(FlightResult {
+        seed: p.seed,
+        scenario: scenario.name.clone(),
+        duration_s,
+        fault,
+        cascade: judge(cascade_decision),
+        baseline: judge(baseline_decision),
+        decision_time_s: cascade_decision.map(|(_, t)| t),
+    })
+}
+
+fn judge(
+    motor: Option<usize>,
+    fault_time_s: Option<f64>,
+    decision: Option<(usize, f64)>,
+) -> Outcome {
+    let flagged = decision.map(|(m, _)| m);
+    let kind = match (motor.zip(fault_time_s), decision) {
+        (None, None) => OutcomeKind::Quiet,
+        (None, Some(_)) => OutcomeKind::FalseAlarm,
+        (Some(_), None) => OutcomeKind::Missed,
+        (Some((_, t_fault)), Some((_, t))) if t < t_fault => OutcomeKind::FalseAlarm,
+        (Some((m, _)), Some((flagged, _))) if m == flagged => OutcomeKind::Correct,
+        (Some(_), Some(_)) => OutcomeKind::WrongMotor,
+    };
+    let latency_s = match (kind, fault_time_s, decision) {
+        (OutcomeKind::Correct | OutcomeKind::WrongMotor, Some(tf), Some((_, t))) => Some(t - tf),
+        _ => None,
+    };
+    Outcome {
+        kind,
+        motor: flagged,
+        latency_s,
+    }
+}

@@ -1,0 +1,108 @@
+//! Summary figures of an evaluation: accuracy, latency percentiles, false-flag rate.
+
+use serde::Serialize;
+
+use super::{FlightResult, Outcome, OutcomeKind};
+
+/// Latency percentiles, seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Latency {
+    /// Median.
+    pub p50_s: f64,
+    /// 95th percentile.
+    pub p95_s: f64,
+    /// Worst.
+    pub max_s: f64,
+}
+
+/// One detector's end-to-end figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DetectorSummary {
+    /// Flights with a failure.
+    pub failure_flights: usize,
+    /// Right motor flagged after the failure.
+    pub correct: usize,
+    /// Wrong motor flagged after the failure.
+    pub wrong_motor: usize,
+    /// Nothing flagged after the failure.
+    pub missed: usize,
+    /// Failure flights flagged before the failure happened.
+    pub early_false_alarms: usize,
+    /// `correct / failure_flights`.
+    pub motor_accuracy: f64,
+    /// From the failure to the first correct flag.
+    pub latency: Option<Latency>,
+    /// Fault-free flights.
+    pub fault_free_flights: usize,
+    /// Their total duration, hours.
+    pub fault_free_hours: f64,
+    /// Fault-free flights with a flag.
+    pub false_flags: usize,
+    /// `false_flags / fault_free_hours`.
+    pub false_flags_per_hour: f64,
+}
+
+/// Nearest-rank percentile of sorted values.
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
+    sorted[rank.clamp(1, sorted.len()) - 1]
+}
+
+/// Summarizes one detector's outcomes (`pick` chooses cascade or baseline).
+pub fn summarize(
+    results: &[FlightResult],
+    pick: impl Fn(&FlightResult) -> Outcome,
+) -> DetectorSummary {
+    let (failures, fault_free): (Vec<&FlightResult>, Vec<&FlightResult>) =
+        results.iter().partition(|r| r.fault.is_some());
+    let count = |set: &[&FlightResult], kind| set.iter().filter(|r| pick(r).kind == kind).count();
+    let mut latencies: Vec<f64> = failures
+        .iter()
+        .filter(|r| pick(r).kind == OutcomeKind::Correct)
+        .filter_map(|r| pick(r).latency_s)
+        .collect();
+    latencies.sort_by(f64::total_cmp);
+    let latency = (!latencies.is_empty()).then(|| Latency {
+        p50_s: percentile(&latencies, 50.0),
+        p95_s: percentile(&latencies, 95.0),
+        max_s: latencies[latencies.len() - 1],
+    });
+    let hours: f64 = fault_free.iter().map(|r| r.duration_s).sum::<f64>() / 3600.0;
+    let correct = count(&failures, OutcomeKind::Correct);
+    let false_flags = count(&fault_free, OutcomeKind::FalseAlarm);
+    DetectorSummary {
+        failure_flights: failures.len(),
+        correct,
+        wrong_motor: count(&failures, OutcomeKind::WrongMotor),
+        missed: count(&failures, OutcomeKind::Missed),
+        early_false_alarms: count(&failures, OutcomeKind::FalseAlarm),
+        motor_accuracy: if failures.is_empty() {
+            0.0
+        } else {
+            correct as f64 / failures.len() as f64
+        },
+        latency,
+        fault_free_flights: fault_free.len(),
+        fault_free_hours: hours,
+        false_flags,
+        false_flags_per_hour: if hours > 0.0 {
+            false_flags as f64 / hours
+        } else {
+            0.0
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        let v: Vec<f64> = (1..=20).map(f64::from).collect();
+        assert_eq!(percentile(&v, 50.0), 10.0);
+        assert_eq!(percentile(&v, 95.0), 19.0);
+        assert_eq!(percentile(&v, 100.0), 20.0);
+        assert_eq!(percentile(&[3.0], 95.0), 3.0);
+    }
+}

@@ -1,0 +1,91 @@
+//! Turning flights into the sample stream every front end feeds the [`Monitor`] with.
+//!
+//! A sim flight (in memory) and a flight log (read from a file) both become one time-ordered
+//! sequence of measured and setpoint samples on the vehicle clock; [`drive`] pushes such a
+//! sequence through a monitor exactly as the live daemon pushes decoded packets.
+
+use rotorfdi_residual::{Attitude, MeasuredSample, SetpointSample};
+use rotorfdi_sim::Flight;
+
+use crate::{Monitor, MonitorEvent};
+
+/// One input sample, either stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sample {
+    /// Measured attitude (with gyro rates when the source has them).
+    Measured(MeasuredSample),
+    /// Attitude setpoint.
+    Setpoint(SetpointSample),
+}
+
+impl Sample {
+    /// The sample's time on the vehicle clock, seconds.
+    pub fn time_s(&self) -> f64 {
+        match self {
+            Sample::Measured(m) => m.time_s,
+            Sample::Setpoint(s) => s.time_s,
+        }
+    }
+}
+
+/// Vehicle-clock seconds of a µs timestamp.
+pub fn seconds(timestamp_us: u64) -> f64 {
+    timestamp_us as f64 * 1e-6
+}
+
+/// The samples a simulated flight published, merged in time order (measured first on ties,
+/// as an estimator publishes before the controller that consumes it).
+pub fn sim_samples(flight: &Flight) -> Vec<Sample> {
+    let measured = flight.attitude.iter().map(|a| {
+        Sample::Measured(MeasuredSample {
+            time_s: seconds(a.timestamp_us),
+            attitude: Attitude::Quaternion(a.q),
+            body_rates: Some(a.rates),
+        })
+    });
+    let setpoint = flight.setpoint.iter().map(|s| {
+        Sample::Setpoint(SetpointSample {
+            time_s: seconds(s.timestamp_us),
+            attitude: Attitude::Quaternion(s.q_d),
+        })
+    });
+    merge(measured.collect(), setpoint.collect())
+}
+
+/// Merges two time-ordered streams into one, stable (left first on equal times).
+pub fn merge(left: Vec<Sample>, right: Vec<Sample>) -> Vec<Sample> {
+    let mut out = Vec::with_capacity(left.len() + right.len());
+    let (mut l, mut r) = (left.into_iter().peekable(), right.into_iter().peekable());
+    loop {
+        let take_left = match (l.peek(), r.peek()) {
+            (Some(a), Some(b)) => a.time_s() <= b.time_s(),
+            (Some(_), None) => true,
+            (None, Some(_)) => false,
+            (None, None) => break,
+        };
+        out.extend(if take_left { l.next() } else { r.next() });
+    }
+    out
+}
+
+/// Pushes one sample and hands every event it caused to `on_event`.
+pub fn push(monitor: &mut Monitor, sample: &Sample, mut on_event: impl FnMut(MonitorEvent)) {
+    match sample {
+        Sample::Measured(m) => monitor.push_measured(m),
+        Sample::Setpoint(s) => monitor.push_setpoint(s),
+    }
+    while let Some(event) = monitor.poll() {
+        on_event(event);
+    }
+}
+
+/// Pushes every sample in order and hands every event to `on_event`.
+pub fn drive<'a>(
+    monitor: &mut Monitor,
+    samples: impl IntoIterator<Item = &'a Sample>,
+    mut on_event: impl FnMut(MonitorEvent),
+) {
+    for sample in samples {
+        push(monitor, sample, &mut on_event);
+    }
+}
