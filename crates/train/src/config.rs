@@ -1,0 +1,217 @@
+//! Dataset configuration: how many flights, how windows are cut and labelled, how classes are
+//! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
+
+use rotorfdi_residual::PipelineConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::TrainError;
+
+/// When a window counts as showing a fault (see the crate docs, "Labelling").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LabelRule {
+    /// A window is faulty only once the failure happened at least this many grid steps before
+    /// its last step. Windows ending earlier after the fault are ambiguous and left out.
+    pub min_post_fault_steps: usize,
+    /// ... and at most this long before its last step, seconds. Later windows are left out: by
+    /// then the detector has fired and the vehicle is in a different regime.
+    pub max_post_fault_s: f64,
+}
+
+impl Default for LabelRule {
+    fn default() -> Self {
+        Self {
+            min_post_fault_steps: 5,
+            max_post_fault_s: 3.0,
+        }
+    }
+}
+
+/// Fractions of each stratum's flights that go to training and validation; the rest is test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SplitFractions {
+    /// Training share, e.g. 0.7.
+    pub train: f64,
+    /// Validation share, e.g. 0.15.
+    pub validation: f64,
+}
+
+impl SplitFractions {
+    /// The test share, `1 - train - validation`.
+    pub fn test(&self) -> f64 {
+        (1.0 - self.train - self.validation).max(0.0)
+    }
+}
+
+impl Default for SplitFractions {
+    fn default() -> Self {
+        Self {
+            train: 0.7,
+            validation: 0.15,
+        }
+    }
+}
+
+/// Windows per class over all splits together, shared out by [`SplitFractions`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BalanceTargets {
+    /// Region model, class `no_fault` (paper: 2,100).
+    pub region_no_fault: usize,
+    /// Region model, each region class (paper: 2,000).
+    pub region_per_region: usize,
+    /// Locator models, each motor class (paper: 600).
+    pub locator_per_motor: usize,
+}
+
+impl Default for BalanceTargets {
+    fn default() -> Self {
+        Self {
+            region_no_fault: 2100,
+            region_per_region: 2000,
+            locator_per_motor: 600,
+        }
+    }
+}
+
+/// The paper's amplitude-scaling augmentation plus small Gaussian noise, training split only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Augmentation {
+    /// Whether to augment at all.
+    pub enabled: bool,
+    /// Each training window is multiplied by a factor uniform in `[scale_min, scale_max]`.
+    pub scale_min: f64,
+    /// Upper end of the scale factor.
+    pub scale_max: f64,
+    /// Then Gaussian noise of this many (unaugmented training) standard deviations is added,
+    /// per feature.
+    pub noise_std_fraction: f64,
+}
+
+impl Default for Augmentation {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            scale_min: 0.8,
+            scale_max: 1.2,
+            noise_std_fraction: 0.02,
+        }
+    }
+}
+
+/// Everything that determines a dataset. Same config, airframe and scenarios: same bytes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetConfig {
+    /// Run seed; every flight seed, fault time, split and sample is derived from it.
+    pub seed: u64,
+    /// Flights without any fault.
+    pub fault_free_flights: usize,
+    /// Flights with a stop of one given motor, for each motor.
+    pub faulty_flights_per_motor: usize,
+    /// Region classifier window, steps (paper: 130).
+    pub region_window: usize,
+    /// Locator window, steps (paper: 150).
+    pub locator_window: usize,
+    /// Candidate windows start every `stride` steps within a segment.
+    pub stride: usize,
+    /// No window may start before this flight time, seconds (start-up transient).
+    pub warmup_s: f64,
+    /// Window labelling.
+    pub labels: LabelRule,
+    /// Train/validation/test shares, by flight.
+    pub split: SplitFractions,
+    /// Windows per class.
+    pub targets: BalanceTargets,
+    /// Training-split augmentation.
+    pub augmentation: Augmentation,
+    /// The residual pipeline's grid, exactly as the detector runs it.
+    pub pipeline: PipelineConfig,
+    /// Threads simulating flights. The result does not depend on it.
+    pub threads: usize,
+}
+
+impl Default for DatasetConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            fault_free_flights: 24,
+            faulty_flights_per_motor: 12,
+            region_window: 130,
+            locator_window: 150,
+            stride: 2,
+            warmup_s: 1.0,
+            labels: LabelRule::default(),
+            split: SplitFractions::default(),
+            targets: BalanceTargets::default(),
+            augmentation: Augmentation::default(),
+            pipeline: PipelineConfig::default(),
+            threads: 2,
+        }
+    }
+}
+
+impl DatasetConfig {
+    /// A small configuration for smoke runs: few flights, a tenth of the paper's class sizes.
+    pub fn quick(seed: u64) -> Self {
+        Self {
+            seed,
+            fault_free_flights: 6,
+            faulty_flights_per_motor: 3,
+            targets: BalanceTargets {
+                region_no_fault: 210,
+                region_per_region: 200,
+                locator_per_motor: 60,
+            },
+            ..Self::default()
+        }
+    }
+
+    /// Longest window any model reads, steps.
+    pub fn longest_window(&self) -> usize {
+        self.region_window.max(self.locator_window)
+    }
+
+    /// Checks the values that would otherwise fail late or silently.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let fail = |m: String| Err(TrainError::Config(m));
+        self.pipeline.validate()?;
+        if self.region_window == 0 || self.locator_window == 0 || self.stride == 0 {
+            return fail("window lengths and stride must be at least 1 step".into());
+        }
+        if self.threads == 0 {
+            return fail("threads must be at least 1".into());
+        }
+        if self.fault_free_flights + self.faulty_flights_per_motor == 0 {
+            return fail("no flights requested".into());
+        }
+        if !(self.warmup_s.is_finite() && self.warmup_s >= 0.0) {
+            return fail(format!("warmup_s {} must be >= 0", self.warmup_s));
+        }
+        let rule = self.labels;
+        let min_post_s = rule.min_post_fault_steps as f64 / self.pipeline.rate_hz;
+        if !(rule.max_post_fault_s.is_finite() && rule.max_post_fault_s > min_post_s) {
+            return fail(format!(
+                "max_post_fault_s {} must exceed min_post_fault_steps ({min_post_s} s)",
+                rule.max_post_fault_s
+            ));
+        }
+        let split = self.split;
+        if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)
+        {
+            return fail(format!(
+                "split fractions {split:?} must be >= 0 with 0 < train and train + validation <= 1"
+            ));
+        }
+        let aug = self.augmentation;
+        if !(aug.scale_min.is_finite()
+            && aug.scale_max.is_finite()
+            && 0.0 < aug.scale_min
+            && aug.scale_min <= aug.scale_max
+            && aug.noise_std_fraction.is_finite()
+            && aug.noise_std_fraction >= 0.0)
+        {
+            return fail(format!(
+                "augmentation {aug:?} needs 0 < scale_min <= scale_max and noise >= 0"
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,320 @@
+//! Which flights make up a dataset, simulating them, and turning each into residual features
+//! through the detector's own pipeline.
+
+use std::sync::Mutex;
+
+use indicatif::ProgressBar;
+use rand::RngExt;
+use rotorfdi_residual::{
+    Attitude, FEATURE_COUNT, MeasuredSample, PipelineConfig, PipelineEvent, SetpointSample,
+    residuals_of,
+};
+use rotorfdi_sim::{Airframe, Effectiveness, Fault, Flight, Partition, Scenario, SimOptions};
+use rotorfdi_sim::{Simulation, flight};
+use serde::Serialize;
+
+use crate::config::DatasetConfig;
+use crate::seeds::{self, tag};
+use crate::{Split, TrainError};
+
+/// One planned flight: its seed, scenario and (optionally) the motor that will stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct FlightSpec {
+    /// Position in the plan; flights are always kept in this order.
+    pub index: usize,
+    /// Simulator seed; also the flight's identity in the datasets.
+    pub seed: u64,
+    /// Index into the scenario list.
+    pub scenario: usize,
+    /// 1-based motor that stops during the flight, if any.
+    pub fault_motor: Option<usize>,
+}
+
+/// When the planned fault happened.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FaultTiming {
+    /// 1-based motor.
+    pub motor: usize,
+    /// Flight time of the stop, seconds.
+    pub flight_time_s: f64,
+    /// The same instant on the vehicle clock the residual grid uses, seconds.
+    pub clock_time_s: f64,
+}
+
+/// Contiguous residual steps between two segment resets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// Grid time of each step, vehicle clock seconds.
+    pub times_s: Vec<f64>,
+    /// Features of each step, in `Feature::ALL` order.
+    pub steps: Vec<[f32; FEATURE_COUNT]>,
+}
+
+/// One simulated flight reduced to what dataset building needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightFeatures {
+    /// The plan entry.
+    pub spec: FlightSpec,
+    /// The fault as injected, if any.
+    pub fault: Option<FaultTiming>,
+    /// Windows must not start before this vehicle-clock time (end of the warm-up).
+    pub usable_from_s: f64,
+    /// Residual segments in time order.
+    pub segments: Vec<Segment>,
+}
+
+/// All flights of a dataset with their split assignment.
+#[derive(Debug, Clone)]
+pub struct FlightSet {
+    /// The dataset seed everything was derived from.
+    pub seed: u64,
+    /// Airframe name.
+    pub airframe: String,
+    /// The airframe's regions.
+    pub partition: Partition,
+    /// Grid rate of the features, Hz.
+    pub rate_hz: f64,
+    /// Flights in plan order.
+    pub flights: Vec<FlightFeatures>,
+    /// Split of each flight, same order.
+    pub splits: Vec<Split>,
+}
+
+impl FlightSet {
+    /// Number of rotors.
+    pub fn rotor_count(&self) -> usize {
+        self.partition.rotor_count
+    }
+}
+
+/// The flight plan: first the fault-free flights, then `faulty_flights_per_motor` for motor 1,
+/// motor 2, ... Scenarios rotate with the index, so every motor sees every scenario.
+pub fn plan_flights(
+    config: &DatasetConfig,
+    rotor_count: usize,
+    scenarios: usize,
+) -> Vec<FlightSpec> {
+    let faults = (1..=rotor_count)
+        .flat_map(|m| std::iter::repeat_n(Some(m), config.faulty_flights_per_motor));
+    std::iter::repeat_n(None, config.fault_free_flights)
+        .chain(faults)
+        .enumerate()
+        .map(|(index, fault_motor)| FlightSpec {
+            index,
+            seed: seeds::derive(config.seed, &[tag::FLIGHT, index as u64]),
+            scenario: index % scenarios.max(1),
+            fault_motor,
+        })
+        .collect()
+}
+
+/// Assigns every flight to a split. Flights are grouped by fault motor (fault-free being its
+/// own group) so each split sees every class; within a group the order is shuffled from the
+/// seed and cut by the configured fractions. Groups of three or more flights always give
+/// validation and test at least one flight each.
+pub fn assign_splits(config: &DatasetConfig, specs: &[FlightSpec]) -> Vec<Split> {
+    let mut splits = vec![Split::Train; specs.len()];
+    let mut groups: Vec<(Option<usize>, Vec<usize>)> = Vec::new();
+    for spec in specs {
+        match groups.iter_mut().find(|(key, _)| *key == spec.fault_motor) {
+            Some((_, members)) => members.push(spec.index),
+            None => groups.push((spec.fault_motor, vec![spec.index])),
+        }
+    }
+    for (key, mut members) in groups {
+        let key_id = key.map_or(0, |m| m as u64);
+        seeds::shuffle(
+            &mut members,
+            &mut seeds::rng(config.seed, &[tag::SPLIT, key_id]),
+        );
+        let n = members.len();
+        let share = |fraction: f64| {
+            let count = (n as f64 * fraction).round() as usize;
+            if n >= 3 && fraction > 0.0 {
+                count.max(1)
+            } else {
+                count
+            }
+        };
+        let validation = share(config.split.validation).min(n);
+        let test = share(config.split.test()).min(n - validation);
+        let train = n - validation - test;
+        for (position, &flight) in members.iter().enumerate() {
+            splits[flight] = if position < train {
+                Split::Train
+            } else if position < train + validation {
+                Split::Validation
+            } else {
+                Split::Test
+            };
+        }
+    }
+    splits
+}
+
+/// Simulates every planned flight and reduces it to residual features. Flights are spread over
+/// `config.threads` threads, but each depends only on its own seed and results are stored by
+/// plan index, so the output is identical for any thread count.
+pub fn generate_flights(
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    config: &DatasetConfig,
+    progress: &ProgressBar,
+) -> Result<FlightSet, TrainError> {
+    config.validate()?;
+    if scenarios.is_empty() {
+        return Err(TrainError::Config("no scenarios given".into()));
+    }
+    let partition = Effectiveness::from_airframe(airframe).partition();
+    let specs = plan_flights(config, airframe.rotor_count(), scenarios.len());
+    progress.set_length(specs.len() as u64);
+    let slots: Vec<Mutex<Option<Result<FlightFeatures, TrainError>>>> =
+        specs.iter().map(|_| Mutex::new(None)).collect();
+    let threads = config.threads.min(specs.len()).max(1);
+    std::thread::scope(|scope| {
+        for worker in 0..threads {
+            let (specs, slots) = (&specs, &slots);
+            scope.spawn(move || {
+                for spec in specs.iter().skip(worker).step_by(threads) {
+                    let scenario = &scenarios[spec.scenario];
+                    let result = simulate_flight(airframe, scenario, spec, config);
+                    if let Ok(mut slot) = slots[spec.index].lock() {
+                        *slot = Some(result);
+                    }
+                    progress.inc(1);
+                }
+            });
+        }
+    });
+    let mut flights = Vec::with_capacity(specs.len());
+    for (spec, slot) in specs.iter().zip(slots) {
+        let result = slot.into_inner().ok().flatten().ok_or_else(|| {
+            TrainError::Config(format!("flight {} produced no result", spec.index))
+        })?;
+        flights.push(result?);
+    }
+    Ok(FlightSet {
+        seed: config.seed,
+        airframe: airframe.name.clone(),
+        partition,
+        rate_hz: config.pipeline.rate_hz,
+        splits: assign_splits(config, &specs),
+        flights,
+    })
+}
+
+/// Flies one planned flight and computes its residual features.
+pub fn simulate_flight(
+    airframe: &Airframe,
+    scenario: &Scenario,
+    spec: &FlightSpec,
+    config: &DatasetConfig,
+) -> Result<FlightFeatures, TrainError> {
+    let sim_error = |source| TrainError::Simulation {
+        flight: spec.index,
+        seed: spec.seed,
+        source,
+    };
+    let mut simulation = Simulation::new(
+        airframe,
+        scenario,
+        Vec::new(),
+        spec.seed,
+        SimOptions::default(),
+    )
+    .map_err(sim_error)?;
+    // The duration is drawn inside the simulator, so the fault time is chosen after seeing it.
+    let duration_s = simulation.truth().plan.duration_s;
+    let fault = match spec.fault_motor {
+        Some(motor) => {
+            let time_s = fault_time(config, duration_s, spec.seed);
+            simulation
+                .inject_fault(Fault::stop(motor, time_s))
+                .map_err(sim_error)?;
+            Some((motor, time_s))
+        }
+        None => None,
+    };
+    let flight = simulation.run();
+    let fault = fault.map(|(motor, flight_time_s)| FaultTiming {
+        motor,
+        flight_time_s,
+        clock_time_s: clock_seconds(flight.truth.timestamp_us(flight_time_s)),
+    });
+    Ok(FlightFeatures {
+        spec: *spec,
+        fault,
+        usable_from_s: clock_seconds(flight.truth.timestamp_us(config.warmup_s)),
+        segments: flight_segments(&flight, config.pipeline)?,
+    })
+}
+
+/// Fault time, uniform over the part of the flight that leaves a full pre-fault window after
+/// the warm-up and the whole labelled post-fault band before the end. Short flights fall back
+/// to mid-flight.
+fn fault_time(config: &DatasetConfig, duration_s: f64, seed: u64) -> f64 {
+    let window_s = config.longest_window() as f64 / config.pipeline.rate_hz;
+    let earliest = config.warmup_s + window_s + 0.5;
+    let latest = duration_s - config.labels.max_post_fault_s - 0.2;
+    if latest <= earliest {
+        return 0.5 * duration_s;
+    }
+    seeds::rng(seed, &[tag::FAULT]).random_range(earliest..latest)
+}
+
+fn clock_seconds(timestamp_us: u64) -> f64 {
+    timestamp_us as f64 * 1e-6
+}
+
+/// Converts the simulator's published streams and runs them through `residuals_of`, the same
+/// pipeline the detector runs, cutting the result into segments at every reset.
+pub fn flight_segments(
+    flight: &Flight,
+    pipeline: PipelineConfig,
+) -> Result<Vec<Segment>, TrainError> {
+    let measured: Vec<MeasuredSample> = flight
+        .attitude
+        .iter()
+        .map(|a: &flight::AttitudeSample| MeasuredSample {
+            time_s: clock_seconds(a.timestamp_us),
+            attitude: Attitude::Quaternion(a.q),
+            body_rates: Some(a.rates),
+        })
+        .collect();
+    let setpoints: Vec<SetpointSample> = flight
+        .setpoint
+        .iter()
+        .map(|s| SetpointSample {
+            time_s: clock_seconds(s.timestamp_us),
+            attitude: Attitude::Quaternion(s.q_d),
+        })
+        .collect();
+    let mut segments = Vec::new();
+    let mut current = Segment {
+        times_s: Vec::new(),
+        steps: Vec::new(),
+    };
+    for event in residuals_of(&measured, &setpoints, pipeline)? {
+        match event {
+            PipelineEvent::Step(step) => {
+                current.times_s.push(step.time_s);
+                current.steps.push(step.features);
+            }
+            PipelineEvent::SegmentReset { .. } => {
+                if !current.steps.is_empty() {
+                    segments.push(std::mem::replace(
+                        &mut current,
+                        Segment {
+                            times_s: Vec::new(),
+                            steps: Vec::new(),
+                        },
+                    ));
+                }
+            }
+        }
+    }
+    if !current.steps.is_empty() {
+        segments.push(current);
+    }
+    Ok(segments)
+}

@@ -1,0 +1,131 @@
+//! `rotorfdi-train`: simulate flights, train the region classifier and one locator per region,
+//! write `region.safetensors`, `locator-r{N}.safetensors` and `model-card.json`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use rotorfdi_sim::{Airframe, Scenario};
+use rotorfdi_train::{Progress, RunConfig, train_all};
+
+/// Train the rotorfdi fault classifiers on simulated flights.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Airframe TOML file.
+    #[arg(long)]
+    airframe: PathBuf,
+    /// Directory of scenario TOML files (all `*.toml` in it), or a single scenario file.
+    #[arg(long)]
+    scenarios: PathBuf,
+    /// Output directory for the weights and the model card.
+    #[arg(long, default_value = "weights")]
+    out: PathBuf,
+    /// Run seed: flights, faults, splits, sampling, augmentation, initial weights, shuffles.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Hidden width of the region classifier.
+    #[arg(long)]
+    hidden_region: Option<usize>,
+    /// Hidden width of the locators.
+    #[arg(long)]
+    hidden_locator: Option<usize>,
+    /// Maximum epochs per model (early stopping may end sooner).
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Faulty flights per motor; fault-free flights scale along (two per motor flight).
+    #[arg(long)]
+    flights: Option<usize>,
+    /// Threads simulating flights (the dataset does not depend on it).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Small datasets, narrow models, five epochs: checks the pipeline in well under a minute.
+    #[arg(long)]
+    quick: bool,
+}
+
+fn scenario_files(path: &Path) -> Result<Vec<PathBuf>> {
+    if path.is_file() {
+        return Ok(vec![path.to_owned()]);
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+        .with_context(|| format!("reading scenario directory {}", path.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|ext| ext == "toml"))
+        .collect();
+    // Sorted so the scenario order, and with it every flight, does not depend on the
+    // file system's listing order.
+    files.sort();
+    if files.is_empty() {
+        bail!("no *.toml scenario files in {}", path.display());
+    }
+    Ok(files)
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let airframe = Airframe::from_file(&args.airframe)
+        .with_context(|| format!("loading airframe {}", args.airframe.display()))?;
+    let scenarios = scenario_files(&args.scenarios)?
+        .iter()
+        .map(|p| Scenario::from_file(p).with_context(|| format!("loading {}", p.display())))
+        .collect::<Result<Vec<_>>>()?;
+
+    let mut config = if args.quick {
+        RunConfig::quick(args.seed)
+    } else {
+        RunConfig::paper(args.seed)
+    };
+    if let Some(hidden) = args.hidden_region {
+        config.region.hidden = vec![hidden];
+    }
+    if let Some(hidden) = args.hidden_locator {
+        config.locator.hidden = vec![hidden];
+    }
+    if let Some(epochs) = args.epochs {
+        config.region.max_epochs = epochs;
+        config.locator.max_epochs = epochs;
+    }
+    if let Some(flights) = args.flights {
+        config.dataset.faulty_flights_per_motor = flights;
+        config.dataset.fault_free_flights = 2 * flights;
+    }
+    if let Some(threads) = args.threads {
+        config.dataset.threads = threads;
+    }
+
+    eprintln!(
+        "airframe {} ({} rotors), {} scenarios, {} fault-free + {} faulty flights, seed {}",
+        airframe.name,
+        airframe.rotor_count(),
+        scenarios.len(),
+        config.dataset.fault_free_flights,
+        config.dataset.faulty_flights_per_motor * airframe.rotor_count(),
+        args.seed
+    );
+    let card = train_all(
+        &airframe,
+        &scenarios,
+        &config,
+        &args.out,
+        &Progress::visible(),
+    )?;
+    eprintln!(
+        "dataset: {} flights in {:.1} s; total {:.1} s",
+        card.flights, card.dataset_generation_s, card.total_time_s
+    );
+    for model in &card.models {
+        let score =
+            |m: &Option<rotorfdi_train::Metrics>| m.as_ref().map_or(f64::NAN, |m| m.accuracy);
+        eprintln!(
+            "{:>24}: {} epochs (best {}), validation accuracy {:.3}, test accuracy {:.3}",
+            model.file,
+            model.epochs_run,
+            model.best_epoch,
+            score(&model.validation),
+            score(&model.test)
+        );
+    }
+    eprintln!("wrote {}", args.out.join("model-card.json").display());
+    Ok(())
+}

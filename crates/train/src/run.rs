@@ -1,0 +1,271 @@
+//! The whole job the binary runs: flights, the region model, one locator per region, files
+//! and the model card.
+
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use rotorfdi_lstm::ModelRole;
+use rotorfdi_sim::{Airframe, Scenario};
+use serde::Serialize;
+
+use crate::config::DatasetConfig;
+use crate::dataset::{SplitSummary, TaskDataset, locator_dataset, region_dataset};
+use crate::export::{digest_hex, export_model, git_commit, model_meta};
+use crate::flights::{FlightSet, generate_flights};
+use crate::metrics::Metrics;
+use crate::model::LstmClassifier;
+use crate::progress::Progress;
+use crate::train::{EpochReport, TrainConfig, train};
+use crate::{Split, TrainError};
+
+/// Dataset and both models' hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunConfig {
+    /// Flights, windows, labels, balance, augmentation.
+    pub dataset: DatasetConfig,
+    /// Region model training.
+    pub region: TrainConfig,
+    /// Locator training (each region's locator).
+    pub locator: TrainConfig,
+}
+
+impl RunConfig {
+    /// The paper's sizes: hidden 130 (region) and 150 (locators), full datasets.
+    pub fn paper(seed: u64) -> Self {
+        Self {
+            dataset: DatasetConfig {
+                seed,
+                ..DatasetConfig::default()
+            },
+            region: TrainConfig::with_hidden(130, seed),
+            locator: TrainConfig::with_hidden(150, seed),
+        }
+    }
+
+    /// A run that finishes in minutes on a laptop: small datasets, narrow models, few epochs.
+    /// For checking the pipeline end to end, not for flying.
+    pub fn quick(seed: u64) -> Self {
+        let small = |hidden| TrainConfig {
+            max_epochs: 5,
+            patience: 3,
+            batch_size: 16,
+            learning_rate: 3e-3,
+            ..TrainConfig::with_hidden(hidden, seed)
+        };
+        Self {
+            dataset: DatasetConfig::quick(seed),
+            region: small(32),
+            locator: small(32),
+        }
+    }
+}
+
+/// Windows per class in each split.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DatasetSizes {
+    /// Train, validation, test availability and selection.
+    pub train: SplitSummary,
+    /// Validation.
+    pub validation: SplitSummary,
+    /// Test.
+    pub test: SplitSummary,
+    /// Digest of all windows, labels and normalization; equal means identical data.
+    pub digest: String,
+}
+
+/// One model file's entry in the card (also stored as its metadata provenance).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelEntry {
+    /// File name inside the output directory.
+    pub file: String,
+    /// Region or locator.
+    pub role: ModelRole,
+    /// Class labels.
+    pub labels: Vec<String>,
+    /// Input features.
+    pub features: Vec<String>,
+    /// Window length, steps.
+    pub window: usize,
+    /// Dataset seed.
+    pub dataset_seed: u64,
+    /// Dataset sizes per split and class.
+    pub dataset: DatasetSizes,
+    /// Hyperparameters.
+    pub hyperparameters: TrainConfig,
+    /// False for a single-motor region, whose locator has nothing to decide.
+    pub trained: bool,
+    /// Best (restored) epoch.
+    pub best_epoch: usize,
+    /// Epochs run.
+    pub epochs_run: usize,
+    /// Whether early stopping ended the run.
+    pub stopped_early: bool,
+    /// Training wall time, seconds.
+    pub training_time_s: f64,
+    /// Validation scores of the exported weights.
+    pub validation: Option<Metrics>,
+    /// Test scores of the exported weights.
+    pub test: Option<Metrics>,
+    /// Source commit.
+    pub git_commit: String,
+}
+
+/// Everything written next to the weights in `model-card.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelCard {
+    /// Airframe name.
+    pub airframe: String,
+    /// Rotor count.
+    pub rotor_count: usize,
+    /// Region number, name and motors.
+    pub regions: Vec<(usize, String, Vec<usize>)>,
+    /// Scenario names, in the order flights cycle through them.
+    pub scenarios: Vec<String>,
+    /// Source commit.
+    pub git_commit: String,
+    /// Seconds since the Unix epoch when the run finished.
+    pub created_unix_s: u64,
+    /// The whole configuration.
+    pub config: RunConfig,
+    /// Flights simulated, and how many went to each split.
+    pub flights: usize,
+    /// Flights per split: train, validation, test.
+    pub flights_per_split: [usize; 3],
+    /// Wall time of flight simulation and feature extraction, seconds.
+    pub dataset_generation_s: f64,
+    /// One entry per model file.
+    pub models: Vec<ModelEntry>,
+    /// Per-epoch history of each model, by file name.
+    pub history: Vec<(String, Vec<EpochReport>)>,
+    /// Wall time of the whole run, seconds.
+    pub total_time_s: f64,
+}
+
+/// Simulates the flights, trains the region model and every locator, writes
+/// `region.safetensors`, `locator-r{N}.safetensors` and `model-card.json` into `out_dir`.
+pub fn train_all(
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    config: &RunConfig,
+    out_dir: &Path,
+    progress: &Progress,
+) -> Result<ModelCard, TrainError> {
+    let started = Instant::now();
+    std::fs::create_dir_all(out_dir).map_err(|source| TrainError::Io {
+        path: out_dir.to_owned(),
+        source,
+    })?;
+    let bar = progress.bar(0, "flights");
+    let set = generate_flights(airframe, scenarios, &config.dataset, &bar)?;
+    bar.finish_and_clear();
+    let dataset_generation_s = started.elapsed().as_secs_f64();
+    let commit = git_commit();
+
+    let mut models = Vec::new();
+    let mut history = Vec::new();
+    let region = region_dataset(&set, &config.dataset);
+    let (entry, epochs) =
+        train_and_export(&set, &region, &config.region, out_dir, &commit, progress)?;
+    models.push(entry.clone());
+    history.push((entry.file, epochs));
+    for region in &set.partition.regions {
+        let task = locator_dataset(&set, region, &config.dataset);
+        let (entry, epochs) =
+            train_and_export(&set, &task, &config.locator, out_dir, &commit, progress)?;
+        models.push(entry.clone());
+        history.push((entry.file, epochs));
+    }
+
+    let mut flights_per_split = [0; 3];
+    for split in &set.splits {
+        flights_per_split[Split::ALL.iter().position(|s| s == split).unwrap_or(0)] += 1;
+    }
+    let card = ModelCard {
+        airframe: set.airframe.clone(),
+        rotor_count: set.rotor_count(),
+        regions: set
+            .partition
+            .regions
+            .iter()
+            .map(|r| (r.number, r.name.to_owned(), r.motors.clone()))
+            .collect(),
+        scenarios: scenarios.iter().map(|s| s.name.clone()).collect(),
+        git_commit: commit,
+        created_unix_s: SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+        config: config.clone(),
+        flights: set.flights.len(),
+        flights_per_split,
+        dataset_generation_s,
+        models,
+        history,
+        total_time_s: started.elapsed().as_secs_f64(),
+    };
+    let card_path = out_dir.join("model-card.json");
+    let json = serde_json::to_string_pretty(&card)?;
+    std::fs::write(&card_path, json).map_err(|source| TrainError::Io {
+        path: card_path,
+        source,
+    })?;
+    Ok(card)
+}
+
+fn train_and_export(
+    set: &FlightSet,
+    task: &TaskDataset,
+    train_config: &TrainConfig,
+    out_dir: &Path,
+    commit: &str,
+    progress: &Progress,
+) -> Result<(ModelEntry, Vec<EpochReport>), TrainError> {
+    let file = format!("{}.safetensors", task.name());
+    let path: PathBuf = out_dir.join(&file);
+    let mut entry = ModelEntry {
+        file,
+        role: task.role.clone(),
+        labels: task.classes.iter().map(|c| c.label.clone()).collect(),
+        features: task.features.iter().map(|f| f.name().to_owned()).collect(),
+        window: task.window,
+        dataset_seed: set.seed,
+        dataset: DatasetSizes {
+            train: task.summary[0].clone(),
+            validation: task.summary[1].clone(),
+            test: task.summary[2].clone(),
+            digest: digest_hex(task.digest()),
+        },
+        hyperparameters: train_config.clone(),
+        trained: false,
+        best_epoch: 0,
+        epochs_run: 0,
+        stopped_early: false,
+        training_time_s: 0.0,
+        validation: None,
+        test: None,
+        git_commit: commit.to_owned(),
+    };
+    let (weights, epochs) = if task.classes.len() < 2 {
+        // One motor in the region: the locator's answer is fixed, training would learn nothing.
+        let model = LstmClassifier::new(
+            task.features.len(),
+            &train_config.hidden,
+            task.classes.len(),
+            train_config.seed,
+        )?;
+        (model.to_weights()?, Vec::new())
+    } else {
+        let outcome = train(task, train_config, progress)?;
+        entry.trained = true;
+        entry.best_epoch = outcome.best_epoch;
+        entry.epochs_run = outcome.epochs_run;
+        entry.stopped_early = outcome.stopped_early;
+        entry.training_time_s = outcome.training_time_s;
+        entry.validation = Some(outcome.validation);
+        entry.test = Some(outcome.test);
+        (outcome.weights, outcome.history)
+    };
+    let provenance = serde_json::to_value(&entry)?;
+    let meta = model_meta(task, &set.airframe, set.rotor_count(), provenance);
+    export_model(&path, &meta, &weights)?;
+    Ok((entry, epochs))
+}

@@ -1,0 +1,219 @@
+//! Dataset generation: reproducibility, thread independence, split by flight, balance,
+//! labelling against ground truth and normalization.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use indicatif::ProgressBar;
+use rotorfdi_train::{
+    DatasetConfig, FlightSet, Split, TaskDataset, generate_flights, locator_dataset, region_dataset,
+};
+
+fn flights(config: &DatasetConfig) -> FlightSet {
+    let airframe = common::airframe("octax");
+    let scenarios = [common::hover(12.0), common::orbit(12.0)];
+    generate_flights(&airframe, &scenarios, config, &ProgressBar::hidden()).unwrap()
+}
+
+fn all_tasks(set: &FlightSet, config: &DatasetConfig) -> Vec<TaskDataset> {
+    let mut tasks = vec![region_dataset(set, config)];
+    tasks.extend(
+        set.partition
+            .regions
+            .iter()
+            .map(|r| locator_dataset(set, r, config)),
+    );
+    tasks
+}
+
+#[test]
+fn same_seed_gives_identical_bytes_for_any_thread_count() {
+    let one_thread = DatasetConfig {
+        threads: 1,
+        ..common::tiny_config(11)
+    };
+    let two_threads = DatasetConfig {
+        threads: 2,
+        ..common::tiny_config(11)
+    };
+    let (a, b) = (flights(&one_thread), flights(&two_threads));
+    assert_eq!(a.flights, b.flights, "flight features are bit-identical");
+    assert_eq!(a.splits, b.splits);
+    let tasks_a = all_tasks(&a, &one_thread);
+    let tasks_b = all_tasks(&b, &two_threads);
+    for (ta, tb) in tasks_a.iter().zip(&tasks_b) {
+        for split in Split::ALL {
+            assert_eq!(
+                ta.split(split),
+                tb.split(split),
+                "{} {}",
+                ta.name(),
+                split.name()
+            );
+        }
+        assert_eq!(ta.digest(), tb.digest());
+        assert_eq!((&ta.mean, &ta.std), (&tb.mean, &tb.std));
+    }
+
+    let other = flights(&common::tiny_config(12));
+    let other_region = region_dataset(&other, &common::tiny_config(12));
+    assert_ne!(
+        other_region.digest(),
+        tasks_a[0].digest(),
+        "the seed matters"
+    );
+}
+
+#[test]
+fn no_flight_contributes_to_two_splits() {
+    let config = common::tiny_config(5);
+    let set = flights(&config);
+    for task in all_tasks(&set, &config) {
+        let sets: Vec<BTreeSet<u64>> = Split::ALL
+            .iter()
+            .map(|&s| task.split(s).flights())
+            .collect();
+        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+            assert!(
+                sets[i].is_disjoint(&sets[j]),
+                "{}: a flight is in both {} and {}",
+                task.name(),
+                Split::ALL[i].name(),
+                Split::ALL[j].name()
+            );
+        }
+        // Each window sits in the split its flight was assigned to.
+        for split in Split::ALL {
+            for seed in task.split(split).flights() {
+                let index = set
+                    .flights
+                    .iter()
+                    .position(|f| f.spec.seed == seed)
+                    .unwrap();
+                assert_eq!(set.splits[index], split);
+            }
+        }
+        assert!(!task.train.is_empty() && !task.validation.is_empty() && !task.test.is_empty());
+    }
+    // Every class stratum puts flights in every split.
+    for motor in 1..=set.rotor_count() {
+        let splits: BTreeSet<_> = set
+            .flights
+            .iter()
+            .zip(&set.splits)
+            .filter(|(f, _)| f.spec.fault_motor == Some(motor))
+            .map(|(_, s)| s.name())
+            .collect();
+        assert_eq!(splits.len(), 3, "motor {motor} flights in {splits:?}");
+    }
+}
+
+#[test]
+fn classes_are_balanced_to_their_targets() {
+    let config = common::tiny_config(5);
+    let set = flights(&config);
+    let region = region_dataset(&set, &config);
+    let want = |total: usize, fraction: f64| (total as f64 * fraction).round() as usize;
+    let train_counts = region.train.class_counts(region.classes.len());
+    assert_eq!(train_counts[0], want(config.targets.region_no_fault, 0.7));
+    for &count in &train_counts[1..] {
+        assert_eq!(count, want(config.targets.region_per_region, 0.7));
+    }
+    assert_eq!(region.classes[0].target, None);
+    let targets: Vec<_> = region.classes[1..].iter().map(|c| c.target).collect();
+    let numbers: Vec<_> = set
+        .partition
+        .regions
+        .iter()
+        .map(|r| Some(r.number as u32))
+        .collect();
+    assert_eq!(targets, numbers);
+    // Enough candidates here, so nothing is repeated.
+    assert!(
+        region
+            .summary
+            .iter()
+            .all(|s| s.repeated.iter().all(|&r| r == 0))
+    );
+
+    let locator = locator_dataset(&set, &set.partition.regions[0], &config);
+    let counts = locator.validation.class_counts(locator.classes.len());
+    assert!(
+        counts
+            .iter()
+            .all(|&c| c == want(config.targets.locator_per_motor, 0.15))
+    );
+    assert_eq!(locator.features.len(), 6);
+    assert_eq!(locator.window, config.locator_window);
+    assert_eq!(
+        locator.test.data.len(),
+        locator.test.len() * config.locator_window * 6
+    );
+}
+
+#[test]
+fn faulty_windows_show_the_fault_and_no_fault_windows_do_not() {
+    let config = DatasetConfig {
+        augmentation: rotorfdi_train::Augmentation {
+            enabled: false,
+            ..Default::default()
+        },
+        ..common::tiny_config(5)
+    };
+    let set = flights(&config);
+    let region = region_dataset(&set, &config);
+    // A stopped rotor tips the vehicle: the roll/pitch residual at the end of a faulty window
+    // is far larger than in fault-free windows.
+    let window = region.window;
+    let f = region.features.len();
+    let end_magnitude = |d: &rotorfdi_train::Dataset, class: u32| {
+        let values: Vec<f32> = (0..d.len())
+            .filter(|&i| d.labels[i] == class)
+            .map(|i| {
+                let w = d.window_data(i).unwrap();
+                let last = &w[(window - 1) * f..];
+                last[0].abs().max(last[1].abs())
+            })
+            .collect();
+        values.iter().sum::<f32>() / values.len() as f32
+    };
+    let no_fault = end_magnitude(&region.validation, 0);
+    for class in 1..region.classes.len() as u32 {
+        let faulty = end_magnitude(&region.validation, class);
+        assert!(
+            faulty > 3.0 * no_fault,
+            "class {class}: {faulty} vs {no_fault}"
+        );
+    }
+}
+
+#[test]
+fn normalization_is_fitted_on_the_training_split() {
+    let config = common::tiny_config(5);
+    let set = flights(&config);
+    let region = region_dataset(&set, &config);
+    let (mean, std) = rotorfdi_train::feature_stats(&region.train);
+    assert_eq!((mean, std), (region.mean.clone(), region.std.clone()));
+    let normalized = region.normalized(&region.train);
+    let f = region.features.len();
+    for k in 0..f {
+        let column: Vec<f64> = normalized
+            .iter()
+            .skip(k)
+            .step_by(f)
+            .map(|&v| f64::from(v))
+            .collect();
+        let m = column.iter().sum::<f64>() / column.len() as f64;
+        let v = column.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / column.len() as f64;
+        assert!(
+            m.abs() < 1e-3 && (v.sqrt() - 1.0).abs() < 1e-3,
+            "feature {k}: {m} {v}"
+        );
+    }
+    // The validation split was not used: its own statistics differ.
+    assert_ne!(
+        rotorfdi_train::feature_stats(&region.validation).0,
+        region.mean
+    );
+}
