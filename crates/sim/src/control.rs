@@ -36,6 +36,9 @@ pub struct Gains {
     pub max_speed_m_s: [f64; 2],
     /// Maximum body rates (roll, pitch, yaw), degrees per second.
     pub max_rate_deg_s: [f64; 3],
+    /// Fastest the yaw setpoint may turn in position control, degrees per second (PX4's
+    /// MPC_YAWRAUTO_MAX): a mission's heading jumps are slewed, never stepped.
+    pub max_yaw_slew_deg_s: f64,
 }
 
 impl Default for Gains {
@@ -52,6 +55,7 @@ impl Default for Gains {
             max_tilt_deg: 35.0,
             max_speed_m_s: [12.0, 4.0],
             max_rate_deg_s: [220.0, 220.0, 120.0],
+            max_yaw_slew_deg_s: 45.0,
         }
     }
 }
@@ -120,6 +124,7 @@ pub struct PositionController {
     mass_kg: f64,
     velocity_integral: Vector3<f64>,
     last_velocity_error: Option<Vector3<f64>>,
+    yaw_setpoint: Option<f64>,
 }
 
 impl PositionController {
@@ -130,6 +135,7 @@ impl PositionController {
             mass_kg,
             velocity_integral: Vector3::zeros(),
             last_velocity_error: None,
+            yaw_setpoint: None,
         }
     }
 
@@ -165,6 +171,7 @@ impl PositionController {
                 }
                 v_sp.z = v_sp.z.clamp(-g.max_speed_m_s[1], g.max_speed_m_s[1]);
                 let accel = self.velocity_loop(&v_sp, velocity, &a_ff, dt);
+                let (yaw, yaw_rate) = self.slew_yaw(yaw, yaw_rate, dt);
                 let (attitude_sp, thrust) = self.thrust_to_attitude(&accel, yaw, attitude);
                 AttitudeTarget {
                     attitude: attitude_sp,
@@ -190,6 +197,23 @@ impl PositionController {
         }
     }
 
+    /// Moves the yaw setpoint towards `yaw` no faster than the slew limit; returns the new
+    /// setpoint and the yaw-rate feed-forward that goes with it.
+    fn slew_yaw(&mut self, yaw: f64, yaw_rate: f64, dt: f64) -> (f64, f64) {
+        let limit = self.gains.max_yaw_slew_deg_s.to_radians();
+        let previous = self.yaw_setpoint.unwrap_or(yaw);
+        let error = wrap_pi(yaw - previous);
+        let step = error.clamp(-limit * dt, limit * dt);
+        let next = wrap_pi(previous + step);
+        self.yaw_setpoint = Some(next);
+        let rate = if step.abs() < error.abs() {
+            step / dt
+        } else {
+            yaw_rate.clamp(-limit, limit)
+        };
+        (next, rate)
+    }
+
     fn velocity_loop(
         &mut self,
         v_sp: &Vector3<f64>,
@@ -207,10 +231,15 @@ impl PositionController {
         self.velocity_integral += gain(g.velocity_i).component_mul(&e) * dt;
         // Anti-windup: the integral may hold the hover thrust error and a few m/s² of wind.
         self.velocity_integral = self.velocity_integral.map(|v| v.clamp(-4.0, 4.0));
-        gain(g.velocity_p).component_mul(&e)
+        let mut accel = gain(g.velocity_p).component_mul(&e)
             + self.velocity_integral
             + gain(g.velocity_d).component_mul(&de)
-            + a_ff
+            + a_ff;
+        // Keep collective thrust between 30 % and 180 % of hover (PX4's MPC_THR_MIN and
+        // MPC_ACC_UP_MAX play this part): near-zero thrust has no meaningful direction and
+        // would swing the attitude setpoint around.
+        accel.z = accel.z.clamp(-0.8 * GRAVITY, 0.7 * GRAVITY);
+        accel
     }
 
     /// Thrust vector → body-z direction + yaw → attitude quaternion (PX4 bodyzToAttitude),
@@ -239,6 +268,16 @@ impl PositionController {
         let current_z = attitude.transform_vector(&Vector3::z());
         let thrust = thrust_vector.dot(&current_z).max(0.0);
         (attitude_sp, thrust)
+    }
+}
+
+/// `angle` wrapped to (−π, π].
+pub(crate) fn wrap_pi(angle: f64) -> f64 {
+    let a = angle.rem_euclid(std::f64::consts::TAU);
+    if a > std::f64::consts::PI {
+        a - std::f64::consts::TAU
+    } else {
+        a
     }
 }
 

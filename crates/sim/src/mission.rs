@@ -5,7 +5,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::control::Setpoint;
+use crate::control::{Setpoint, wrap_pi};
 use crate::scenario::{Scenario, Trajectory, YawMode};
 
 /// Acceleration used to ramp path speed up from rest, m/s².
@@ -64,6 +64,9 @@ pub enum Mission {
     AttitudeSteps {
         /// The steps in time order.
         steps: Vec<AttitudeStep>,
+        /// Each change of setpoint is a linear ramp of this length, seconds (a pilot's stick
+        /// or a scripted step is fast, but not a discontinuity).
+        ramp_s: f64,
     },
 }
 
@@ -132,7 +135,9 @@ impl MissionPlan {
                 amplitude_deg,
                 hold_s,
                 rest_s,
+                ramp_s,
             } => {
+                let ramp_s = ramp_s.sample(rng);
                 let mut steps = Vec::new();
                 let mut t = 2.0 + rest_s.sample(rng);
                 while t < duration_s {
@@ -162,7 +167,7 @@ impl MissionPlan {
                     });
                     t += 2.0 * hold + rest_s.sample(rng);
                 }
-                Mission::AttitudeSteps { steps }
+                Mission::AttitudeSteps { steps, ramp_s }
             }
         };
         Self {
@@ -185,21 +190,15 @@ impl MissionPlan {
         };
         match &self.mission {
             Mission::Hold { yaw_rate } => {
-                hold(start, wrap(self.start_yaw + yaw_rate * t), *yaw_rate)
+                hold(start, wrap_pi(self.start_yaw + yaw_rate * t), *yaw_rate)
             }
             Mission::Waypoints {
                 points,
                 speed,
                 tangent_yaw,
             } => {
-                let s = ramped_distance(*speed, t);
-                let (position, direction) = along_polyline(points, s);
-                let moving = direction.norm() > 0.0 && s < polyline_length(points);
-                let velocity = if moving {
-                    direction * ramped_speed(*speed, t)
-                } else {
-                    Vector3::zeros()
-                };
+                let (position, direction, along_speed) = along_polyline(points, *speed, t);
+                let velocity = direction * along_speed;
                 let yaw = if *tangent_yaw && direction.xy().norm() > 0.1 {
                     direction.y.atan2(direction.x)
                 } else {
@@ -227,7 +226,7 @@ impl MissionPlan {
                 let velocity = Vector3::new(-s, c, 0.0) * (radius * omega);
                 let acceleration = -Vector3::new(c, s, 0.0) * (radius * omega * omega);
                 let yaw = if *tangent_yaw {
-                    wrap(phase + std::f64::consts::FRAC_PI_2)
+                    wrap_pi(phase + std::f64::consts::FRAC_PI_2)
                 } else {
                     self.start_yaw
                 };
@@ -269,26 +268,14 @@ impl MissionPlan {
                     yaw_rate: 0.0,
                 }
             }
-            Mission::AttitudeSteps { steps } => {
-                let (roll, pitch) = steps
-                    .iter()
-                    .find(|s| (s.start_s..s.end_s).contains(&t))
-                    .map_or((0.0, 0.0), |s| (s.roll, s.pitch));
+            Mission::AttitudeSteps { steps, ramp_s } => {
+                let (roll, pitch) = ramped_steps(steps, *ramp_s, t);
                 Setpoint::Attitude {
                     euler: Vector3::new(roll, pitch, self.start_yaw),
                     down: self.start[2],
                 }
             }
         }
-    }
-}
-
-fn wrap(angle: f64) -> f64 {
-    let a = angle.rem_euclid(std::f64::consts::TAU);
-    if a > std::f64::consts::PI {
-        a - std::f64::consts::TAU
-    } else {
-        a
     }
 }
 
@@ -307,29 +294,73 @@ fn ramped_distance(speed: f64, t: f64) -> f64 {
     }
 }
 
-fn polyline_length(points: &[[f64; 3]]) -> f64 {
-    points
-        .windows(2)
-        .map(|w| (Vector3::from(w[1]) - Vector3::from(w[0])).norm())
-        .sum()
-}
-
-/// Point at arc length `s` along the polyline and the unit direction of its segment.
-fn along_polyline(points: &[[f64; 3]], mut s: f64) -> (Vector3<f64>, Vector3<f64>) {
+/// Where the setpoint is on a polyline flown segment by segment, each from rest to rest with a
+/// trapezoidal speed profile (as a mission stops at sharp waypoints): position, unit direction
+/// of the current segment and speed along it. After the last point: hold there.
+fn along_polyline(
+    points: &[[f64; 3]],
+    speed: f64,
+    mut t: f64,
+) -> (Vector3<f64>, Vector3<f64>, f64) {
+    let a = RAMP_ACCEL_M_S2;
     for w in points.windows(2) {
-        let (a, b) = (Vector3::from(w[0]), Vector3::from(w[1]));
-        let length = (b - a).norm();
+        let (start, end) = (Vector3::from(w[0]), Vector3::from(w[1]));
+        let length = (end - start).norm();
         if length <= 1e-9 {
             continue;
         }
-        let direction = (b - a) / length;
-        if s <= length {
-            return (a + direction * s, direction);
+        let direction = (end - start) / length;
+        // Cruise speed reachable on this segment, time to accelerate, and the whole duration.
+        let cruise = speed.min((a * length).sqrt());
+        let t_acc = cruise / a;
+        let d_acc = 0.5 * a * t_acc * t_acc;
+        let t_total = 2.0 * t_acc + (length - 2.0 * d_acc) / cruise;
+        if t < t_total {
+            let (s, v) = if t < t_acc {
+                (0.5 * a * t * t, a * t)
+            } else if t < t_total - t_acc {
+                (d_acc + cruise * (t - t_acc), cruise)
+            } else {
+                let left = t_total - t;
+                (length - 0.5 * a * left * left, a * left)
+            };
+            return (start + direction * s, direction, v);
         }
-        s -= length;
+        t -= t_total;
     }
     let last = points
         .last()
         .map_or(Vector3::zeros(), |p| Vector3::from(*p));
-    (last, Vector3::zeros())
+    (last, Vector3::zeros(), 0.0)
+}
+
+/// Roll and pitch of piecewise-constant steps seen through a moving average of `ramp_s`: every
+/// change of level becomes a linear ramp of that length.
+fn ramped_steps(steps: &[AttitudeStep], ramp_s: f64, t: f64) -> (f64, f64) {
+    let level = |t: f64| {
+        steps
+            .iter()
+            .find(|s| (s.start_s..s.end_s).contains(&t))
+            .map_or((0.0, 0.0), |s| (s.roll, s.pitch))
+    };
+    if ramp_s <= 0.0 {
+        return level(t);
+    }
+    let (from, to) = (t - ramp_s, t);
+    // Integrate the piecewise-constant level over [from, to] exactly, edge to edge.
+    let mut edges = vec![from, to];
+    edges.extend(
+        steps
+            .iter()
+            .flat_map(|s| [s.start_s, s.end_s])
+            .filter(|&e| e > from && e < to),
+    );
+    edges.sort_by(f64::total_cmp);
+    let (mut roll, mut pitch) = (0.0, 0.0);
+    for w in edges.windows(2) {
+        let (r, p) = level(0.5 * (w[0] + w[1]));
+        roll += r * (w[1] - w[0]);
+        pitch += p * (w[1] - w[0]);
+    }
+    (roll / ramp_s, pitch / ramp_s)
 }

@@ -264,7 +264,14 @@ pub enum Trajectory {
         hold_s: Range,
         /// Time level between steps, seconds.
         rest_s: Range,
+        /// Duration of the ramp at each change of setpoint, seconds.
+        #[serde(default = "default_ramp")]
+        ramp_s: Range,
     },
+}
+
+fn default_ramp() -> Range {
+    Range::Between([0.08, 0.2])
 }
 
 fn zero() -> Range {
@@ -371,6 +378,7 @@ impl Scenario {
                 amplitude_deg,
                 hold_s,
                 rest_s,
+                ..
             } => {
                 positive("amplitude_deg", amplitude_deg)?;
                 positive("hold_s", hold_s)?;

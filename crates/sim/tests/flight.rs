@@ -220,3 +220,60 @@ fn every_shipped_scenario_flies_under_randomization() {
         ]
     );
 }
+
+/// Regression: waypoint corners and climb/descent reversals used to step the velocity
+/// feed-forward and the yaw setpoint, and near-zero thrust demands swung the attitude
+/// setpoint by up to 70° on fault-free flights.
+#[test]
+fn waypoint_corners_and_reversals_keep_fault_free_residuals_small() {
+    let a = airframe("hexadecarotor");
+    for name in ["waypoints", "climb_descent"] {
+        let scenario =
+            Scenario::from_file(&sim_dir().join(format!("scenarios/{name}.toml"))).unwrap();
+        for seed in 0..4 {
+            let flight = Simulation::new(&a, &scenario, vec![], seed, SimOptions::default())
+                .unwrap()
+                .run();
+            let worst = residuals(&flight)
+                .into_iter()
+                .filter(|(t, _)| *t > 3.0)
+                .map(|(_, e)| e[0].abs().max(e[1].abs()).to_degrees())
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 15.0,
+                "{name} seed {seed}: roll/pitch residual {worst}° without a fault"
+            );
+        }
+    }
+}
+
+/// Regression: attitude steps were discontinuities, whose backward-difference derivative put
+/// 40 rad/s spikes into the setpoint-rate features.
+#[test]
+fn attitude_steps_are_ramped_not_stepped() {
+    let scenario = Scenario::from_file(&sim_dir().join("scenarios/attitude_steps.toml")).unwrap();
+    let flight = Simulation::new(
+        &airframe("hexadecarotor"),
+        &scenario,
+        vec![],
+        2,
+        SimOptions::default(),
+    )
+    .unwrap()
+    .run();
+    let mut worst_rate: f64 = 0.0;
+    for w in flight.setpoint.windows(2) {
+        let (a, b) = (euler(w[0].q_d), euler(w[1].q_d));
+        let dt = (w[1].timestamp_us - w[0].timestamp_us) as f64 * 1e-6;
+        worst_rate = worst_rate.max((b[0] - a[0]).abs().max((b[1] - a[1]).abs()) / dt);
+    }
+    // At most two 25° amplitudes in the shortest ramp (0.08 s), with timing jitter margin.
+    assert!(
+        worst_rate < 2.0 * 25f64.to_radians() / 0.08 * 1.5,
+        "setpoint rate {worst_rate} rad/s"
+    );
+    assert!(
+        worst_rate > 1.0,
+        "the steps should still be aggressive: {worst_rate} rad/s"
+    );
+}
