@@ -89,4 +89,30 @@ pub enum LogError {
         #[source]
         source: mcap::McapError,
     },
+    /// [`crate::detect_format`] recognised none of the supported formats.
+    #[error(
+        "not a supported flight log (MCAP, ULog or MAVLink tlog); it starts with {leading_bytes:02x?}"
+    )]
+    UnrecognisedFormat {
+        /// Up to the first 8 bytes of the input.
+        leading_bytes: Vec<u8>,
+    },
+    /// The bytes do not start with the ULog magic.
+    #[error("not a ULog file: the first {checked} bytes are not the ULog magic")]
+    NotUlog {
+        /// How many leading bytes were compared (fewer if the input is shorter).
+        checked: usize,
+    },
+    /// The ULog header or flag bits are truncated or declare flags this reader cannot honour.
+    #[error("ULog header unusable: {reason}")]
+    UlogHeader {
+        /// What was wrong.
+        reason: String,
+    },
+    /// Not a single valid MAVLink record was found.
+    #[error("not a MAVLink tlog: {reason}")]
+    NotTlog {
+        /// What the walker found instead.
+        reason: String,
+    },
 }

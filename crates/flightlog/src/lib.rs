@@ -1,5 +1,10 @@
 //! Flight-log formats shared by the rotorfdi simulator (writer) and replay tool (reader).
 //!
+//! The simulator writes MCAP ([`LogWriter`]); the replay tool reads MCAP ([`read_mcap`]), PX4
+//! ULog ([`read_ulog`]) and MAVLink telemetry logs ([`read_tlog`]). [`read_flight`] tells them
+//! apart by their leading bytes ([`detect_format`]) and returns one shape for all three,
+//! [`FlightData`]: see "One shape for three formats" below.
+//!
 //! # Why PX4's ROS 2 messages in MCAP
 //!
 //! The detector must run unchanged on simulated flights and on logs from real PX4 vehicles.
@@ -48,6 +53,23 @@
 //! lazily in call order, and zstd runs single-threaded (multi-threaded zstd frames depend on
 //! the host's core count).
 //!
+//! # One shape for three formats
+//!
+//! The detector needs attitude and attitude setpoint on the vehicle clock, nothing more, and it
+//! should not care where a flight came from. [`FlightData`] is that common denominator: records
+//! carry what the source carries (`Option` fields, no conversions that would hide a convention
+//! choice), the `*_source` strings say which topic or message they came from, and
+//! [`FlightData::missing`] turns "this log cannot be used" into a sentence listing what the file
+//! does have. Fault ground truth recorded in a log ([`FaultMarker`]: RflyMAD's `rfly_ctrl_lxl`
+//! topic, our simulator's fault-event channel) rides along so that replays can be scored.
+//!
+//! The readers share the crate's robustness rule: a damaged container header is an error, but
+//! damage inside a log costs only the records it covers, counted in `skipped` and described in
+//! `warnings`. The ULog parser is our own (`ulog` explains why the two ULog crates on crates.io
+//! were not used); tlog frames are checked and decoded by the `mavlink` crate (`common`
+//! dialect), with record framing done here because a tlog pairs every frame with a timestamp
+//! that the crate's stream reader would lose on resynchronisation.
+//!
 //! # CDR
 //!
 //! [`codec`] wraps the `cdr` crate, which was checked to follow ROS 2's rules: encapsulation
@@ -58,13 +80,21 @@
 
 pub mod codec;
 mod error;
+mod flight;
 mod guard;
 pub mod msgs;
 mod reader;
 pub mod schema;
+mod tlog;
+mod ulog;
 mod writer;
 
 pub use error::LogError;
+pub use flight::from_mcap::FAULT_EVENTS_TOPIC;
+pub use flight::{
+    AttitudeRecord, FaultMarker, FlightData, LogDetails, LogFormat, RATE_MAX_AGE_US,
+    SetpointRecord, ULOG_MAGIC, detect_format, read_flight,
+};
 pub use msgs::{
     ACTUATOR_MOTORS_NUM_CONTROLS, ACTUATOR_MOTORS_SCHEMA, ACTUATOR_OUTPUTS_NUM_OUTPUTS,
     ACTUATOR_OUTPUTS_SCHEMA, ActuatorMotors, ActuatorOutputs, AttitudeSetpoint, Px4Message,
@@ -75,6 +105,8 @@ pub use msgs::{
     VehicleAttitudeSetpointV0, VehicleRatesSetpoint,
 };
 pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};
+pub use tlog::{TlogStats, read_tlog};
+pub use ulog::{UlogStats, read_ulog};
 pub use writer::{
     CDR_MESSAGE_ENCODING, Compression, DEFAULT_CHUNK_SIZE, DEFAULT_TOPIC_PREFIX,
     JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, LIBRARY, LogWriter, ROS2_PROFILE,
