@@ -25,8 +25,8 @@ pub use report::markdown;
 pub use stats::{DetectorSummary, Latency, summarize};
 
 /// Evaluation seeds live in their own space: training derives its flight seeds by hashing
-/// with the top bit cleared (`rotorfdi-train` masks them), evaluation sets it.
-pub const EVAL_SEED_BASE: u64 = 1 << 63;
+/// with this bit cleared (`rotorfdi_train::training_flight_seed`), evaluation always sets it.
+pub const EVAL_SEED_BASE: u64 = rotorfdi_train::EVALUATION_SEED_BIT;
 
 /// What to fly.
 #[derive(Debug, Clone, Serialize)]

@@ -17,6 +17,15 @@ use crate::config::DatasetConfig;
 use crate::seeds::{self, tag};
 use crate::{Split, TrainError};
 
+/// Top bit of every simulation seed that the evaluation uses; training seeds never have it.
+pub const EVALUATION_SEED_BIT: u64 = 1 << 63;
+
+/// The simulation seed of training flight `index` under dataset seed `seed`: derived by hashing,
+/// with [`EVALUATION_SEED_BIT`] cleared so no training flight can ever be an evaluation flight.
+pub fn training_flight_seed(seed: u64, index: usize) -> u64 {
+    seeds::derive(seed, &[tag::FLIGHT, index as u64]) & !EVALUATION_SEED_BIT
+}
+
 /// One planned flight: its seed, scenario and (optionally) the motor that will stop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct FlightSpec {
@@ -101,7 +110,7 @@ pub fn plan_flights(
         .enumerate()
         .map(|(index, fault_motor)| FlightSpec {
             index,
-            seed: seeds::derive(config.seed, &[tag::FLIGHT, index as u64]),
+            seed: training_flight_seed(config.seed, index),
             scenario: index % scenarios.max(1),
             fault_motor,
         })
