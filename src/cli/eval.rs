@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
-use rotorfdi::eval::{EvalPlan, evaluate, markdown, summarize};
+use rotorfdi::eval::{EvalPlan, evaluate, markdown, summarize, window_markdown, window_tables};
 use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
 
 use super::common::{load_monitor, scenario_files};
@@ -36,7 +36,13 @@ pub struct EvalArgs {
     /// Print JSON instead of Markdown.
     #[arg(long)]
     pub json: bool,
+    /// Failure flights per motor for the window-level tables (0 skips them).
+    #[arg(long, default_value_t = 6)]
+    pub window_flights: usize,
 }
+
+/// Dataset seed of the window tables: far from the small seeds training runs use.
+const WINDOW_DATASET_SEED: u64 = 0x0E7A_1000_0000;
 
 /// Runs the subcommand.
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
@@ -52,11 +58,24 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         seed: args.seed,
         ..EvalPlan::default()
     };
+    let started = std::time::Instant::now();
+    let tables = if args.window_flights > 0 {
+        eprintln!("scoring every model on fresh labelled windows ...");
+        window_tables(
+            &airframe,
+            &scenarios,
+            monitor.detector(),
+            WINDOW_DATASET_SEED + args.seed,
+            args.window_flights,
+        )
+        .context("window-level evaluation")?
+    } else {
+        Vec::new()
+    };
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} flights {elapsed_precise} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let started = std::time::Instant::now();
     let results = evaluate(
         &plan,
         &airframe,
@@ -74,7 +93,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let baseline = summarize(&results, |r| r.baseline);
     if args.json {
         let report = serde_json::json!({
-            "plan": plan, "cascade": cascade, "baseline": baseline, "flights": results,
+            "plan": plan, "windows": tables, "cascade": cascade, "baseline": baseline, "flights": results,
             "wall_time_s": started.elapsed().as_secs_f64(),
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -91,6 +110,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             plan.seed,
             started.elapsed().as_secs_f64()
         );
+        print!("{}", window_markdown(&tables));
         print!(
             "{}",
             markdown(

@@ -10,6 +10,7 @@
 
 mod report;
 mod stats;
+mod windows;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -23,6 +24,7 @@ use crate::{Monitor, MonitorEvent};
 
 pub use report::markdown;
 pub use stats::{DetectorSummary, Latency, summarize};
+pub use windows::{WindowTable, window_markdown, window_tables};
 
 /// Evaluation seeds live in their own space: training derives its flight seeds by hashing
 /// with this bit cleared (`rotorfdi_train::training_flight_seed`), evaluation always sets it.

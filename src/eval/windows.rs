@@ -1,0 +1,148 @@
+//! Window-level tables in the paper's Table 4 / Table 5 layout: each model on labelled test
+//! windows built by the training crate's own dataset code (same features, same labelling), from
+//! flights of a dataset seed the weights were not trained on.
+
+use rotorfdi_lstm::Model;
+use rotorfdi_sim::{Airframe, Scenario};
+use rotorfdi_train::{
+    Augmentation, Dataset, DatasetConfig, Metrics, TaskDataset, TrainError, generate_flights,
+    locator_dataset, region_dataset,
+};
+use serde::Serialize;
+
+use crate::Detector;
+
+/// One model's table.
+#[derive(Debug, Clone, Serialize)]
+pub struct WindowTable {
+    /// "region" or "locator R2 (rear-right)".
+    pub model: String,
+    /// Class labels in model order.
+    pub labels: Vec<String>,
+    /// Scores over every window of the fresh dataset.
+    pub metrics: Metrics,
+}
+
+/// Every window of all three splits: none of these flights was seen in training.
+fn all_windows(task: &TaskDataset) -> impl Iterator<Item = (&[f32], u32)> {
+    [&task.train, &task.validation, &task.test]
+        .into_iter()
+        .flat_map(|d: &Dataset| {
+            (0..d.len()).filter_map(move |i| Some((d.window_data(i)?, d.labels[i])))
+        })
+}
+
+fn score(task: &TaskDataset, model: &mut Model) -> Metrics {
+    let (mut truth, mut predicted) = (Vec::new(), Vec::new());
+    for (window, label) in all_windows(task) {
+        let Ok(probabilities) = model.classify_raw_window(window) else {
+            continue;
+        };
+        let best = probabilities
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map_or(0, |(i, _)| i);
+        truth.push(label);
+        predicted.push(best as u32);
+    }
+    Metrics::from_predictions(&task.classes, &truth, &predicted, 0.0)
+}
+
+/// Builds fresh labelled windows from `flights_per_motor` failure flights per motor (and twice
+/// as many fault-free flights) under `dataset_seed`, and scores every model of `detector`.
+pub fn window_tables(
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    detector: &Detector,
+    dataset_seed: u64,
+    flights_per_motor: usize,
+) -> Result<Vec<WindowTable>, TrainError> {
+    let config = DatasetConfig {
+        seed: dataset_seed,
+        faulty_flights_per_motor: flights_per_motor,
+        fault_free_flights: 2 * flights_per_motor,
+        augmentation: Augmentation {
+            enabled: false,
+            ..Augmentation::default()
+        },
+        ..DatasetConfig::default()
+    };
+    let set = generate_flights(
+        airframe,
+        scenarios,
+        &config,
+        &indicatif::ProgressBar::hidden(),
+    )?;
+    let mut tables = Vec::new();
+    let region_task = region_dataset(&set, &config);
+    let mut region_model = detector.region_model().clone();
+    tables.push(WindowTable {
+        model: "region".into(),
+        labels: region_task
+            .classes
+            .iter()
+            .map(|c| c.label.clone())
+            .collect(),
+        metrics: score(&region_task, &mut region_model),
+    });
+    for region in &set.partition.regions {
+        let Some(model) = detector.locator_model(region.number) else {
+            continue;
+        };
+        let task = locator_dataset(&set, region, &config);
+        let mut model = model.clone();
+        tables.push(WindowTable {
+            model: format!("locator R{} ({})", region.number, region.name),
+            labels: task.classes.iter().map(|c| c.label.clone()).collect(),
+            metrics: score(&task, &mut model),
+        });
+    }
+    Ok(tables)
+}
+
+/// Markdown: per class samples, correct, incorrect, accuracy, precision, recall, F1.
+pub fn window_markdown(tables: &[WindowTable]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    for t in tables {
+        let _ = writeln!(
+            out,
+            "### {} (window accuracy {:.2} %)\n",
+            t.model,
+            100.0 * t.metrics.accuracy
+        );
+        let _ = writeln!(
+            out,
+            "| class | samples | correct | incorrect | accuracy | precision | recall | F1 |"
+        );
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
+        for (k, c) in t.metrics.per_class.iter().enumerate() {
+            let correct = t
+                .metrics
+                .confusion
+                .get(k)
+                .and_then(|row| row.get(k))
+                .copied()
+                .unwrap_or(0);
+            let accuracy = if c.support == 0 {
+                0.0
+            } else {
+                correct as f64 / c.support as f64
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {} | {correct} | {} | {:.2} % | {:.4} | {:.4} | {:.4} |",
+                c.label,
+                c.support,
+                c.support - correct,
+                100.0 * accuracy,
+                c.precision,
+                c.recall,
+                c.f1
+            );
+        }
+        let _ = writeln!(out);
+    }
+    out
+}
