@@ -17,6 +17,7 @@ pub mod baseline;
 pub mod detector;
 pub mod eval;
 pub mod feed;
+pub mod link;
 pub use detector::{
     Detector, DetectorConfig, DetectorError, FaultDecision, FaultFlags, Monitor, MonitorEvent,
 };

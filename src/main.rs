@@ -25,6 +25,8 @@ enum Command {
     Sim(cli::sim::SimArgs),
     /// Evaluate the weights end to end on fresh simulated flights (and the baseline beside them).
     Eval(cli::eval::EvalArgs),
+    /// The live daemon: watch a vehicle over MAVLink and report motor failures.
+    Run(cli::run::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
     let result = match args.command {
         Command::Sim(a) => cli::sim::run(a),
         Command::Eval(a) => cli::eval::run(a),
+        Command::Run(a) => cli::run::run(a),
     };
     match result {
         Ok(code) => code,

@@ -2,4 +2,6 @@
 
 pub mod common;
 pub mod eval;
+pub mod run;
 pub mod sim;
+pub mod sim_mavlink;

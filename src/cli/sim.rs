@@ -43,6 +43,21 @@ pub struct SimArgs {
     /// With --batch: probability that a flight gets one random motor stop.
     #[arg(long, default_value_t = 0.8)]
     pub fault_probability: f64,
+    /// Fly as a live MAVLink vehicle on this link (e.g. udpout:127.0.0.1:14550), taking
+    /// MAV_CMD_INJECT_FAILURE and FDI_MASK; the flight is written to --out at the end.
+    #[arg(long, value_parser = parse_address)]
+    pub mavlink: Option<rotorfdi::link::Address>,
+    /// With --mavlink: fly in real time (the default).
+    #[arg(long, requires = "mavlink", conflicts_with = "speed")]
+    pub realtime: bool,
+    /// With --mavlink: fly this many times faster than real time.
+    #[arg(long, requires = "mavlink")]
+    pub speed: Option<f64>,
+}
+
+fn parse_address(text: &str) -> Result<rotorfdi::link::Address, String> {
+    text.parse()
+        .map_err(|e: rotorfdi::link::AddressError| e.to_string())
 }
 
 fn parse_fault(text: &str) -> Result<Fault, String> {
@@ -51,6 +66,9 @@ fn parse_fault(text: &str) -> Result<Fault, String> {
 
 /// Runs the subcommand.
 pub fn run(args: SimArgs) -> Result<ExitCode> {
+    if let Some(address) = &args.mavlink {
+        return super::sim_mavlink::run(&args, address);
+    }
     let airframe = Airframe::from_file(&args.airframe)?;
     let options = SimOptions {
         oracle_reallocation_delay_s: args.realloc_delay,

@@ -1,0 +1,200 @@
+//! What the daemon reports: one serde enum, printed as JSON lines by the CLI.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::frame::ParseCounters;
+use crate::detector::{DecisionBasis, MonitorCounters};
+
+/// One thing the daemon did or noticed. Serialized with an `"event"` tag, e.g.
+/// `{"event":"stale","streams":["setpoint"],"age_s":0.21,...}`. Wall times are seconds on the
+/// daemon's injected clock; vehicle times are the autopilot's `time_boot_ms` in seconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum DaemonEvent {
+    /// The daemon is up.
+    Started {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// The link, as configured (and, for `udpin:...:0`, the port actually bound).
+        link: String,
+        /// Airframe the detector was built for.
+        airframe: String,
+        /// Rotors (bits of the mask).
+        rotor_count: usize,
+        /// Grid rate of the models, Hz.
+        rate_hz: f64,
+        /// The system id we send as (`None` until the vehicle is chosen, if it follows it).
+        own_system_id: Option<u8>,
+        /// The component id we send as.
+        own_component_id: u8,
+    },
+    /// The vehicle whose telemetry feeds the detector was chosen.
+    Vehicle {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Its system id.
+        system_id: u8,
+        /// Its autopilot's component id.
+        component_id: u8,
+        /// `MAV_AUTOPILOT_*` from its heartbeat.
+        autopilot: String,
+        /// `MAV_TYPE_*` from its heartbeat.
+        mav_type: String,
+        /// MAVLink version of its frames (1 or 2); we answer in the same.
+        mavlink_version: u8,
+    },
+    /// The link (re)connected (stream transports) and intervals were requested again.
+    Connected {
+        /// Wall clock.
+        wall_time_s: f64,
+    },
+    /// The link dropped (stream transports); reconnecting.
+    Disconnected {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Why.
+        reason: String,
+    },
+    /// Both streams arrive at least at the rate the models need.
+    StreamOk {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Measured attitude rate over the window, Hz.
+        attitude_hz: f64,
+        /// Measured setpoint rate over the window, Hz.
+        setpoint_hz: f64,
+        /// Which attitude message is used (`ATTITUDE` or `ATTITUDE_QUATERNION`).
+        attitude_message: String,
+    },
+    /// A stream arrives slower than the models need; intervals are requested again.
+    RateLow {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Measured attitude rate, Hz.
+        attitude_hz: f64,
+        /// Measured setpoint rate, Hz.
+        setpoint_hz: f64,
+        /// The least rate accepted, Hz.
+        required_hz: f64,
+    },
+    /// A stream stopped for longer than the stale limit; nothing is decided until it refills.
+    Stale {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// `attitude` and/or `setpoint`.
+        streams: Vec<String>,
+        /// Wall time since the oldest of them last arrived.
+        age_s: f64,
+    },
+    /// Both streams flow again after a stale period.
+    Resumed {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// How long the outage lasted (wall).
+        outage_s: f64,
+    },
+    /// The autopilot's clock went back by seconds: it rebooted.
+    Reboot {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Latest vehicle time before, seconds.
+        previous_vehicle_time_s: f64,
+        /// Vehicle time now, seconds.
+        vehicle_time_s: f64,
+    },
+    /// The vehicle answered one of our commands.
+    CommandAck {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// `MAV_CMD_*`.
+        command: String,
+        /// `MAV_RESULT_*`.
+        result: String,
+        /// Whether the result is `MAV_RESULT_ACCEPTED`.
+        accepted: bool,
+    },
+    /// Residual windows are full: the detector is watching.
+    Ready {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Vehicle time of the step that filled them.
+        vehicle_time_s: f64,
+    },
+    /// A region was confirmed; its locator runs.
+    RegionConfirmed {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Region number.
+        region: usize,
+        /// Vehicle time of the first vote.
+        first_evidence_time_s: f64,
+        /// Vehicle time of the confirming vote.
+        vehicle_time_s: f64,
+    },
+    /// A motor was decided failed (once; the detector then latches).
+    FaultDetected {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Region number.
+        region: usize,
+        /// Region name.
+        region_name: String,
+        /// Failed motor, 1-based.
+        motor: usize,
+        /// Mask bits (bit i-1 = motor i), as sent in `FDI_MASK`.
+        mask: u64,
+        /// Which rule decided.
+        basis: DecisionBasis,
+        /// Region probabilities of the confirming run, in the model's class order.
+        region_probabilities: Vec<f32>,
+        /// Locator probabilities the decision rests on.
+        locator_probabilities: Vec<f32>,
+        /// Vehicle time of the first evidence.
+        first_evidence_time_s: f64,
+        /// Vehicle time of the region confirmation.
+        region_confirmed_time_s: f64,
+        /// Vehicle time of the decision.
+        decision_time_s: f64,
+    },
+    /// The residual windows were restarted.
+    Reset {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// `stale`, `reboot` or the pipeline's reason for ending a segment.
+        reason: String,
+        /// Whether the fault flags were cleared too (only a reboot does that).
+        flags_cleared: bool,
+    },
+    /// The daemon stopped.
+    Stopped {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Final totals.
+        counters: DaemonCounters,
+    },
+}
+
+/// Running totals of the daemon.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DaemonCounters {
+    /// Accepted frames from any system, by message id.
+    pub frames_by_message_id: BTreeMap<u32, u64>,
+    /// Frames from systems (or components) other than the chosen vehicle.
+    pub foreign_frames: u64,
+    /// Commands addressed to us that we ignored (from other systems, or unsupported).
+    pub ignored_commands: u64,
+    /// Attitude samples fed to the detector.
+    pub attitude_samples: u64,
+    /// Setpoint samples fed to the detector.
+    pub setpoint_samples: u64,
+    /// Attitude messages of the other kind (ATTITUDE vs ATTITUDE_QUATERNION), not used.
+    pub unused_attitude_messages: u64,
+    /// Frames we sent.
+    pub frames_sent: u64,
+    /// Framing losses.
+    pub parse: ParseCounters,
+    /// The residual pipeline's and the detector's totals.
+    pub monitor: MonitorCounters,
+}

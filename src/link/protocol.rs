@@ -1,0 +1,121 @@
+//! The few MAVLink messages rotorfdi sends, built in one place, and what they mean.
+
+use mavlink::MessageData;
+use mavlink::dialects::common::{
+    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA, COMMAND_ACK_DATA,
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavResult,
+    MavSeverity, MavState, MavType, NAMED_VALUE_INT_DATA, STATUSTEXT_DATA,
+};
+
+/// `ATTITUDE` message id.
+pub const ATTITUDE_ID: u32 = ATTITUDE_DATA::ID;
+/// `ATTITUDE_QUATERNION` message id.
+pub const ATTITUDE_QUATERNION_ID: u32 = ATTITUDE_QUATERNION_DATA::ID;
+/// `ATTITUDE_TARGET` message id.
+pub const ATTITUDE_TARGET_ID: u32 = ATTITUDE_TARGET_DATA::ID;
+/// Name of the `NAMED_VALUE_INT` carrying the fault mask.
+pub const FDI_MASK_NAME: &str = "FDI_MASK";
+/// `MAVLINK_VERSION` as sent in heartbeats.
+const MAVLINK_PROTOCOL_VERSION: u8 = 3;
+
+/// A heartbeat with the given identity.
+pub fn heartbeat(mavtype: MavType, autopilot: MavAutopilot, state: MavState) -> MavMessage {
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype,
+        autopilot,
+        base_mode: MavModeFlag::empty(),
+        system_status: state,
+        mavlink_version: MAVLINK_PROTOCOL_VERSION,
+    })
+}
+
+/// The daemon's heartbeat: an onboard controller, not an autopilot.
+pub fn heartbeat_onboard() -> MavMessage {
+    heartbeat(
+        MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+        MavAutopilot::MAV_AUTOPILOT_INVALID,
+        MavState::MAV_STATE_ACTIVE,
+    )
+}
+
+/// `MAV_CMD_SET_MESSAGE_INTERVAL` for `message_id` every `interval_us` microseconds.
+pub fn set_message_interval(
+    target_system: u8,
+    target_component: u8,
+    message_id: u32,
+    interval_us: f32,
+) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: message_id as f32,
+        param2: interval_us,
+        param3: 0.0,
+        param4: 0.0,
+        param5: 0.0,
+        param6: 0.0,
+        param7: 0.0,
+        command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        target_system,
+        target_component,
+        confirmation: 0,
+    })
+}
+
+/// `COMMAND_ACK`.
+pub fn command_ack(command: MavCmd, result: MavResult) -> MavMessage {
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command, result })
+}
+
+/// The critical STATUSTEXT a ground station shows (and speaks) on a decision.
+pub fn statustext_fault(motor: usize, region: usize) -> MavMessage {
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity: MavSeverity::MAV_SEVERITY_CRITICAL,
+        text: fault_text(motor, region).as_str().into(),
+    })
+}
+
+/// `FDI: motor 8 failed (region 4)`.
+pub fn fault_text(motor: usize, region: usize) -> String {
+    format!("FDI: motor {motor} failed (region {region})")
+}
+
+/// `NAMED_VALUE_INT "FDI_MASK"`: bit i-1 set for every failed motor i. The 32 bits of the
+/// field are the mask's low 32 bits, reinterpreted as `i32` (motor 32 is the sign bit).
+pub fn fdi_mask(time_boot_ms: u32, mask: u64) -> MavMessage {
+    // Airframes with more rotors than bits are refused when the daemon is built, so the
+    // truncation below never loses a flag.
+    let bits = (mask & u64::from(u32::MAX)) as u32;
+    MavMessage::NAMED_VALUE_INT(NAMED_VALUE_INT_DATA {
+        time_boot_ms,
+        value: i32::from_ne_bytes(bits.to_ne_bytes()),
+        name: FDI_MASK_NAME.into(),
+    })
+}
+
+/// The mask in an `FDI_MASK` message, if `message` is one.
+pub fn fdi_mask_of(message: &MavMessage) -> Option<u32> {
+    match message {
+        MavMessage::NAMED_VALUE_INT(value) if value.name.to_str().ok() == Some(FDI_MASK_NAME) => {
+            Some(u32::from_ne_bytes(value.value.to_ne_bytes()))
+        }
+        _ => None,
+    }
+}
+
+/// `(target_system, target_component)` of a command message.
+pub fn command_target(message: &MavMessage) -> Option<(u8, u8)> {
+    match message {
+        MavMessage::COMMAND_LONG(c) => Some((c.target_system, c.target_component)),
+        MavMessage::COMMAND_INT(c) => Some((c.target_system, c.target_component)),
+        _ => None,
+    }
+}
+
+/// The command of a command message.
+pub fn command_of(message: &MavMessage) -> Option<MavCmd> {
+    match message {
+        MavMessage::COMMAND_LONG(c) => Some(c.command),
+        MavMessage::COMMAND_INT(c) => Some(c.command),
+        _ => None,
+    }
+}

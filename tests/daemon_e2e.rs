@@ -1,0 +1,344 @@
+//! End to end over UDP loopback, in one process: the simulator as a MAVLink vehicle and the
+//! daemon, faster than real time. The test injects a motor failure with
+//! MAV_CMD_INJECT_FAILURE from its own socket, as a ground station would.
+
+#[path = "daemon_support.rs"]
+mod daemon;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use daemon::models::Rig;
+use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, MavResult};
+use mavlink::{MavHeader, MavlinkVersion};
+use rotorfdi::detector::{Detector, DetectorConfig, Monitor};
+use rotorfdi::link::{
+    Address, DaemonConfig, DaemonCore, DaemonEvent, FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR,
+    FrameParser, Link, Pace, Recorder, SimVehicle, VehicleEvent, encode_frame,
+    publish_at_internal_rate, run_daemon, run_vehicle,
+};
+use rotorfdi_residual::PipelineConfig;
+use rotorfdi_sim::{Airframe, Effectiveness, Scenario, SimOptions, Simulation};
+use tokio::sync::{mpsc, oneshot};
+use tokio::time::timeout;
+
+type NoRecording = Option<Recorder<std::io::Cursor<Vec<u8>>>>;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn vehicle(seed: u64) -> SimVehicle {
+    let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
+    let mut scenario = Scenario::from_file(&root().join("sim/scenarios/hover_low.toml")).unwrap();
+    publish_at_internal_rate(&mut scenario);
+    let sim = Simulation::new(&airframe, &scenario, vec![], seed, SimOptions::default()).unwrap();
+    SimVehicle::new(sim, 1).unwrap()
+}
+
+fn inject_failure(motor: usize) -> Vec<u8> {
+    let message = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: FAILURE_UNIT_SYSTEM_MOTOR,
+        param2: FAILURE_TYPE_OFF,
+        param3: motor as f32,
+        param4: 0.0,
+        param5: 0.0,
+        param6: 0.0,
+        param7: 0.0,
+        command: MavCmd::MAV_CMD_INJECT_FAILURE,
+        target_system: 1,
+        target_component: 1,
+        confirmation: 0,
+    });
+    let header = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    encode_frame(MavlinkVersion::V2, header, &message).unwrap()
+}
+
+/// A vehicle on `udpin:127.0.0.1:0`, a daemon sending to it, and a ground-station socket.
+struct Rigging {
+    daemon_events: mpsc::UnboundedReceiver<DaemonEvent>,
+    vehicle_events: mpsc::UnboundedReceiver<VehicleEvent>,
+    stop_daemon: oneshot::Sender<()>,
+    stop_vehicle: oneshot::Sender<()>,
+    daemon: tokio::task::JoinHandle<()>,
+    vehicle: tokio::task::JoinHandle<SimVehicle>,
+    ground: tokio::net::UdpSocket,
+}
+
+async fn rig_up(core: DaemonCore, vehicle: SimVehicle, speed: f64) -> Rigging {
+    let vehicle_link = Link::open(&"udpin:127.0.0.1:0".parse().unwrap())
+        .await
+        .unwrap();
+    let vehicle_address: Address = vehicle_link
+        .description()
+        .replace("udpin", "udpout")
+        .parse()
+        .unwrap();
+    let daemon_link = Link::open(&vehicle_address).await.unwrap();
+    let ground = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+    ground
+        .connect(vehicle_address.to_string().trim_start_matches("udpout:"))
+        .await
+        .unwrap();
+    let (daemon_tx, daemon_events) = mpsc::unbounded_channel();
+    let (vehicle_tx, vehicle_events) = mpsc::unbounded_channel();
+    let (stop_daemon, daemon_stop) = oneshot::channel::<()>();
+    let (stop_vehicle, vehicle_stop) = oneshot::channel::<()>();
+    let daemon = tokio::spawn(async move {
+        run_daemon(
+            core,
+            daemon_link,
+            NoRecording::None,
+            async move {
+                let _ = daemon_stop.await;
+            },
+            move |e| {
+                let _ = daemon_tx.send(e.clone());
+            },
+        )
+        .await;
+    });
+    let vehicle = tokio::spawn(run_vehicle(
+        vehicle,
+        vehicle_link,
+        Pace::Speed(speed),
+        async move {
+            let _ = vehicle_stop.await;
+        },
+        move |e| {
+            let _ = vehicle_tx.send(e.clone());
+        },
+    ));
+    Rigging {
+        daemon_events,
+        vehicle_events,
+        stop_daemon,
+        stop_vehicle,
+        daemon,
+        vehicle,
+        ground,
+    }
+}
+
+/// Receives daemon events until `pred` holds (bounded by `limit` of wall time).
+async fn daemon_until(
+    events: &mut mpsc::UnboundedReceiver<DaemonEvent>,
+    seen: &mut Vec<DaemonEvent>,
+    limit: Duration,
+    pred: impl Fn(&DaemonEvent) -> bool,
+) -> DaemonEvent {
+    timeout(limit, async {
+        loop {
+            let event = events.recv().await.expect("daemon stopped");
+            seen.push(event.clone());
+            if pred(&event) {
+                return event;
+            }
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("timed out; daemon events so far: {seen:#?}"))
+}
+
+async fn vehicle_until(
+    events: &mut mpsc::UnboundedReceiver<VehicleEvent>,
+    seen: &mut Vec<VehicleEvent>,
+    limit: Duration,
+    pred: impl Fn(&VehicleEvent) -> bool,
+) -> VehicleEvent {
+    timeout(limit, async {
+        loop {
+            let event = events.recv().await.expect("vehicle stopped");
+            seen.push(event.clone());
+            if pred(&event) {
+                return event;
+            }
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("timed out; vehicle events so far: {seen:#?}"))
+}
+
+/// The ground station's socket gets the vehicle's ack among its telemetry.
+async fn ack_of(ground: &tokio::net::UdpSocket, command: MavCmd) -> MavResult {
+    timeout(Duration::from_secs(5), async {
+        let mut buffer = vec![0u8; 65_536];
+        loop {
+            let n = ground.recv(&mut buffer).await.unwrap();
+            let mut result = None;
+            FrameParser::new().push_datagram(&buffer[..n], |f| {
+                if let MavMessage::COMMAND_ACK(a) = f.message
+                    && a.command == command
+                {
+                    result = Some(a.result);
+                }
+            });
+            if let Some(result) = result {
+                return result;
+            }
+        }
+    })
+    .await
+    .expect("no ack")
+}
+
+#[test]
+fn the_sim_vehicle_and_the_daemon_negotiate_streams_and_take_an_injected_failure() {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        // Hand-made models that never confirm a region: this test is about the plumbing.
+        let rig = Rig::hexadecarotor();
+        let never = DetectorConfig {
+            region_consecutive: u32::MAX,
+            ..DetectorConfig::default()
+        };
+        let monitor = Monitor::new(rig.detector(never), PipelineConfig::default()).unwrap();
+        let core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
+        let mut r = rig_up(core, vehicle(3), 4.0).await;
+        let (mut seen, mut vseen) = (Vec::new(), Vec::new());
+        let limit = Duration::from_secs(15);
+        daemon_until(&mut r.daemon_events, &mut seen, limit, |e| {
+            matches!(e, DaemonEvent::StreamOk { .. })
+        })
+        .await;
+        let acks = seen
+            .iter()
+            .filter(|e| matches!(e, DaemonEvent::CommandAck { accepted: true, .. }))
+            .count();
+        assert_eq!(acks, 2, "{seen:#?}");
+        let DaemonEvent::StreamOk {
+            attitude_hz,
+            setpoint_hz,
+            ..
+        } = seen.last().unwrap()
+        else {
+            unreachable!()
+        };
+        // 50 Hz of vehicle time at 4x: about 200 Hz on the wall clock.
+        assert!(*attitude_hz > 100.0 && *setpoint_hz > 100.0, "{seen:#?}");
+        while let Ok(e) = r.vehicle_events.try_recv() {
+            vseen.push(e);
+        }
+        for id in [30, 83] {
+            assert!(
+                vseen.iter().any(|e| matches!(e, VehicleEvent::IntervalSet { message_id, interval_us: Some(20_000), .. } if *message_id == id)),
+                "{vseen:#?}"
+            );
+        }
+        r.ground.send(&inject_failure(3)).await.unwrap();
+        assert_eq!(
+            ack_of(&r.ground, MavCmd::MAV_CMD_INJECT_FAILURE).await,
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+            matches!(e, VehicleEvent::Injected { motors, .. } if motors == &vec![3])
+        })
+        .await;
+        // The daemon keeps streaming healthily through it and never flags.
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let _ = r.stop_vehicle.send(());
+        let flown = r.vehicle.await.unwrap();
+        let _ = r.stop_daemon.send(());
+        r.daemon.await.unwrap();
+        while let Ok(e) = r.daemon_events.try_recv() {
+            seen.push(e);
+        }
+        assert!(!seen.iter().any(|e| matches!(e, DaemonEvent::FaultDetected { .. })));
+        assert!(matches!(seen.last(), Some(DaemonEvent::Stopped { .. })));
+        assert_eq!(flown.simulation().truth().faults.len(), 1);
+        assert_eq!(flown.simulation().truth().faults[0].motor, 3);
+    });
+}
+
+#[test]
+fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
+    let weights = root().join("weights");
+    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
+        println!("skipping: no shipped weights yet");
+        return;
+    }
+    let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
+    let partition = Effectiveness::from_airframe(&airframe).partition();
+    let config = match std::fs::read_to_string(weights.join("detector.json")) {
+        Ok(text) => serde_json::from_str(&text).unwrap(),
+        Err(_) => DetectorConfig::default(),
+    };
+    let detector = Detector::load_dir(&weights, &partition, &airframe.name, config).unwrap();
+    let pipeline = PipelineConfig {
+        rate_hz: detector.rate_hz(),
+        ..PipelineConfig::default()
+    };
+    let monitor = Monitor::new(detector, pipeline).unwrap();
+    let core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let motor = 8;
+        let mut r = rig_up(core, vehicle(11), 2.0).await;
+        let (mut seen, mut vseen) = (Vec::new(), Vec::new());
+        let limit = Duration::from_secs(30);
+        // Let the start-up transient pass with full windows before the failure.
+        vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+            matches!(e, VehicleEvent::Status { flight_time_s, .. } if *flight_time_s >= 8.0)
+        })
+        .await;
+        while let Ok(e) = r.daemon_events.try_recv() {
+            seen.push(e);
+        }
+        assert!(seen.iter().any(|e| matches!(e, DaemonEvent::Ready { .. })), "{seen:#?}");
+        assert!(
+            !seen.iter().any(|e| matches!(e, DaemonEvent::FaultDetected { .. })),
+            "flagged before the injection: {seen:#?}"
+        );
+        r.ground.send(&inject_failure(motor)).await.unwrap();
+        let decision = daemon_until(&mut r.daemon_events, &mut seen, limit, |e| {
+            matches!(e, DaemonEvent::FaultDetected { .. })
+        })
+        .await;
+        let DaemonEvent::FaultDetected { motor: flagged, .. } = decision else {
+            unreachable!()
+        };
+        assert_eq!(flagged, motor);
+        let realloc = vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+            matches!(e, VehicleEvent::Reallocated { .. })
+        })
+        .await;
+        let VehicleEvent::Reallocated {
+            motors,
+            flight_time_s: realloc_at,
+            ..
+        } = realloc
+        else {
+            unreachable!()
+        };
+        assert_eq!(motors, vec![motor]);
+        // Three seconds after reallocation the attitude tracks its setpoint within 1°.
+        let settled = vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+            matches!(e, VehicleEvent::Status { flight_time_s, .. } if *flight_time_s >= realloc_at + 3.0)
+        })
+        .await;
+        let VehicleEvent::Status {
+            max_attitude_error_deg,
+            ..
+        } = settled
+        else {
+            unreachable!()
+        };
+        assert!(max_attitude_error_deg < 1.0, "{vseen:#?}");
+        let _ = r.stop_vehicle.send(());
+        r.vehicle.await.unwrap();
+        let _ = r.stop_daemon.send(());
+        r.daemon.await.unwrap();
+    });
+}

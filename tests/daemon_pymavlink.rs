@@ -1,0 +1,166 @@
+//! The daemon binary against an independent MAVLink implementation: pymavlink plays the
+//! vehicle (tests/pymavlink_driver.py). Skipped, with the reason printed, where python3 or
+//! pymavlink is missing.
+
+#[path = "daemon_support.rs"]
+mod daemon;
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use daemon::models::Rig;
+use daemon::*;
+use serde_json::Value;
+
+fn pymavlink_available() -> Result<(), String> {
+    let output = Command::new("python3")
+        .args(["-c", "import pymavlink"])
+        .output()
+        .map_err(|e| format!("python3 not runnable: {e}"))?;
+    if output.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "pymavlink not importable: {}",
+            String::from_utf8_lossy(&output.stderr).trim()
+        ))
+    }
+}
+
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
+    if let Err(reason) = pymavlink_available() {
+        println!("skipping: {reason}");
+        return;
+    }
+    let rig = Rig::hexadecarotor();
+    let dir = temp_dir("pymavlink");
+    let weights = dir.join("weights");
+    write_weights(&rig, &weights);
+    let record = dir.join("live.mcap");
+    let port = free_udp_port();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut daemon = Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
+        .args(["run", "--connect", &format!("udpin:127.0.0.1:{port}")])
+        .arg("--weights")
+        .arg(&weights)
+        .arg("--airframe")
+        .arg(root.join("sim/airframes/hexadecarotor.toml"))
+        .arg("--record")
+        .arg(&record)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = daemon.stdout.take().unwrap();
+    let (lines_tx, lines) = mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let started = lines.recv_timeout(Duration::from_secs(20)).unwrap();
+    assert!(started.contains("\"event\":\"started\""), "{started}");
+
+    let motor = 13;
+    let region = rig.region_of(motor);
+    let driver = Command::new("python3")
+        .arg(root.join("tests/pymavlink_driver.py"))
+        .args(["--connect", &format!("udpout:127.0.0.1:{port}")])
+        .args(["--healthy-roll", &rig.roll_for(None).to_string()])
+        .args(["--fault-roll", &rig.roll_for(Some(region)).to_string()])
+        .args(["--fault-pitch", &rig.pitch_for(motor).to_string()])
+        .output()
+        .unwrap();
+    Command::new("kill")
+        .args(["-TERM", &daemon.id().to_string()])
+        .status()
+        .unwrap();
+    let status = daemon.wait().unwrap();
+    reader.join().unwrap();
+    let events: Vec<Value> = lines
+        .try_iter()
+        .map(|l| serde_json::from_str(&l).unwrap())
+        .collect();
+    assert!(
+        driver.status.success(),
+        "driver failed: {}",
+        String::from_utf8_lossy(&driver.stderr)
+    );
+    assert!(status.success(), "daemon exit {status:?}");
+    let seen: Value = serde_json::from_slice(&driver.stdout).unwrap();
+
+    // The daemon asked pymavlink's "vehicle" for 50 Hz and got its acks.
+    let requests = seen["interval_requests"].as_array().unwrap();
+    let ids: Vec<f64> = requests
+        .iter()
+        .map(|r| r["message_id"].as_f64().unwrap())
+        .collect();
+    assert!(ids.contains(&30.0) && ids.contains(&83.0), "{requests:?}");
+    assert!(requests.iter().all(|r| r["interval_us"] == 20000.0));
+    let acks = events
+        .iter()
+        .filter(|e| e["event"] == "command_ack" && e["accepted"] == true)
+        .count();
+    assert!(acks >= 2, "{events:#?}");
+    assert!(seen["heartbeats"].as_u64().unwrap() >= 1);
+
+    // The decision reached pymavlink as a critical STATUSTEXT and in FDI_MASK.
+    let texts = seen["statustext"].as_array().unwrap();
+    assert_eq!(texts.len(), 1, "{seen}");
+    assert_eq!(texts[0]["severity"], 2);
+    assert_eq!(
+        texts[0]["text"],
+        format!("FDI: motor {motor} failed (region {region})")
+    );
+    let masks: Vec<i64> = seen["fdi_mask"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["value"].as_i64().unwrap())
+        .collect();
+    assert_eq!(masks.first(), Some(&0), "healthy first: {masks:?}");
+    assert_eq!(masks.last(), Some(&(1i64 << (motor - 1))));
+
+    // The daemon's own account: the vehicle, one decision, a clean stop with counters.
+    let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
+    assert!(kinds.contains(&"vehicle"), "{kinds:?}");
+    let faults: Vec<&Value> = events
+        .iter()
+        .filter(|e| e["event"] == "fault_detected")
+        .collect();
+    assert_eq!(faults.len(), 1);
+    assert_eq!(faults[0]["motor"], motor);
+    assert_eq!(faults[0]["region"], region);
+    let stopped = events.last().unwrap();
+    assert_eq!(stopped["event"], "stopped");
+    assert!(stopped["counters"]["attitude_samples"].as_u64().unwrap() >= 50);
+
+    // The recording replays: the inputs on the vehicle clock and the decision.
+    let bytes = std::fs::read(&record).unwrap();
+    let log = rotorfdi_flightlog::read_mcap(&bytes).unwrap();
+    assert!(log.attitude.len() >= 50);
+    assert_eq!(log.attitude.len(), log.angular_velocity.len());
+    assert!(log.attitude_setpoint.len() >= 50);
+    let decisions: Vec<_> = log
+        .json
+        .iter()
+        .filter(|(topic, _, _)| topic == rotorfdi::link::DECISIONS_TOPIC)
+        .collect();
+    assert_eq!(decisions.len(), 1);
+    assert_eq!(decisions[0].2["motor"], motor);
+    let _ = std::fs::remove_dir_all(&dir);
+}
