@@ -222,8 +222,9 @@ fn the_sim_vehicle_and_the_daemon_negotiate_streams_and_take_an_injected_failure
         else {
             unreachable!()
         };
-        // 50 Hz of vehicle time at 4x: about 200 Hz on the wall clock.
-        assert!(*attitude_hz > 100.0 && *setpoint_hz > 100.0, "{seen:#?}");
+        // 50 Hz of vehicle time at 4x is about 200 Hz on the wall clock; PX4's defaults (15 and
+        // 2 Hz) would give 60 and 8. Loose bounds: a loaded machine may not keep the pace.
+        assert!(*attitude_hz > 70.0 && *setpoint_hz > 40.0, "{seen:#?}");
         while let Ok(e) = r.vehicle_events.try_recv() {
             vseen.push(e);
         }

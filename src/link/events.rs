@@ -181,7 +181,8 @@ pub enum DaemonEvent {
 pub struct DaemonCounters {
     /// Accepted frames from any system, by message id.
     pub frames_by_message_id: BTreeMap<u32, u64>,
-    /// Frames from systems (or components) other than the chosen vehicle.
+    /// Frames from systems (or components) other than the chosen vehicle, and every frame
+    /// received before a vehicle was chosen.
     pub foreign_frames: u64,
     /// Commands addressed to us that we ignored (from other systems, or unsupported).
     pub ignored_commands: u64,
