@@ -18,6 +18,7 @@ pub mod detector;
 pub mod eval;
 pub mod feed;
 pub mod link;
+pub mod replay;
 pub use detector::{
     Detector, DetectorConfig, DetectorError, FaultDecision, FaultFlags, Monitor, MonitorEvent,
 };

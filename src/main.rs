@@ -27,6 +27,10 @@ enum Command {
     Eval(cli::eval::EvalArgs),
     /// The live daemon: watch a vehicle over MAVLink and report motor failures.
     Run(cli::run::RunArgs),
+    /// Replay flight logs (MCAP, ULog, tlog) through the detector: events, summary, plot, MCAP.
+    Replay(cli::replay::ReplayArgs),
+    /// Simulate a motor failure and show the detector catching it, end to end.
+    Demo(cli::demo::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +45,8 @@ fn main() -> ExitCode {
         Command::Sim(a) => cli::sim::run(a),
         Command::Eval(a) => cli::eval::run(a),
         Command::Run(a) => cli::run::run(a),
+        Command::Replay(a) => cli::replay::run(a),
+        Command::Demo(a) => cli::demo::run(a),
     };
     match result {
         Ok(code) => code,

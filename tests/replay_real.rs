@@ -1,0 +1,196 @@
+//! Real third-party logs (`../shared/data/real`) through the replay path: every supported file
+//! reads and replays with the sources it is known to have, files without flight data say so,
+//! RflyMAD's fault markers show in the residual, and (with shipped weights) healthy flights
+//! stay quiet.
+
+#[path = "replay_support.rs"]
+mod replay_support;
+
+use std::path::Path;
+
+use replay_support::*;
+use rotorfdi::replay::{FileReplay, FileStatus, replay_bytes};
+use rotorfdi_flightlog::LogFormat;
+
+fn replay_path(path: &Path, monitor: &rotorfdi::Monitor) -> FileReplay {
+    let bytes = std::fs::read(path).unwrap();
+    replay_bytes(&path.display().to_string(), &bytes, monitor)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn every_ulog_and_tlog_replays_with_its_attitude_and_setpoint_sources() {
+    let Some(dir) = real_data() else { return };
+    let monitor = throwaway_monitor();
+    let files = files_with(&dir, &["ulg", "tlog"]);
+    assert!(
+        files.len() >= 16,
+        "expected the shared logs, found {files:?}"
+    );
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        let name = path.display();
+        let summary = &done.summary;
+        assert_eq!(summary.status, FileStatus::Replayed, "{name}: {summary:?}");
+        let (attitude, setpoint) = (
+            summary.attitude_source.as_deref().unwrap_or(""),
+            summary.setpoint_source.as_deref().unwrap_or(""),
+        );
+        match done.flight.format {
+            LogFormat::Ulog => {
+                assert!(
+                    attitude.starts_with("vehicle_attitude"),
+                    "{name}: {attitude}"
+                );
+                assert!(
+                    setpoint.starts_with("vehicle_attitude_setpoint"),
+                    "{name}: {setpoint}"
+                );
+            }
+            LogFormat::Tlog => {
+                assert!(attitude.starts_with("ATTITUDE"), "{name}: {attitude}");
+                assert!(
+                    setpoint.contains("NAV_CONTROLLER_OUTPUT")
+                        || setpoint.contains("ATTITUDE_TARGET"),
+                    "{name}: {setpoint}"
+                );
+            }
+            LogFormat::Mcap => panic!("{name}: not an MCAP file"),
+        }
+        let replay = done.replay.as_ref().unwrap();
+        let input = summary.input.unwrap();
+        assert!(
+            input.attitude.samples > 50 && input.setpoint.samples > 50,
+            "{name}: {input:?}"
+        );
+        assert!(input.attitude.rate_hz.unwrap() > 1.0, "{name}: {input:?}");
+        // Every converted sample reached the pipeline.
+        assert_eq!(
+            replay.counters.samples as usize,
+            input.attitude.samples + input.setpoint.samples
+        );
+        if done.flight.format == LogFormat::Tlog {
+            // NAV_CONTROLLER_OUTPUT has no yaw: the measured one stands in.
+            if setpoint.contains("NAV_CONTROLLER_OUTPUT") {
+                assert_eq!(input.yaw_substituted, input.setpoint.samples, "{name}");
+            }
+        }
+        let steps = replay.counters.steps;
+        // The 2.7 Hz ArduCopter log cannot fill a 50 Hz grid without gaps; all others do.
+        assert_eq!(steps as usize, replay.trace.steps.len());
+        if input.attitude.rate_hz.unwrap() >= 15.0 {
+            assert!(steps > 100, "{name}: only {steps} residual steps");
+        } else if steps == 0 {
+            // Too slow for the grid: the summary has to say so rather than look healthy.
+            assert!(
+                summary
+                    .warnings
+                    .iter()
+                    .any(|w| w.starts_with("no residual steps")),
+                "{name}: {:?}",
+                summary.warnings
+            );
+            assert!(summary.markdown_row().contains("no residual steps"));
+        }
+    }
+}
+
+#[test]
+fn rosbag2_files_are_read_but_lack_attitude() {
+    let Some(dir) = real_data() else { return };
+    let monitor = throwaway_monitor();
+    let files = files_with(&dir.join("rosbag2_mcap"), &["mcap"]);
+    assert_eq!(files.len(), 4, "{files:?}");
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        match &done.summary.status {
+            FileStatus::Unusable { reason } => {
+                assert!(
+                    reason.starts_with("no attitude"),
+                    "{}: {reason}",
+                    path.display()
+                );
+                // The message names what the file has instead.
+                assert!(reason.contains("MCAP file has"), "{reason}");
+            }
+            other => panic!("{}: {other:?}", path.display()),
+        }
+        assert!(done.replay.is_none());
+        assert!(
+            done.summary
+                .markdown_row()
+                .contains("unusable: no attitude")
+        );
+    }
+}
+
+#[test]
+fn dataflash_bin_files_are_refused_with_a_reason() {
+    let Some(dir) = real_data() else { return };
+    let monitor = throwaway_monitor();
+    for path in files_with(&dir, &["BIN", "bin"]) {
+        let bytes = std::fs::read(&path).unwrap();
+        let error = replay_bytes("x", &bytes, &monitor).unwrap_err().to_string();
+        assert!(error.contains("not a supported flight log"), "{error}");
+    }
+}
+
+#[test]
+fn rflymad_fault_markers_show_a_residual_jump() {
+    let Some(dir) = real_data() else { return };
+    let monitor = throwaway_monitor();
+    let files = files_with(&dir.join("rflymad_lerlis"), &["ulg"]);
+    assert_eq!(files.len(), 6, "{files:?}");
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        let name = path.display();
+        let markers = &done.summary.markers;
+        assert!(!markers.is_empty(), "{name}: no fault marker");
+        for marker in markers {
+            assert!(marker.description.contains("rfly_ctrl_lxl"), "{marker:?}");
+            let (before, after) = marker
+                .jump_deg()
+                .unwrap_or_else(|| panic!("{name}: no residual around {marker:?}"));
+            assert!(after > before, "{name}: {before:.3}° → {after:.3}°");
+        }
+        // The summary row shows the jump.
+        let row = done.summary.markdown_row();
+        assert!(row.contains('→'), "{row}");
+    }
+}
+
+#[test]
+fn fault_free_multirotor_flights_raise_no_flag_with_the_shipped_weights() {
+    let Some(dir) = real_data() else { return };
+    let Some(weights) = shipped_weights() else {
+        return;
+    };
+    let monitor = shipped_monitor(&weights);
+    let mut files: Vec<_> = files_with(&dir.join("pyulog"), &["ulg"])
+        .into_iter()
+        // The VTOL log is not a multirotor flight.
+        .filter(|p| !p.ends_with("sample_log_small.ulg"))
+        .collect();
+    files.push(dir.join("roboto_px4_actions/test.ulg"));
+    files.extend(files_with(&dir.join("tlog_misc"), &["tlog"]));
+    assert_eq!(files.len(), 8, "{files:?}");
+    let mut false_alarms = Vec::new();
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        assert_eq!(done.summary.status, FileStatus::Replayed);
+        let origin = done.summary.log_start_s.unwrap_or(0.0);
+        for fault in &done.summary.faults {
+            false_alarms.push(format!(
+                "{}: motor {} at {:.2} s after the log start",
+                path.display(),
+                fault.motor,
+                fault.decision_time_s - origin
+            ));
+        }
+    }
+    assert!(
+        false_alarms.is_empty(),
+        "false alarms:\n{}",
+        false_alarms.join("\n")
+    );
+}

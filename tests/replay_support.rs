@@ -1,0 +1,205 @@
+//! Shared by the `replay_*` tests through `#[path = "replay_support.rs"] mod replay_support;`
+//! (compiled on its own it is an empty test crate): throwaway detectors, temporary folders,
+//! the shared real-log folder and the shipped weights.
+#![allow(dead_code)]
+
+#[path = "detector_support.rs"]
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rotorfdi::Monitor;
+use rotorfdi::detector::{DetectorConfig, REGION_FILE, locator_file_name};
+use rotorfdi_lstm::{Model, ModelMeta, ModelRole};
+use rotorfdi_residual::PipelineConfig;
+
+pub use support::{Rig, airframe_path};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shared real third-party logs, or `None` (with the reason printed) when absent.
+pub fn real_data() -> Option<PathBuf> {
+    let dir = root().join("../shared/data/real");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!("skipping: no real logs at {}", dir.display());
+        None
+    }
+}
+
+/// The shipped weights folder, or `None` (with the reason printed) until models are trained.
+pub fn shipped_weights() -> Option<PathBuf> {
+    let dir = root().join("weights");
+    if dir.join(REGION_FILE).is_file() {
+        Some(dir)
+    } else {
+        println!("skipping: no shipped weights yet");
+        None
+    }
+}
+
+/// The reference airframe file.
+pub fn reference_airframe() -> PathBuf {
+    airframe_path("hexadecarotor")
+}
+
+/// A fresh, empty folder under the system temp dir, unique per test and call.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "rotorfdi-replay-{tag}-{}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Region class targets with "no fault" first, then the regions in number order, so that class
+/// index = region number (the figure's class axis then reads directly).
+fn ordered_region_targets(rig: &Rig) -> Vec<Option<u32>> {
+    std::iter::once(None)
+        .chain(rig.partition.regions.iter().map(|r| Some(r.number as u32)))
+        .collect()
+}
+
+/// Code-LSTM models for the reference airframe that react to real residuals: the region model
+/// reads the roll residual with spread `roll_std` rad around 0 (a small residual is "no fault",
+/// a large one a region), the locators the pitch residual with spread `pitch_std`. See
+/// `detector_support.rs` for how these models compute.
+pub fn throwaway_rig(roll_std: f32, pitch_std: f32) -> Rig {
+    let mut rig = Rig::hexadecarotor();
+    let rotors = rig.partition.rotor_count;
+    let mut region_meta: ModelMeta = rig.region.meta().clone();
+    region_meta.std = vec![roll_std];
+    region_meta.mean = vec![0.0];
+    region_meta.class_targets = ordered_region_targets(&rig);
+    region_meta.labels = region_meta
+        .class_targets
+        .iter()
+        .map(|t| t.map_or("no_fault".to_string(), |n| format!("region_{n}")))
+        .collect();
+    rig.region = support::region_model_with(region_meta);
+    rig.locators = rig
+        .partition
+        .regions
+        .iter()
+        .map(|r| {
+            let mut meta = support::meta(
+                ModelRole::Locator {
+                    region: r.number as u32,
+                },
+                &rig.airframe,
+                rotors,
+                "pitch",
+                (0.0, pitch_std, support::LOCATOR_WINDOW),
+                support::locator_targets(&r.motors),
+            );
+            meta.labels = meta
+                .class_targets
+                .iter()
+                .map(|t| format!("motor_{}", t.unwrap_or(0)))
+                .collect();
+            support::locator_model_with(meta)
+        })
+        .collect();
+    rig
+}
+
+/// Thresholds loose enough that the throwaway models decide on real flights.
+pub fn loose_config() -> DetectorConfig {
+    DetectorConfig {
+        region_confidence: 0.6,
+        region_consecutive: 3,
+        locator_confidence: 0.5,
+        locator_consecutive: 2,
+        locator_max_wait_steps: 10,
+        ..DetectorConfig::default()
+    }
+}
+
+/// A monitor over `rig` with `config`, on the default 50 Hz pipeline.
+pub fn monitor_of(rig: &Rig, config: DetectorConfig) -> Monitor {
+    let pipeline = PipelineConfig {
+        rate_hz: support::RATE_HZ,
+        ..PipelineConfig::default()
+    };
+    Monitor::new(rig.detector(config), pipeline).unwrap()
+}
+
+/// The default throwaway monitor.
+pub fn throwaway_monitor() -> Monitor {
+    monitor_of(&throwaway_rig(0.05, 0.05), loose_config())
+}
+
+/// Writes `rig`'s models (and `config` as detector.json) into `dir` in the shipped layout.
+pub fn write_weights(rig: &Rig, config: &DetectorConfig, dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join(REGION_FILE), rig.region.to_bytes().unwrap()).unwrap();
+    for model in &rig.locators {
+        let ModelRole::Locator { region } = model.meta().role else {
+            panic!("not a locator")
+        };
+        std::fs::write(
+            dir.join(locator_file_name(region as usize)),
+            model.to_bytes().unwrap(),
+        )
+        .unwrap();
+    }
+    std::fs::write(
+        dir.join("detector.json"),
+        serde_json::to_string(config).unwrap(),
+    )
+    .unwrap();
+}
+
+/// Loads a model back from bytes (checks the written files are the models).
+pub fn reload(path: &Path) -> Model {
+    Model::from_file(path).unwrap()
+}
+
+/// Every file under `dir` (recursively) whose extension is one of `extensions`, sorted.
+pub fn files_with(dir: &Path, extensions: &[&str]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| extensions.contains(&e))
+            {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The monitor the CLI builds from the shipped weights for the reference airframe.
+pub fn shipped_monitor(dir: &Path) -> Monitor {
+    use rotorfdi::Detector;
+    use rotorfdi_sim::{Airframe, Effectiveness};
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let partition = Effectiveness::from_airframe(&airframe).partition();
+    let config = match std::fs::read_to_string(dir.join("detector.json")) {
+        Ok(text) => serde_json::from_str(&text).unwrap(),
+        Err(_) => DetectorConfig::default(),
+    };
+    let detector = Detector::load_dir(dir, &partition, &airframe.name, config).unwrap();
+    let pipeline = PipelineConfig {
+        rate_hz: detector.rate_hz(),
+        ..PipelineConfig::default()
+    };
+    Monitor::new(detector, pipeline).unwrap()
+}
