@@ -23,6 +23,8 @@ const DECISION: RGBColor = RGBColor(210, 30, 30);
 const RESIDUAL: RGBColor = RGBColor(30, 90, 200);
 const REGION: RGBColor = RGBColor(110, 60, 170);
 const LOCATOR: RGBColor = RGBColor(20, 150, 60);
+/// A residual step larger than this (degrees) is a wrap at ±180°, not a movement.
+const HALF_TURN_DEG: f64 = 180.0;
 /// Space around each panel, pixels.
 const PANEL_MARGIN: u32 = 8;
 /// Width of the left and right axis label areas, pixels.
@@ -116,13 +118,18 @@ fn vertical_lines(replay: &Replay, markers: &[MarkerSummary], origin_s: f64) -> 
     lines
 }
 
-/// Splits `points` into runs wherever consecutive times are more than `max_step` apart, so a
-/// gap in the log shows as a gap in the line rather than a straight interpolation across it.
-fn runs(points: Vec<(f64, f64)>, max_step: f64) -> Vec<Vec<(f64, f64)>> {
+/// Splits `points` into runs wherever consecutive times are more than `max_step` apart or the
+/// values jump by more than `max_jump`, so a gap in the log shows as a gap in the line rather
+/// than a straight interpolation across it, and an angle wrapping at ±180° as a wrap rather
+/// than a vertical stroke through the panel.
+fn runs(points: Vec<(f64, f64)>, max_step: f64, max_jump: f64) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
     for point in points {
+        let continues = |last: &(f64, f64)| {
+            point.0 - last.0 <= max_step && (point.1 - last.1).abs() <= max_jump
+        };
         match out.last_mut() {
-            Some(run) if run.last().is_some_and(|last| point.0 - last.0 <= max_step) => {
+            Some(run) if run.last().is_some_and(continues) => {
                 run.push(point);
             }
             _ => out.push(vec![point]),
@@ -226,7 +233,7 @@ fn residual_panel(
         .light_line_style(WHITE)
         .draw()
         .map_err(plot_error)?;
-    for run in runs(points, max_step) {
+    for run in runs(points, max_step, HALF_TURN_DEG) {
         chart
             .draw_series(LineSeries::new(run, RESIDUAL.stroke_width(1)))
             .map_err(plot_error)?;
@@ -302,7 +309,7 @@ fn class_panel(
         .filter_map(|s| s.region.map(|r| (s.time_s - origin, r.top_target as f64)))
         .collect();
     let mut labelled = false;
-    for run in runs(region_points, max_step) {
+    for run in runs(region_points, max_step, f64::INFINITY) {
         let drawn = chart
             .draw_series(LineSeries::new(run, REGION.stroke_width(2)))
             .map_err(plot_error)?;
@@ -350,4 +357,30 @@ fn class_panel(
         .draw()
         .map_err(plot_error)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_break_at_gaps_and_at_wraps_but_not_in_between() {
+        let points = vec![
+            (0.00, 170.0),
+            (0.02, 175.0),
+            (0.04, -178.0), // wrapped: a new run
+            (0.06, -176.0),
+            (0.50, -175.0), // gap: a new run
+            (0.52, -174.0),
+        ];
+        let split = runs(points, 0.03, HALF_TURN_DEG);
+        let lengths: Vec<usize> = split.iter().map(Vec::len).collect();
+        assert_eq!(lengths, [2, 2, 2]);
+        let unsplit = runs(
+            vec![(0.0, 0.0), (0.02, 4.0), (0.04, 0.0)],
+            0.03,
+            f64::INFINITY,
+        );
+        assert_eq!(unsplit.len(), 1);
+    }
 }
