@@ -80,19 +80,12 @@ pub struct Airframe {
 impl Airframe {
     /// Reads and validates an airframe file.
     pub fn from_file(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml(&text).map_err(|e| e.in_file(path))
+        crate::load_toml_file(path, Self::from_toml)
     }
 
     /// Parses and validates airframe TOML text.
     pub fn from_toml(text: &str) -> Result<Self, SimError> {
-        let airframe: Airframe = toml::from_str(text).map_err(|e| SimError::Toml {
-            path: None,
-            message: e.to_string(),
-        })?;
+        let airframe: Airframe = crate::parse_toml(text)?;
         airframe.validate()?;
         Ok(airframe)
     }

@@ -97,6 +97,26 @@ pub enum SimError {
     Log(String),
 }
 
+/// Reads `path` and parses it with `parse`, naming the file in any error.
+fn load_toml_file<T>(
+    path: &Path,
+    parse: impl FnOnce(&str) -> Result<T, SimError>,
+) -> Result<T, SimError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text).map_err(|e| e.in_file(path))
+}
+
+/// Deserializes TOML text, keeping the parser's line-and-column message.
+fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SimError> {
+    toml::from_str(text).map_err(|e| SimError::Toml {
+        path: None,
+        message: e.to_string(),
+    })
+}
+
 impl SimError {
     /// Attaches the file name to an error from parsing that file's text.
     pub fn in_file(self, path: &Path) -> Self {

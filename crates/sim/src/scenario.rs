@@ -304,19 +304,12 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml(&text).map_err(|e| e.in_file(path))
+        crate::load_toml_file(path, Self::from_toml)
     }
 
     /// Parses and validates scenario TOML text.
     pub fn from_toml(text: &str) -> Result<Self, SimError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| SimError::Toml {
-            path: None,
-            message: e.to_string(),
-        })?;
+        let scenario: Scenario = crate::parse_toml(text)?;
         scenario
             .validate()
             .map_err(|m| SimError::Invalid(format!("scenario {:?}: {m}", scenario.name)))?;
