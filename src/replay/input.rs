@@ -211,7 +211,7 @@ pub fn median_rate_hz(times_us: impl Iterator<Item = u64>) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rotorfdi_flightlog::{LogDetails, LogFormat};
+    use rotorfdi_flightlog::LogFormat;
 
     fn attitude(time_us: u64, yaw: f32) -> AttitudeRecord {
         AttitudeRecord {
@@ -224,21 +224,9 @@ mod tests {
 
     fn flight(attitude: Vec<AttitudeRecord>, setpoint: Vec<SetpointRecord>) -> FlightData {
         FlightData {
-            format: LogFormat::Tlog,
             attitude,
             setpoint,
-            attitude_source: None,
-            setpoint_source: None,
-            available: Vec::new(),
-            fault_markers: Vec::new(),
-            system_id: None,
-            component_id: None,
-            log_start_us: None,
-            duration_s: 0.0,
-            skipped: 0,
-            ignored: 0,
-            warnings: Vec::new(),
-            details: LogDetails::default(),
+            ..FlightData::new(LogFormat::Tlog)
         }
     }
 

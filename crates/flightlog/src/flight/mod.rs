@@ -156,8 +156,8 @@ pub struct FlightData {
 }
 
 impl FlightData {
-    /// An empty result for `format`, filled in by the readers.
-    pub(crate) fn new(format: LogFormat) -> Self {
+    /// An empty result for `format`, filled in by the readers (and by tests that build one).
+    pub fn new(format: LogFormat) -> Self {
         Self {
             format,
             attitude: Vec::new(),
