@@ -17,6 +17,8 @@ def rotor(az_deg, arm, z, spin, max_thrust, omega_max, tau, c):
     return dict(
         x=arm * math.cos(a), y=arm * math.sin(a), z=z, spin=spin,
         kt=max_thrust / omega_max**2, c=c, wmax=omega_max, tau=tau,
+        # Propeller + bell of a ~10 inch, 8 N rotor: about 3e-5 kg m^2 about the spin axis.
+        jr=3.0e-5 * max_thrust / 8.0,
     )
 
 
@@ -33,7 +35,8 @@ def write(name, description, mass, inertia, drag, rotors, notes):
                   f"thrust_coefficient = {r['kt']:.6e}",
                   f"yaw_moment_ratio_m = {r['c']}",
                   f"max_speed_rad_s = {r['wmax']}",
-                  f"time_constant_s = {r['tau']}", ""]
+                  f"time_constant_s = {r['tau']}",
+                  f"spin_inertia_kg_m2 = {r['jr']:.1e}", ""]
     (OUT / f"{name}.toml").write_text("\n".join(lines))
 
 

@@ -47,6 +47,11 @@ pub struct Rotor {
     pub max_speed_rad_s: f64,
     /// First-order motor time constant, seconds.
     pub time_constant_s: f64,
+    /// Moment of inertia of the spinning parts (propeller and motor bell) about the spin axis,
+    /// kg·m². Accelerating a rotor takes torque from the body: `s·J_r·ω̇` joins the drag
+    /// reaction `s·c·T`, so a rotor spinning down kicks the body in yaw. Absent = 0 (massless).
+    #[serde(default)]
+    pub spin_inertia_kg_m2: f64,
 }
 
 impl Rotor {
@@ -153,6 +158,9 @@ impl Airframe {
             }
             if !(r.yaw_moment_ratio_m.is_finite() && r.yaw_moment_ratio_m >= 0.0) {
                 return bad(format!("motor {motor}: yaw_moment_ratio_m must be >= 0"));
+            }
+            if !(r.spin_inertia_kg_m2.is_finite() && r.spin_inertia_kg_m2 >= 0.0) {
+                return bad(format!("motor {motor}: spin_inertia_kg_m2 must be >= 0"));
             }
         }
         if self.max_total_thrust_n() <= self.mass_kg * crate::GRAVITY {

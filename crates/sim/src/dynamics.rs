@@ -27,6 +27,8 @@ pub struct VehicleParams {
     pub max_speed_rad_s: Vec<f64>,
     /// Per rotor: motor time constant, s.
     pub time_constant_s: Vec<f64>,
+    /// Per rotor: spin-axis inertia of propeller and bell, kg·m².
+    pub spin_inertia_kg_m2: Vec<f64>,
     /// Per rotor: hub position, body FRD, m.
     pub position_m: Vec<[f64; 3]>,
     /// Per rotor: reaction-torque sign (+1 CCW from above).
@@ -75,6 +77,8 @@ pub struct Dynamics {
     inertia_inv: Matrix3<f64>,
     /// Current rotor speeds, rad/s.
     pub rotor_speed: Vec<f64>,
+    /// Rotor angular accelerations over the last motor update, rad/s².
+    rotor_acceleration: Vec<f64>,
     /// Current body state.
     pub body: BodyState,
 }
@@ -92,11 +96,13 @@ impl Dynamics {
     pub fn new(params: VehicleParams, body: BodyState, rotor_speed: Vec<f64>) -> Self {
         let inertia = Matrix3::from_diagonal(&Vector3::from(params.inertia_kg_m2));
         let inertia_inv = Matrix3::from_diagonal(&inertia.diagonal().map(|j| 1.0 / j));
+        let rotor_acceleration = vec![0.0; rotor_speed.len()];
         Self {
             params,
             inertia,
             inertia_inv,
             rotor_speed,
+            rotor_acceleration,
             body,
         }
     }
@@ -109,16 +115,25 @@ impl Dynamics {
     /// Advances each motor towards its command (0..1 of max speed) through its lag.
     pub fn update_motors(&mut self, commands: &[f64], dt: f64) {
         let p = &self.params;
-        for (i, speed) in self.rotor_speed.iter_mut().enumerate() {
+        for (i, (speed, acceleration)) in self
+            .rotor_speed
+            .iter_mut()
+            .zip(&mut self.rotor_acceleration)
+            .enumerate()
+        {
             let target =
                 commands.get(i).copied().unwrap_or(0.0).clamp(0.0, 1.0) * p.max_speed_rad_s[i];
             let alpha = 1.0 - (-dt / p.time_constant_s[i]).exp();
-            *speed += alpha * (target - *speed);
+            let change = alpha * (target - *speed);
+            *speed += change;
+            *acceleration = change / dt;
         }
     }
 
     /// Force and torque the rotors make at their current speeds; `effectiveness[i]` scales
-    /// rotor `i` (1 healthy, 0.3 a damaged propeller).
+    /// rotor `i` (1 healthy, 0.3 a damaged propeller). The yaw torque is the motors' reaction:
+    /// aerodynamic drag (`c·T`) plus the torque that changed each rotor's speed (`J_r·ω̇`), which
+    /// the motor is driving either way (a stopped motor in this model is braked to zero).
     pub fn rotor_wrench(&self, effectiveness: &[f64]) -> RotorWrench {
         let p = &self.params;
         let mut force_z = 0.0;
@@ -130,7 +145,8 @@ impl Dynamics {
             force_z -= thrust;
             torque.x -= y * thrust;
             torque.y += x * thrust;
-            torque.z += p.yaw_sign[i] * p.yaw_moment_ratio_m[i] * thrust;
+            let spin_up = p.spin_inertia_kg_m2[i] * self.rotor_acceleration[i];
+            torque.z += p.yaw_sign[i] * (p.yaw_moment_ratio_m[i] * thrust + spin_up);
         }
         RotorWrench {
             force: Vector3::new(0.0, 0.0, force_z),

@@ -33,6 +33,7 @@ pub fn draw_world(
 ) -> DrawnWorld {
     let inertia = airframe.inertia_kg_m2;
     let c_scale = r.yaw_moment_ratio_scale.sample(rng);
+    let spin_inertia_scale = r.spin_inertia_scale.sample(rng);
     let vehicle = VehicleParams {
         mass_kg: airframe.mass_kg * r.mass_scale.sample(rng),
         inertia_kg_m2: [
@@ -63,6 +64,11 @@ pub fn draw_world(
                 r.motor_time_constant_s
                     .map_or(rotor.time_constant_s, |tau| tau.sample(rng))
             })
+            .collect(),
+        spin_inertia_kg_m2: airframe
+            .rotor
+            .iter()
+            .map(|rotor| rotor.spin_inertia_kg_m2 * spin_inertia_scale)
             .collect(),
         position_m: airframe
             .rotor

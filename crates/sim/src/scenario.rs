@@ -62,6 +62,8 @@ pub struct Randomization {
     pub motor_time_constant_s: Option<Range>,
     /// Yaw-moment ratio scale factor (one per flight: same propellers).
     pub yaw_moment_ratio_scale: Range,
+    /// Rotor spin-inertia scale factor (one per flight: same propellers).
+    pub spin_inertia_scale: Range,
     /// Controller gain scale factor, drawn per gain.
     pub gain_scale: Range,
     /// Attitude estimate noise σ, degrees, per axis.
@@ -99,6 +101,7 @@ impl Default for Randomization {
             thrust_coefficient_scale: Between([0.9, 1.1]),
             motor_time_constant_s: Some(Between([0.02, 0.06])),
             yaw_moment_ratio_scale: Between([0.8, 1.2]),
+            spin_inertia_scale: Between([0.5, 2.0]),
             gain_scale: Between([0.8, 1.2]),
             attitude_noise_deg: Between([0.05, 0.3]),
             attitude_noise_correlation_s: Between([0.0, 0.5]),
@@ -126,6 +129,7 @@ impl Randomization {
             thrust_coefficient_scale: Fixed(1.0),
             motor_time_constant_s: None,
             yaw_moment_ratio_scale: Fixed(1.0),
+            spin_inertia_scale: Fixed(1.0),
             gain_scale: Fixed(1.0),
             attitude_noise_deg: Fixed(0.0),
             attitude_noise_correlation_s: Fixed(0.0),
@@ -148,6 +152,7 @@ impl Randomization {
             ("inertia_scale", self.inertia_scale),
             ("thrust_coefficient_scale", self.thrust_coefficient_scale),
             ("yaw_moment_ratio_scale", self.yaw_moment_ratio_scale),
+            ("spin_inertia_scale", self.spin_inertia_scale),
             ("gain_scale", self.gain_scale),
             ("attitude_noise_deg", self.attitude_noise_deg),
             (

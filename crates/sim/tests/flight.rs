@@ -119,6 +119,48 @@ fn each_failure_in_hover_has_its_regions_residual_signs() {
     }
 }
 
+/// Peak |yaw rate| (rad/s, truth) in the first 0.2 s after motor 1 stops in hover.
+fn early_peak_yaw_rate(airframe: &rotorfdi_sim::Airframe) -> f64 {
+    let flight = Simulation::new(
+        airframe,
+        &clean_hover(FAULT_TIME_S + 0.2),
+        vec![Fault::stop(1, FAULT_TIME_S)],
+        7,
+        SimOptions::default(),
+    )
+    .expect("valid flight")
+    .run();
+    flight
+        .attitude
+        .iter()
+        .filter(|a| {
+            let t = (a.timestamp_us - flight.truth.boot_offset_us) as f64 * 1e-6;
+            t >= FAULT_TIME_S
+        })
+        .map(|a| a.rates[2].abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_stopping_rotor_hands_its_spin_to_the_body_in_yaw() {
+    // Braking a spinning rotor needs torque from the frame: the yaw kick comes on top of the
+    // lost drag reaction and is what separates a top rotor from the bottom one on its arm.
+    let with_inertia = airframe("hexadecarotor");
+    assert!(with_inertia.rotor.iter().all(|r| r.spin_inertia_kg_m2 > 0.0));
+    let mut massless = with_inertia.clone();
+    for rotor in &mut massless.rotor {
+        rotor.spin_inertia_kg_m2 = 0.0;
+    }
+    let (kicked, plain) = (
+        early_peak_yaw_rate(&with_inertia),
+        early_peak_yaw_rate(&massless),
+    );
+    assert!(
+        kicked > 1.2 * plain,
+        "peak yaw rate {kicked} rad/s with rotor inertia vs {plain} without"
+    );
+}
+
 #[test]
 fn any_single_failure_stays_controllable_without_reallocation() {
     for motor in 1..=16 {
