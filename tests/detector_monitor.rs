@@ -38,6 +38,7 @@ fn flight(first: i64, segments: &[(usize, f32, f32)]) -> Vec<Sample> {
                     pitch: f64::from(pitch),
                     yaw: 0.3,
                 },
+                thrust: None,
             }));
             k += 1;
         }

@@ -94,6 +94,7 @@ fn flight(segments: &[(usize, f32, f32, f64)]) -> Vec<(MeasuredSample, SetpointS
                         pitch: f64::from(pitch),
                         yaw: 0.0,
                     },
+                    thrust: None,
                 },
             ));
         }

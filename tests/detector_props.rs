@@ -116,6 +116,7 @@ fn expand(segments: &[Segment]) -> Vec<Sample> {
                     pitch: -0.02 + segment.pitch,
                     yaw: 1.0,
                 },
+                thrust: None,
             };
             if first {
                 match segment.glitch {
@@ -174,7 +175,11 @@ fn chaos() -> impl Strategy<Value = Vec<Sample>> {
                         body_rates: rates,
                     })
                 } else {
-                    Sample::Setpoint(SetpointSample { time_s, attitude })
+                    Sample::Setpoint(SetpointSample {
+                        time_s,
+                        attitude,
+                        thrust: None,
+                    })
                 }
             })
             .collect()

@@ -76,6 +76,7 @@ pub fn flight_samples(flight: &FlightData) -> FlightSamples {
                 setpoint.push(Sample::Setpoint(SetpointSample {
                     time_s: seconds(record.time_us),
                     attitude,
+                    thrust: record.thrust.map(f64::from),
                 }));
             }
             None => stats.setpoint.without_attitude += 1,
@@ -238,6 +239,7 @@ mod tests {
                 time_us: 1_050_000,
                 q: None,
                 euler: Some([0.1, -0.2, f32::NAN]),
+                thrust: None,
             }],
         );
         let converted = flight_samples(&data);
@@ -279,6 +281,7 @@ mod tests {
                 time_us: 10,
                 q: Some(q),
                 euler: None,
+                thrust: None,
             }],
         );
         let converted = flight_samples(&data);

@@ -40,6 +40,12 @@ pub struct MeasuredSample {
 pub struct SetpointSample {
     pub time_s: f64,
     pub attitude: Attitude,
+    /// Collective thrust setpoint, normalized 0..1 of full thrust, when the source carries it
+    /// (PX4 `thrust_body`, MAVLink `ATTITUDE_TARGET.thrust`). Below
+    /// [`PipelineConfig::min_thrust`] the vehicle is not flying (disarmed, on the ground, or
+    /// idling after landing): the setpoint means nothing and the segment ends.
+    #[serde(default)]
+    pub thrust: Option<f64>,
 }
 
 /// Grid rate and gap tolerance.
@@ -51,6 +57,11 @@ pub struct PipelineConfig {
     /// Longest tolerated interval between consecutive samples of one stream,
     /// seconds (default 0.1). Must exceed the slowest stream's period.
     pub max_gap_s: f64,
+    /// Collective thrust setpoint (0..1) below which the vehicle counts as not flying
+    /// (default 0.1: PX4 keeps at least `MPC_THR_MIN` = 0.12 while airborne, and no practical
+    /// multirotor hovers below a quarter of full thrust). Setpoints below it are dropped and
+    /// end the segment, so a vehicle on the bench or on the ground never reaches the detector.
+    pub min_thrust: f64,
 }
 
 impl Default for PipelineConfig {
@@ -58,6 +69,7 @@ impl Default for PipelineConfig {
         Self {
             rate_hz: 50.0,
             max_gap_s: 0.1,
+            min_thrust: 0.1,
         }
     }
 }
@@ -69,6 +81,8 @@ pub enum ConfigError {
     InvalidRate(f64),
     #[error("max_gap_s must be finite and > 0 (got {0})")]
     InvalidMaxGap(f64),
+    #[error("min_thrust must be finite and in [0, 1) (got {0})")]
+    InvalidMinThrust(f64),
     #[error(
         "rate_hz * max_gap_s needs {needed} buffered grid points, more than {MAX_BUFFER_GRID_POINTS}"
     )]
@@ -77,6 +91,9 @@ pub enum ConfigError {
 
 impl PipelineConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(self.min_thrust.is_finite() && (0.0..1.0).contains(&self.min_thrust)) {
+            return Err(ConfigError::InvalidMinThrust(self.min_thrust));
+        }
         self.buffer_capacity().map(|_| ())
     }
 
@@ -137,6 +154,9 @@ pub enum ResetReason {
     /// A finite but unusable value: a time beyond [`MAX_GRID_INDEX`] grid
     /// steps or a gyro rate beyond [`MAX_BODY_RATE_RAD_S`].
     OutOfRange { stream: Stream },
+    /// The collective thrust setpoint fell below [`PipelineConfig::min_thrust`]: the vehicle
+    /// is not flying. Steps resume with the first setpoint above it.
+    NotFlying { thrust: f64 },
 }
 
 /// What [`ResidualPipeline::poll`] hands out.
@@ -173,6 +193,8 @@ pub struct Counters {
     pub gaps: u64,
     /// Events overwritten because `poll` was not called often enough.
     pub events_dropped: u64,
+    /// Setpoints dropped because their thrust said the vehicle was not flying.
+    pub not_flying: u64,
 }
 
 #[derive(Debug, Clone)]
@@ -196,6 +218,12 @@ pub struct ResidualPipeline {
     segment_has_steps: bool,
 }
 
+/// Whether a setpoint's thrust says the vehicle is not flying. A non-finite thrust is not
+/// evidence either way (the attitude carries the sample's validity).
+fn not_flying(thrust: Option<f64>, min_thrust: f64) -> Option<f64> {
+    thrust.filter(|t| t.is_finite() && *t < min_thrust)
+}
+
 /// Why a sample was rejected before it reached the resampler.
 fn reject_reason(error: AttitudeError, stream: Stream) -> ResetReason {
     match error {
@@ -207,6 +235,7 @@ fn reject_reason(error: AttitudeError, stream: Stream) -> ResetReason {
 impl ResidualPipeline {
     /// Validate `config` and allocate every buffer the pipeline will ever use.
     pub fn new(config: PipelineConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
         let capacity = config.buffer_capacity()?;
         let stream = StreamState {
             resampler: StreamResampler::new(config.rate_hz),
@@ -248,6 +277,18 @@ impl ResidualPipeline {
     /// Feed one attitude-setpoint sample.
     pub fn push_setpoint(&mut self, sample: &SetpointSample) {
         self.counters.setpoint_samples += 1;
+        if let Some(thrust) = not_flying(sample.thrust, self.config.min_thrust) {
+            self.counters.not_flying += 1;
+            let when = if sample.time_s.is_finite() {
+                sample.time_s
+            } else {
+                self.latest_time()
+            };
+            // Emits once per segment; later idle setpoints find nothing left to end. The
+            // measured stream keeps its clock, so take-off resumes without a false gap.
+            self.end_segment(when, ResetReason::NotFlying { thrust });
+            return;
+        }
         self.push(Stream::Setpoint, sample.time_s, &sample.attitude, None);
     }
 

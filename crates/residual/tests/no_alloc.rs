@@ -110,6 +110,7 @@ fn fly(
             pipeline.push_setpoint(&SetpointSample {
                 time_s: t + 0.001,
                 attitude,
+                thrust: None,
             });
         }
         while let Some(event) = pipeline.poll() {

@@ -122,7 +122,11 @@ fn config() -> impl Strategy<Value = PipelineConfig> {
         ],
         0.01..0.5f64,
     )
-        .prop_map(|(rate_hz, max_gap_s)| PipelineConfig { rate_hz, max_gap_s })
+        .prop_map(|(rate_hz, max_gap_s)| PipelineConfig {
+            rate_hz,
+            max_gap_s,
+            ..PipelineConfig::default()
+        })
 }
 
 proptest! {
@@ -159,7 +163,7 @@ proptest! {
                 Timing::Wild(t) => t,
             };
             if setpoint {
-                pipeline.push_setpoint(&SetpointSample { time_s, attitude: op.attitude });
+                pipeline.push_setpoint(&SetpointSample { time_s, attitude: op.attitude, thrust: None });
             } else {
                 pipeline.push_measured(&MeasuredSample {
                     time_s,
@@ -237,7 +241,7 @@ proptest! {
             if slot == 0 {
                 pipeline.push_measured(&MeasuredSample { time_s: t, attitude, body_rates: None });
             } else {
-                pipeline.push_setpoint(&SetpointSample { time_s: t, attitude });
+                pipeline.push_setpoint(&SetpointSample { time_s: t, attitude, thrust: None });
             }
             i += 1;
             let wobble = jitter * ((i as f64) * 2.3).sin();

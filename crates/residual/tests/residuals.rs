@@ -199,6 +199,7 @@ fn grid_is_aligned_to_absolute_time_not_first_sample() {
     let config = PipelineConfig {
         rate_hz: 40.0,
         max_gap_s: 0.2,
+        ..PipelineConfig::default()
     };
     let m: Vec<MeasuredSample> = times(100.0123, 101.0, 130.0, 0.001)
         .into_iter()

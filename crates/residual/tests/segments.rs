@@ -323,8 +323,14 @@ fn reset_forgets_state_but_keeps_counters() {
 
 #[test]
 fn invalid_configurations_are_rejected() {
-    let bad =
-        |rate_hz, max_gap_s| ResidualPipeline::new(PipelineConfig { rate_hz, max_gap_s }).err();
+    let bad = |rate_hz, max_gap_s| {
+        ResidualPipeline::new(PipelineConfig {
+            rate_hz,
+            max_gap_s,
+            ..PipelineConfig::default()
+        })
+        .err()
+    };
     assert_eq!(bad(0.0, 0.1), Some(ConfigError::InvalidRate(0.0)));
     assert!(matches!(
         bad(f64::NAN, 0.1),
@@ -341,4 +347,85 @@ fn invalid_configurations_are_rejected() {
         Some(ConfigError::BufferTooLarge { .. })
     ));
     assert!(PipelineConfig::default().validate().is_ok());
+}
+
+/// Regression: a disarmed vehicle on the bench (PX4 logs with `thrust_body` = 0 while someone
+/// handled the airframe) produced ±20° residuals that reached the detector and raised a fault.
+#[test]
+fn setpoints_without_thrust_end_the_segment_until_take_off() {
+    let m_times = times(0.0, 6.0, 250.0, 0.0005);
+    let s_times = times(0.003, 6.0, 50.0, 0.002);
+    // Flying, then idle on the ground from 2 s to 4 s, then flying again.
+    let thrust_at = |t: f64| if (2.0..4.0).contains(&t) { 0.0 } else { 0.45 };
+    let setpoints: Vec<SetpointSample> = s_times
+        .iter()
+        .map(|&t| SetpointSample {
+            thrust: Some(thrust_at(t)),
+            ..setpoint(t, euler(0.0, 0.0, 0.1 * t))
+        })
+        .collect();
+    let (events, counters) = residuals_with_counters(
+        &measured_over(&m_times),
+        &setpoints,
+        PipelineConfig::default(),
+    )
+    .unwrap();
+    let resets = resets(&events);
+    assert_eq!(resets.len(), 1, "{resets:?}");
+    assert!(matches!(resets[0].1, ResetReason::NotFlying { thrust } if thrust == 0.0));
+    assert!((resets[0].0 - 2.0).abs() < 0.03, "reset at {}", resets[0].0);
+    let steps = steps(&events);
+    assert!(
+        steps.iter().all(|s| !(2.0..4.0).contains(&s.time_s)),
+        "no step while the vehicle is not flying"
+    );
+    assert!(
+        steps.iter().any(|s| s.time_s > 4.5),
+        "steps resume after take-off"
+    );
+    assert!(
+        counters.not_flying >= 95,
+        "{} idle setpoints",
+        counters.not_flying
+    );
+    assert_eq!(counters.gaps, 0, "resuming is not a gap");
+    for segment in &segments(&events) {
+        assert_contiguous(segment, RATE);
+    }
+}
+
+#[test]
+fn a_setpoint_without_thrust_information_is_never_taken_for_idle() {
+    let m_times = times(0.0, 2.0, 250.0, 0.0005);
+    let s_times = times(0.003, 2.0, 50.0, 0.002);
+    let setpoints: Vec<SetpointSample> = s_times
+        .iter()
+        .map(|&t| SetpointSample {
+            thrust: if t < 1.0 { None } else { Some(f64::NAN) },
+            ..setpoint(t, euler(0.0, 0.0, 0.0))
+        })
+        .collect();
+    let (events, counters) = residuals_with_counters(
+        &measured_over(&m_times),
+        &setpoints,
+        PipelineConfig::default(),
+    )
+    .unwrap();
+    assert!(resets(&events).is_empty());
+    assert_eq!(counters.not_flying, 0);
+    assert!(steps(&events).len() > 90);
+}
+
+#[test]
+fn min_thrust_outside_zero_to_one_is_a_config_error() {
+    for min_thrust in [-0.1, 1.0, f64::NAN] {
+        let config = PipelineConfig {
+            min_thrust,
+            ..PipelineConfig::default()
+        };
+        assert!(matches!(
+            ResidualPipeline::new(config).err(),
+            Some(ConfigError::InvalidMinThrust(_))
+        ));
+    }
 }

@@ -17,6 +17,17 @@ pub struct LabelRule {
     pub max_post_fault_s: f64,
 }
 
+impl LabelRule {
+    /// The locators' rule: from 10 steps (0.2 s) after the failure, the earliest the region
+    /// votes let the cascade ask a locator.
+    pub fn locator() -> Self {
+        Self {
+            min_post_fault_steps: 10,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for LabelRule {
     fn default() -> Self {
         Self {
@@ -114,8 +125,13 @@ pub struct DatasetConfig {
     pub stride: usize,
     /// No window may start before this flight time, seconds (start-up transient).
     pub warmup_s: f64,
-    /// Window labelling.
+    /// Window labelling for the region model.
     pub labels: LabelRule,
+    /// Window labelling for the locators. They are only consulted once the region model has
+    /// voted a fault for several steps, so windows ending sooner after the failure than that
+    /// would teach them a case they never meet (and are the hardest to tell apart).
+    #[serde(default = "LabelRule::locator")]
+    pub locator_labels: LabelRule,
     /// Train/validation/test shares, by flight.
     pub split: SplitFractions,
     /// Windows per class.
@@ -139,6 +155,7 @@ impl Default for DatasetConfig {
             stride: 2,
             warmup_s: 1.0,
             labels: LabelRule::default(),
+            locator_labels: LabelRule::locator(),
             split: SplitFractions::default(),
             targets: BalanceTargets::default(),
             augmentation: Augmentation::default(),
@@ -185,13 +202,14 @@ impl DatasetConfig {
         if !(self.warmup_s.is_finite() && self.warmup_s >= 0.0) {
             return fail(format!("warmup_s {} must be >= 0", self.warmup_s));
         }
-        let rule = self.labels;
-        let min_post_s = rule.min_post_fault_steps as f64 / self.pipeline.rate_hz;
-        if !(rule.max_post_fault_s.is_finite() && rule.max_post_fault_s > min_post_s) {
-            return fail(format!(
-                "max_post_fault_s {} must exceed min_post_fault_steps ({min_post_s} s)",
-                rule.max_post_fault_s
-            ));
+        for rule in [self.labels, self.locator_labels] {
+            let min_post_s = rule.min_post_fault_steps as f64 / self.pipeline.rate_hz;
+            if !(rule.max_post_fault_s.is_finite() && rule.max_post_fault_s > min_post_s) {
+                return fail(format!(
+                    "max_post_fault_s {} must exceed min_post_fault_steps ({min_post_s} s)",
+                    rule.max_post_fault_s
+                ));
+            }
         }
         let split = self.split;
         if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)

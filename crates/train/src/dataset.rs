@@ -9,7 +9,7 @@ use rotorfdi_residual::Feature;
 use rotorfdi_sim::Region;
 use serde::Serialize;
 
-use crate::config::DatasetConfig;
+use crate::config::{DatasetConfig, LabelRule};
 use crate::flights::FlightSet;
 use crate::seeds::{self, tag};
 use crate::windows::{WindowLabel, WindowRef, candidate_windows};
@@ -272,6 +272,7 @@ pub fn region_dataset(set: &FlightSet, config: &DatasetConfig) -> TaskDataset {
         classes,
         targets,
         window: config.region_window,
+        labels: config.labels,
     };
     build(set, config, task, class_of)
 }
@@ -299,6 +300,7 @@ pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig)
         classes,
         targets: vec![config.targets.locator_per_motor; region.motors.len()],
         window: config.locator_window,
+        labels: config.locator_labels,
     };
     build(set, config, task, class_of)
 }
@@ -310,6 +312,7 @@ struct TaskShape {
     classes: Vec<ClassSpec>,
     targets: Vec<usize>,
     window: usize,
+    labels: LabelRule,
 }
 
 fn build(
@@ -328,7 +331,7 @@ fn build(
             flight,
             task.window,
             config.stride,
-            &config.labels,
+            &task.labels,
             set.rate_hz,
         );
         for (window, label) in windows {

@@ -36,6 +36,13 @@ struct Args {
     /// Faulty flights per motor; fault-free flights scale along (two per motor flight).
     #[arg(long)]
     flights: Option<usize>,
+    /// Region-model windows per class over all splits (no-fault class and each region; the
+    /// paper used 2,100 and 2,000).
+    #[arg(long, value_names = ["NO_FAULT", "PER_REGION"], num_args = 2)]
+    region_windows: Option<Vec<usize>>,
+    /// Locator windows per motor over all splits (paper: 600).
+    #[arg(long)]
+    locator_windows: Option<usize>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -89,6 +96,15 @@ fn main() -> Result<()> {
     if let Some(flights) = args.flights {
         config.dataset.faulty_flights_per_motor = flights;
         config.dataset.fault_free_flights = 2 * flights;
+    }
+    if let Some(counts) = args.region_windows.as_deref() {
+        if let [no_fault, per_region] = *counts {
+            config.dataset.targets.region_no_fault = no_fault;
+            config.dataset.targets.region_per_region = per_region;
+        }
+    }
+    if let Some(per_motor) = args.locator_windows {
+        config.dataset.targets.locator_per_motor = per_motor;
     }
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;

@@ -149,6 +149,7 @@ impl DaemonCore {
         self.monitor.push_setpoint(&SetpointSample {
             time_s: f64::from(t.time_boot_ms) / 1000.0,
             attitude: Attitude::Quaternion(q),
+            thrust: Some(f64::from(t.thrust)),
         });
         self.after_sample(now);
     }

@@ -80,6 +80,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<FlightData, LogError> {
                 time_us: m.timestamp,
                 q,
                 euler,
+                thrust: super::thrust_norm(m.thrust_body),
             })
         })
         .collect();

@@ -94,6 +94,15 @@ pub struct SetpointRecord {
     /// Desired roll, pitch, yaw, rad; yaw is NaN where the source has none (tlog
     /// `NAV_CONTROLLER_OUTPUT`): substitute the measured yaw.
     pub euler: Option<[f32; 3]>,
+    /// Collective thrust setpoint, 0..1 (magnitude of PX4's normalized `thrust_body`, or
+    /// MAVLink `ATTITUDE_TARGET.thrust`); `None` where the source has none.
+    pub thrust: Option<f32>,
+}
+
+/// Magnitude of a normalized body thrust vector, if finite.
+pub fn thrust_norm(thrust_body: [f32; 3]) -> Option<f32> {
+    let norm = thrust_body.iter().map(|t| t * t).sum::<f32>().sqrt();
+    norm.is_finite().then_some(norm)
 }
 
 /// A ground-truth fault instant recorded in the log itself.

@@ -35,6 +35,7 @@ fn finish_sorts_dedups_and_fills_the_start() {
         time_us: 7,
         q: None,
         euler: Some([0.0, 0.0, f32::NAN]),
+        thrust: None,
     }];
     let data = data.finish();
     let times: Vec<u64> = data.attitude.iter().map(|r| r.time_us).collect();
@@ -63,6 +64,7 @@ fn missing_names_what_is_absent_and_what_the_file_has() {
         time_us: 1,
         q: Some([1.0, 0.0, 0.0, 0.0]),
         euler: None,
+        thrust: None,
     });
     assert_eq!(data.missing(), None);
 }

@@ -383,6 +383,7 @@ fn setpoint(collected: &Collected, vehicle: (u8, u8), clock: &BootClock, data: &
                 time_us: boot_us(m.time_boot_ms),
                 q: Some(q),
                 euler: None,
+                thrust: Some(m.thrust).filter(|t| t.is_finite()),
             }),
             None => unusable += 1,
         }
@@ -416,6 +417,7 @@ fn setpoint(collected: &Collected, vehicle: (u8, u8), clock: &BootClock, data: &
             time_us,
             q: None,
             euler: Some([m.nav_roll.to_radians(), m.nav_pitch.to_radians(), f32::NAN]),
+            thrust: None,
         });
     }
     if unmapped > 0 {

@@ -33,7 +33,7 @@ use std::collections::BTreeMap;
 use crate::error::LogError;
 use crate::flight::{
     AttitudeRecord, FaultMarker, FlightData, LogDetails, LogFormat, SetpointRecord, attach_rates,
-    available_list, plausible_quaternion,
+    available_list, plausible_quaternion, thrust_norm,
 };
 use layout::{FlatField, Layout};
 use parse::UlogFile;
@@ -234,7 +234,22 @@ fn read_setpoint(file: &UlogFile<'_>, data: &mut FlightData) {
         } else {
             from_euler += 1;
         }
-        data.setpoint.push(SetpointRecord { time_us, q, euler });
+        // `thrust_body[3]` since PX4 1.9; older logs have a scalar `thrust`.
+        let thrust = array_fields::<VECTOR_LEN>(layout, "thrust_body")
+            .and_then(|f| read_floats(&f, payload))
+            .and_then(thrust_norm)
+            .or_else(|| {
+                named_fields(layout, ["thrust"])
+                    .and_then(|f| read_floats::<1>(&f, payload))
+                    .map(|[t]| t.abs())
+                    .filter(|t| t.is_finite())
+            });
+        data.setpoint.push(SetpointRecord {
+            time_us,
+            q,
+            euler,
+            thrust,
+        });
     }
     if unusable > 0 {
         data.skipped += unusable;

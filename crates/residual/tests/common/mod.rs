@@ -19,7 +19,11 @@ pub fn measured(time_s: f64, attitude: Attitude, body_rates: Option<[f64; 3]>) -
 }
 
 pub fn setpoint(time_s: f64, attitude: Attitude) -> SetpointSample {
-    SetpointSample { time_s, attitude }
+    SetpointSample {
+        time_s,
+        attitude,
+        thrust: None,
+    }
 }
 
 /// Deterministic timing jitter in `[-amplitude, amplitude]`.
