@@ -146,7 +146,12 @@ fn a_stopping_rotor_hands_its_spin_to_the_body_in_yaw() {
     // Braking a spinning rotor needs torque from the frame: the yaw kick comes on top of the
     // lost drag reaction and is what separates a top rotor from the bottom one on its arm.
     let with_inertia = airframe("hexadecarotor");
-    assert!(with_inertia.rotor.iter().all(|r| r.spin_inertia_kg_m2 > 0.0));
+    assert!(
+        with_inertia
+            .rotor
+            .iter()
+            .all(|r| r.spin_inertia_kg_m2 > 0.0)
+    );
     let mut massless = with_inertia.clone();
     for rotor in &mut massless.rotor {
         rotor.spin_inertia_kg_m2 = 0.0;
