@@ -325,12 +325,13 @@ fn print_summary(summary: &FileSummary, table: bool, json: bool) {
     }
     if let Some(c) = &summary.counters {
         println!(
-            "  {} steps, {} segment resets ({} gaps, {} clock jumps, {} invalid samples), {} region runs, {} locator runs",
+            "  {} steps, {} segment resets ({} gaps, {} clock jumps, {} invalid samples), {} setpoints while not flying (thrust < min), {} region runs, {} locator runs",
             c.steps,
             c.segment_resets,
             c.gaps,
             c.clock_jumps,
             c.invalid,
+            c.not_flying,
             c.region_runs,
             c.locator_runs
         );

@@ -102,6 +102,8 @@ pub struct ReplayCounters {
     pub duplicates: u64,
     /// Samples dropped as reordered.
     pub out_of_order: u64,
+    /// Setpoints dropped because their thrust said the vehicle was not flying.
+    pub not_flying: u64,
     /// Region-model runs.
     pub region_runs: u64,
     /// Locator runs.
@@ -121,6 +123,7 @@ impl ReplayCounters {
             invalid: p1.invalid - p0.invalid,
             duplicates: p1.duplicates - p0.duplicates,
             out_of_order: p1.out_of_order - p0.out_of_order,
+            not_flying: p1.not_flying - p0.not_flying,
             region_runs: d1.region_runs - d0.region_runs,
             locator_runs: d1.locator_runs - d0.locator_runs,
         }

@@ -161,7 +161,13 @@ impl FileSummary {
             .map(|m| marker_summary(m, steps))
             .collect();
         if let Some(replay) = replay {
-            if replay.counters.steps == 0 {
+            if replay.counters.steps == 0 && replay.counters.not_flying > 0 {
+                summary.warnings.push(format!(
+                    "no residual steps: the vehicle was not flying ({} setpoints with collective \
+                     thrust below the pipeline's minimum)",
+                    replay.counters.not_flying
+                ));
+            } else if replay.counters.steps == 0 {
                 let rate = |r: Option<f64>| r.map_or("?".to_string(), |r| format!("{r:.1}"));
                 summary.warnings.push(format!(
                     "no residual steps: attitude at {} Hz and setpoint at {} Hz, but the \
@@ -270,6 +276,13 @@ impl FileSummary {
                 .join("; ")
         };
         let status = match &self.status {
+            FileStatus::Replayed
+                if self
+                    .counters
+                    .is_some_and(|c| c.steps == 0 && c.not_flying > 0) =>
+            {
+                "ok, but no residual steps (not flying)".to_string()
+            }
             FileStatus::Replayed if self.counters.is_some_and(|c| c.steps == 0) => {
                 "ok, but no residual steps (streams too slow)".to_string()
             }
