@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use rotorfdi::link::{Address, DaemonConfig, DaemonCore, Link, Recorder, run_daemon};
+use rotorfdi::link::{Address, DaemonConfig, DaemonCore, Link, Recorder, SigningKey, run_daemon};
 use rotorfdi_sim::Airframe;
 
 use super::common::load_monitor;
@@ -39,6 +39,25 @@ pub struct RunArgs {
     /// A stream silent for this many milliseconds (wall clock) is stale.
     #[arg(long, default_value_t = 200)]
     pub stale_ms: u32,
+    /// Require MAVLink 2 signing with this 32-byte secret (as SETUP_SIGNING): 64 hex digits,
+    /// or @FILE holding them (or the 32 raw bytes). Unsigned, badly signed and replayed frames
+    /// are dropped and counted; our frames are signed. Prefer @FILE: a command line is visible
+    /// to every user of the machine.
+    #[arg(long, value_name = "HEX|@FILE")]
+    pub signing_key: Option<String>,
+}
+
+/// The key of `--signing-key`: hex digits, or `@FILE`.
+pub fn signing_key(arg: &str) -> Result<SigningKey> {
+    match arg.strip_prefix('@') {
+        Some(path) => {
+            let contents =
+                std::fs::read(path).with_context(|| format!("reading signing key {path}"))?;
+            SigningKey::from_file_contents(&contents)
+                .with_context(|| format!("signing key file {path}"))
+        }
+        None => SigningKey::from_hex(arg).context("--signing-key"),
+    }
 }
 
 fn parse_address(text: &str) -> Result<Address, String> {
@@ -59,7 +78,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         stale_after_s: f64::from(args.stale_ms.max(1)) / 1000.0,
         ..DaemonConfig::default()
     };
-    let core = DaemonCore::new(monitor, config)?;
+    let mut core = DaemonCore::new(monitor, config)?;
+    if let Some(arg) = &args.signing_key {
+        core = core.with_signing(signing_key(arg)?);
+    }
     let recorder = match &args.record {
         Some(path) => {
             let file =
@@ -121,5 +143,40 @@ pub async fn shutdown_signal() {
     #[cfg(not(unix))]
     {
         let _ = interrupt.await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+
+    #[test]
+    fn the_default_link_listens_on_loopback_only() {
+        let cli = Cli::try_parse_from(["rotorfdi"]).unwrap();
+        assert!(!cli.run.connect.binds_all_interfaces());
+        assert!(matches!(&cli.run.connect, Address::UdpIn { host, .. } if host == "127.0.0.1"));
+        assert!(cli.run.signing_key.is_none());
+        let open = Cli::try_parse_from(["rotorfdi", "--connect", "udpin:0.0.0.0:14550"]).unwrap();
+        assert!(open.run.connect.binds_all_interfaces());
+    }
+
+    #[test]
+    fn signing_keys_come_from_hex_or_a_file() {
+        let hex = "0f".repeat(32);
+        assert_eq!(signing_key(&hex).unwrap().bytes(), &[0x0F; 32]);
+        let path = std::env::temp_dir().join(format!("rotorfdi-key-{}", std::process::id()));
+        std::fs::write(&path, format!("{hex}\n")).unwrap();
+        let from_file = signing_key(&format!("@{}", path.display())).unwrap();
+        assert_eq!(from_file.bytes(), &[0x0F; 32]);
+        std::fs::remove_file(&path).unwrap();
+        assert!(signing_key(&format!("@{}", path.display())).is_err());
+        assert!(signing_key("0f0f").is_err());
     }
 }

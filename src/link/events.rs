@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::frame::ParseCounters;
+use super::signing::SigningCounters;
 use crate::detector::{DecisionBasis, MonitorCounters};
 
 /// One thing the daemon did or noticed. Serialized with an `"event"` tag, e.g.
@@ -29,6 +30,9 @@ pub enum DaemonEvent {
         own_system_id: Option<u8>,
         /// The component id we send as.
         own_component_id: u8,
+        /// Whether MAVLink 2 signing is required (`--signing-key`).
+        #[serde(default)]
+        signing: bool,
     },
     /// The vehicle whose telemetry feeds the detector was chosen.
     Vehicle {
@@ -186,6 +190,9 @@ pub struct DaemonCounters {
     pub foreign_frames: u64,
     /// Commands addressed to us that we ignored (from other systems, or unsupported).
     pub ignored_commands: u64,
+    /// Of those from the vehicle, the ones not answered because an answer had just gone out.
+    #[serde(default)]
+    pub unanswered_commands: u64,
     /// Attitude samples fed to the detector.
     pub attitude_samples: u64,
     /// Setpoint samples fed to the detector.
@@ -196,6 +203,16 @@ pub struct DaemonCounters {
     pub frames_sent: u64,
     /// Framing losses.
     pub parse: ParseCounters,
+    /// Frames refused by the signing rules (`None`: no key, signed frames taken unverified).
+    /// Refused frames are counted here only, not in `frames_by_message_id`.
+    #[serde(default)]
+    pub signing: Option<SigningCounters>,
+    /// Received datagrams the transport dropped because the daemon had fallen behind.
+    #[serde(default)]
+    pub link_inbound_dropped: u64,
+    /// Frames to send the transport dropped because the link could not keep up.
+    #[serde(default)]
+    pub link_outbound_dropped: u64,
     /// The residual pipeline's and the detector's totals.
     pub monitor: MonitorCounters,
 }

@@ -10,12 +10,16 @@
 //! corrupted length byte swallow the next good frames. Every byte that is not part of an
 //! accepted frame is counted as garbage.
 //!
-//! Signed MAVLink 2 frames are accepted (the 13 signature bytes are skipped, not verified: the
-//! daemon has no key), frames with incompatibility flags other than signing are rejected.
+//! The 13 signature bytes of a signed MAVLink 2 frame are read into [`ParsedFrame::signature`];
+//! a parser made [`FrameParser::with_key`] also checks the signature against the key, and the
+//! caller applies the timestamp rules (see the `signing` module). A parser without a key accepts
+//! signed frames unverified. Frames with incompatibility flags other than signing are rejected.
 
 use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV1MessageRaw, MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
 use serde::{Deserialize, Serialize};
+
+use super::signing::{FrameSignature, SIGNATURE_VALUE_LEN, SigningKey, signature_of};
 
 const MAGIC_V1: u8 = 0xFE;
 const MAGIC_V2: u8 = 0xFD;
@@ -37,8 +41,8 @@ pub struct ParsedFrame {
     pub header: MavHeader,
     /// The decoded message.
     pub message: MavMessage,
-    /// Whether the frame carried a (not verified) MAVLink 2 signature.
-    pub signed: bool,
+    /// The MAVLink 2 signature block, if the frame was signed.
+    pub signature: Option<FrameSignature>,
 }
 
 /// What the parser threw away, by cause.
@@ -74,7 +78,7 @@ enum Candidate {
     Incomplete,
 }
 
-fn examine(data: &[u8], counters: &mut ParseCounters) -> Candidate {
+fn examine(data: &[u8], counters: &mut ParseCounters, key: Option<&SigningKey>) -> Candidate {
     let Some(&magic) = data.first() else {
         return Candidate::Incomplete;
     };
@@ -113,6 +117,20 @@ fn examine(data: &[u8], counters: &mut ParseCounters) -> Candidate {
         counters.bad_crc += 1;
         return Candidate::Reject;
     }
+    let signature = signed.then(|| {
+        let block = &data[checked_end + CHECKSUM..frame_len];
+        let mut stamp = [0u8; 8];
+        stamp[..SIGNATURE - 1 - SIGNATURE_VALUE_LEN]
+            .copy_from_slice(&block[1..SIGNATURE - SIGNATURE_VALUE_LEN]);
+        FrameSignature {
+            link_id: block[0],
+            timestamp: u64::from_le_bytes(stamp),
+            matches_key: key.map(|key| {
+                signature_of(key, &data[..frame_len])[..]
+                    == block[SIGNATURE - SIGNATURE_VALUE_LEN..]
+            }),
+        }
+    });
     match MavMessage::parse(version, message_id, &data[header_len..checked_end]) {
         Ok(message) => Candidate::Frame(
             ParsedFrame {
@@ -123,7 +141,7 @@ fn examine(data: &[u8], counters: &mut ParseCounters) -> Candidate {
                     sequence,
                 },
                 message,
-                signed,
+                signature,
             },
             frame_len,
         ),
@@ -140,6 +158,7 @@ fn examine(data: &[u8], counters: &mut ParseCounters) -> Candidate {
 pub struct FrameParser {
     carry: Vec<u8>,
     counters: ParseCounters,
+    key: Option<SigningKey>,
 }
 
 impl FrameParser {
@@ -148,6 +167,15 @@ impl FrameParser {
         FrameParser {
             carry: Vec::with_capacity(2 * MAX_FRAME_LEN),
             counters: ParseCounters::default(),
+            key: None,
+        }
+    }
+
+    /// A parser that checks MAVLink 2 signatures against `key`.
+    pub fn with_key(key: SigningKey) -> FrameParser {
+        FrameParser {
+            key: Some(key),
+            ..FrameParser::new()
         }
     }
 
@@ -160,7 +188,13 @@ impl FrameParser {
     /// off or a marker byte in garbage; it is counted as truncated (once per datagram) and
     /// the search goes on from the next byte, so frames after such a byte are not lost.
     pub fn push_datagram(&mut self, bytes: &[u8], mut on_frame: impl FnMut(ParsedFrame)) {
-        let consumed = scan(bytes, Ending::Final, &mut self.counters, &mut on_frame);
+        let consumed = scan(
+            bytes,
+            Ending::Final,
+            &mut self.counters,
+            self.key.as_ref(),
+            &mut on_frame,
+        );
         debug_assert_eq!(consumed, bytes.len());
     }
 
@@ -172,6 +206,7 @@ impl FrameParser {
             &self.carry,
             Ending::MoreToCome,
             &mut self.counters,
+            self.key.as_ref(),
             &mut on_frame,
         );
         self.carry.drain(..consumed);
@@ -209,6 +244,7 @@ fn scan(
     data: &[u8],
     ending: Ending,
     counters: &mut ParseCounters,
+    key: Option<&SigningKey>,
     on_frame: &mut impl FnMut(ParsedFrame),
 ) -> usize {
     let mut at = 0;
@@ -224,7 +260,7 @@ fn scan(
         };
         counters.garbage_bytes += offset as u64;
         at += offset;
-        match examine(&data[at..], counters) {
+        match examine(&data[at..], counters, key) {
             Candidate::Frame(frame, len) => {
                 counters.frames += 1;
                 at += len;
@@ -287,6 +323,24 @@ impl FrameEncoder {
         let bytes = encode_frame(self.version, header, message)?;
         self.sequence = self.sequence.wrapping_add(1);
         Some(bytes)
+    }
+
+    /// The bytes of one signed MAVLink 2 frame carrying `message` (signing has no MAVLink 1
+    /// form, so this ignores [`FrameEncoder::version`]).
+    pub fn encode_signed(
+        &mut self,
+        message: &MavMessage,
+        key: &SigningKey,
+        link_id: u8,
+        timestamp: u64,
+    ) -> Vec<u8> {
+        let header = MavHeader {
+            system_id: u32::from(self.system_id),
+            component_id: self.component_id,
+            sequence: self.sequence,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        super::signing::encode_signed_frame(header, message, key, link_id, timestamp)
     }
 }
 

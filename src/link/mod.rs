@@ -67,15 +67,21 @@ mod events;
 mod frame;
 mod health;
 pub mod protocol;
+mod signing;
 
 pub use address::{Address, AddressError};
 pub use core::{
-    AttitudeSource, DEFAULT_COMPONENT_ID, DaemonConfig, DaemonCore, DaemonError, Outbox, VehicleId,
-    VehicleInput,
+    AttitudeSource, DEFAULT_COMPONENT_ID, DaemonConfig, DaemonCore, DaemonError, Outbox,
+    SIGNING_LINK_ID, VehicleId, VehicleInput,
 };
 pub use events::{DaemonCounters, DaemonEvent};
 pub use frame::{
     FrameEncoder, FrameParser, MAX_FRAME_LEN, ParseCounters, ParsedFrame, encode_frame,
+};
+pub use signing::{
+    FrameSignature, MAVLINK_EPOCH_UNIX_S, MAX_SIGNING_STREAMS, NEW_STREAM_TOLERANCE,
+    SIGNING_KEY_LEN, SigningCounters, SigningKey, SigningKeyError, encode_signed_frame,
+    signature_timestamp,
 };
 mod vehicle;
 pub use vehicle::{

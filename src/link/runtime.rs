@@ -2,10 +2,11 @@
 
 use std::future::Future;
 use std::io::{Seek, Write};
-use std::time::Duration;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use tokio::time::{Instant, MissedTickBehavior};
 
+use super::address::Address;
 use super::core::DaemonCore;
 use super::events::{DaemonCounters, DaemonEvent};
 use super::record::Recorder;
@@ -33,8 +34,14 @@ pub async fn run_daemon<W: Write + Seek>(
 ) -> (DaemonCounters, Option<W>) {
     let epoch = Instant::now();
     let now = move || epoch.elapsed().as_secs_f64();
-    if link.description().starts_with("udpin:0.0.0.0")
-        || link.description().starts_with("udpin:[::]")
+    // The one reading of the system clock: signature timestamps are Unix time.
+    if let Ok(unix) = SystemTime::now().duration_since(UNIX_EPOCH) {
+        core.set_unix_time(now(), unix.as_secs_f64());
+    }
+    if link
+        .description()
+        .parse::<Address>()
+        .is_ok_and(|a| a.binds_all_interfaces())
     {
         tracing::warn!(
             "listening on every interface ({}): anyone on the network can feed the detector",
@@ -72,8 +79,15 @@ pub async fn run_daemon<W: Write + Seek>(
         }
         flush_daemon(&mut core, &mut link, &mut recorder, &mut on_event);
     }
+    core.note_link_losses(link.inbound_dropped(), link.dropped());
     core.stop(now());
     flush_daemon(&mut core, &mut link, &mut recorder, &mut on_event);
+    if link.inbound_dropped() > 0 {
+        tracing::warn!(
+            "{} datagrams dropped: the daemon fell behind the link",
+            link.inbound_dropped()
+        );
+    }
     if link.dropped() > 0 {
         tracing::warn!(
             "{} frames dropped: the link could not keep up",

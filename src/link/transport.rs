@@ -3,6 +3,8 @@
 
 use std::io::{Read, Write};
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use thiserror::Error;
@@ -15,7 +17,9 @@ use super::address::Address;
 /// Frames waiting to be sent; beyond this a slow link drops them (and the daemon's periodic
 /// messages repeat anyway).
 const OUTBOUND_CAPACITY: usize = 1024;
-/// Received chunks waiting for the event loop.
+/// Received chunks waiting for the event loop. Datagrams beyond it are dropped and counted
+/// (the kernel would drop them anyway, uncounted); stream transports wait instead (TCP and
+/// serial push back on the sender, and a byte stream with holes loses more than it drops).
 const INBOUND_CAPACITY: usize = 1024;
 /// Largest UDP datagram.
 const DATAGRAM_MAX: usize = 65_536;
@@ -66,6 +70,7 @@ pub struct Link {
     datagram: bool,
     description: String,
     dropped: u64,
+    inbound_dropped: Arc<AtomicU64>,
 }
 
 async fn resolve(host: &str, port: u16, text: &str) -> Result<SocketAddr, LinkError> {
@@ -88,6 +93,7 @@ impl Link {
         let (inbound_tx, inbound) = mpsc::channel(INBOUND_CAPACITY);
         let (outbound, outbound_rx) = mpsc::channel(OUTBOUND_CAPACITY);
         let text = address.to_string();
+        let inbound_dropped = Arc::new(AtomicU64::new(0));
         let description = match address {
             Address::UdpIn { host, port } => {
                 let local = resolve(host, *port, &text).await?;
@@ -98,7 +104,8 @@ impl Link {
                         source,
                     })?;
                 let bound = socket.local_addr().unwrap_or(local);
-                tokio::spawn(udp_task(socket, None, inbound_tx, outbound_rx));
+                let drops = Arc::clone(&inbound_dropped);
+                tokio::spawn(udp_task(socket, None, inbound_tx, outbound_rx, drops));
                 Address::UdpIn {
                     host: bound.ip().to_string(),
                     port: bound.port(),
@@ -119,7 +126,8 @@ impl Link {
                         address: text.clone(),
                         source,
                     })?;
-                tokio::spawn(udp_task(socket, Some(peer), inbound_tx, outbound_rx));
+                let drops = Arc::clone(&inbound_dropped);
+                tokio::spawn(udp_task(socket, Some(peer), inbound_tx, outbound_rx, drops));
                 text
             }
             Address::TcpOut { host, port } => {
@@ -138,6 +146,7 @@ impl Link {
             datagram: address.is_datagram(),
             description,
             dropped: 0,
+            inbound_dropped,
         })
     }
 
@@ -166,6 +175,11 @@ impl Link {
     /// Frames dropped because the transport could not keep up.
     pub fn dropped(&self) -> u64 {
         self.dropped
+    }
+
+    /// Datagrams received but dropped because the event loop had not taken the earlier ones.
+    pub fn inbound_dropped(&self) -> u64 {
+        self.inbound_dropped.load(Ordering::Relaxed)
     }
 }
 
@@ -207,6 +221,7 @@ async fn udp_task(
     fixed_peer: Option<SocketAddr>,
     inbound: mpsc::Sender<Inbound>,
     mut outbound: mpsc::Receiver<Vec<u8>>,
+    inbound_dropped: Arc<AtomicU64>,
 ) {
     let mut buffer = vec![0u8; DATAGRAM_MAX];
     // udpin answers whoever spoke recently; udpout always talks to its destination.
@@ -218,8 +233,12 @@ async fn udp_task(
                     if fixed_peer.is_none() {
                         peers.heard(from);
                     }
-                    if inbound.send(Inbound::Data(buffer[..n].to_vec())).await.is_err() {
-                        return;
+                    match inbound.try_send(Inbound::Data(buffer[..n].to_vec())) {
+                        Ok(()) => {}
+                        Err(mpsc::error::TrySendError::Full(_)) => {
+                            inbound_dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                        Err(mpsc::error::TrySendError::Closed(_)) => return,
                     }
                 }
                 Err(error) => {

@@ -17,9 +17,16 @@ use super::events::{DaemonCounters, DaemonEvent};
 use super::frame::{FrameEncoder, FrameParser, ParsedFrame};
 use super::health::{Flow, RateMeter, RateState};
 use super::protocol;
+use super::signing::{SignatureGate, SigningKey, Verdict, signature_timestamp};
 use crate::detector::Monitor;
 use config::positive;
 use streams::{ACK_TIMEOUT_S, PendingAck, next_period};
+
+/// Least wall time between two answers to commands we do not support: a flood of commands
+/// must not turn the daemon into an amplifier.
+const MIN_ACK_SPACING_S: f64 = 0.1;
+/// Link id of the frames we sign (one link per daemon).
+pub const SIGNING_LINK_ID: u8 = 0;
 
 /// The vehicle the detector listens to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -72,6 +79,12 @@ pub struct DaemonCore {
     pending_acks: Vec<PendingAck>,
     counters: DaemonCounters,
     outbox: Outbox,
+    signing: Option<SignatureGate>,
+    /// Unix time minus the injected wall clock (signature timestamps).
+    unix_offset_s: f64,
+    /// The latest injected wall clock.
+    clock_s: f64,
+    next_ack_at: f64,
 }
 
 impl DaemonCore {
@@ -117,11 +130,52 @@ impl DaemonCore {
             pending_acks: Vec::new(),
             counters: DaemonCounters::default(),
             outbox: Outbox::default(),
+            signing: None,
+            unix_offset_s: 0.0,
+            clock_s: f64::NEG_INFINITY,
+            next_ack_at: f64::NEG_INFINITY,
         })
+    }
+
+    /// Requires MAVLink 2 signing with `key`: unsigned frames (MAVLink 1 included), badly
+    /// signed and replayed ones are dropped before anything else looks at them, and every frame
+    /// we send is signed. Call [`DaemonCore::set_unix_time`] too, or our timestamps start at
+    /// the signing epoch and follow the vehicle's.
+    pub fn with_signing(mut self, key: SigningKey) -> DaemonCore {
+        self.parser = FrameParser::with_key(key.clone());
+        self.signing = Some(SignatureGate::new(key, SIGNING_LINK_ID));
+        self.encoder.version = MavlinkVersion::V2;
+        self
+    }
+
+    /// Whether signing is required.
+    pub fn is_signing(&self) -> bool {
+        self.signing.is_some()
+    }
+
+    /// Ties the injected wall clock to Unix time: `now` is `unix_time_s`. Only signature
+    /// timestamps use it; the caller reads the system clock once, the core never does.
+    pub fn set_unix_time(&mut self, now: f64, unix_time_s: f64) {
+        self.unix_offset_s = unix_time_s - now;
+    }
+
+    /// The transport lost frames the core never saw (a full queue): reported in `stopped`.
+    pub fn note_link_losses(&mut self, inbound_dropped: u64, outbound_dropped: u64) {
+        self.counters.link_inbound_dropped = inbound_dropped;
+        self.counters.link_outbound_dropped = outbound_dropped;
+    }
+
+    fn signature_clock(&self) -> u64 {
+        signature_timestamp(self.clock_s + self.unix_offset_s)
+    }
+
+    fn advance_clock(&mut self, now: f64) {
+        self.clock_s = self.clock_s.max(now);
     }
 
     /// Announces the daemon (`started` event) and sends the first heartbeat.
     pub fn start(&mut self, now: f64, link: &str) {
+        self.advance_clock(now);
         let detector = self.monitor.detector();
         self.outbox.events.push(DaemonEvent::Started {
             wall_time_s: now,
@@ -131,12 +185,14 @@ impl DaemonCore {
             rate_hz: detector.rate_hz(),
             own_system_id: self.config.own_system_id.or(self.config.vehicle_system_id),
             own_component_id: self.config.component_id,
+            signing: self.signing.is_some(),
         });
         self.tick(now);
     }
 
     /// A stream transport (re)connected: ask for the streams again.
     pub fn connected(&mut self, now: f64) {
+        self.advance_clock(now);
         self.outbox
             .events
             .push(DaemonEvent::Connected { wall_time_s: now });
@@ -158,6 +214,7 @@ impl DaemonCore {
 
     /// Handles one UDP datagram.
     pub fn receive_datagram(&mut self, now: f64, bytes: &[u8]) {
+        self.advance_clock(now);
         let mut frames = Vec::new();
         self.parser.push_datagram(bytes, |f| frames.push(f));
         for frame in frames {
@@ -167,6 +224,7 @@ impl DaemonCore {
 
     /// Handles the next chunk of a byte stream (TCP, serial).
     pub fn receive_stream(&mut self, now: f64, bytes: &[u8]) {
+        self.advance_clock(now);
         let mut frames = Vec::new();
         self.parser.push_stream(bytes, |f| frames.push(f));
         for frame in frames {
@@ -176,6 +234,7 @@ impl DaemonCore {
 
     /// Timers: heartbeat, mask, staleness, rate checks. Call every few tens of milliseconds.
     pub fn tick(&mut self, now: f64) {
+        self.advance_clock(now);
         if now >= self.next_heartbeat_at {
             self.send(&protocol::heartbeat_onboard());
             self.next_heartbeat_at =
@@ -214,6 +273,7 @@ impl DaemonCore {
         let mut counters = self.counters.clone();
         counters.parse = *self.parser.counters();
         counters.monitor = self.monitor.counters();
+        counters.signing = self.signing.as_ref().map(SignatureGate::counters);
         counters
     }
 
@@ -243,13 +303,38 @@ impl DaemonCore {
     }
 
     fn send(&mut self, message: &MavMessage) {
-        if let Some(bytes) = self.encoder.encode(message) {
+        let clock = self.signature_clock();
+        let bytes = match self.signing.as_mut() {
+            Some(gate) => {
+                let timestamp = gate.next_timestamp(clock);
+                Some(
+                    self.encoder
+                        .encode_signed(message, gate.key(), gate.link_id(), timestamp),
+                )
+            }
+            None => self.encoder.encode(message),
+        };
+        if let Some(bytes) = bytes {
             self.counters.frames_sent += 1;
             self.outbox.frames.push(bytes);
         }
     }
 
+    /// With signing required: whether the frame passes the signing rules.
+    fn signature_admits(&mut self, frame: &ParsedFrame) -> bool {
+        let clock = self.signature_clock();
+        let Some(gate) = self.signing.as_mut() else {
+            return true;
+        };
+        // Frames with a 32-bit system id are refused by the parser; this is the 8-bit one.
+        let system_id = u8::try_from(frame.header.system_id).unwrap_or(u8::MAX);
+        gate.admit(system_id, frame.header.component_id, frame.signature, clock) == Verdict::Accept
+    }
+
     fn handle_frame(&mut self, now: f64, frame: ParsedFrame) {
+        if !self.signature_admits(&frame) {
+            return;
+        }
         let id = mavlink::Message::message_id(&frame.message);
         *self.counters.frames_by_message_id.entry(id).or_insert(0) += 1;
         let Ok(system_id) = u8::try_from(frame.header.system_id) else {
@@ -276,8 +361,14 @@ impl DaemonCore {
         if protocol::command_target(&frame.message)
             == Some((self.encoder.system_id, self.encoder.component_id))
         {
-            // Addressed to us from the vehicle's own system: nothing is commandable yet.
+            // Addressed to us from the vehicle's own system: nothing is commandable yet. The
+            // answers are spaced, so a flood of commands cannot make us flood the link.
             self.counters.ignored_commands += 1;
+            if now < self.next_ack_at {
+                self.counters.unanswered_commands += 1;
+                return;
+            }
+            self.next_ack_at = now + MIN_ACK_SPACING_S;
             if let Some(command) = protocol::command_of(&frame.message) {
                 self.send(&protocol::command_ack(
                     command,
@@ -336,7 +427,9 @@ impl DaemonCore {
             component_id,
             mavlink_version,
         });
-        self.encoder.version = version;
+        if self.signing.is_none() {
+            self.encoder.version = version;
+        }
         self.encoder.system_id = self.config.own_system_id.unwrap_or(system_id);
         self.outbox.events.push(DaemonEvent::Vehicle {
             wall_time_s: now,
