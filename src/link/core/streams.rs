@@ -22,6 +22,9 @@ pub(super) const JUDGE_PERIOD_S: f64 = 1.0;
 
 /// How long an unanswered command is remembered.
 pub(super) const ACK_TIMEOUT_S: f64 = 5.0;
+/// Most commands awaiting an answer: a vehicle clock jumping back and forth (a reboot each
+/// time) must not grow the list without bound.
+const MAX_PENDING_ACKS: usize = 16;
 
 impl DaemonCore {
     /// SET_MESSAGE_INTERVAL for the attitude message in use (ATTITUDE until one is seen) and
@@ -42,6 +45,9 @@ impl DaemonCore {
                 message_id,
                 interval_us,
             ));
+            if self.pending_acks.len() >= MAX_PENDING_ACKS {
+                self.pending_acks.remove(0);
+            }
             self.pending_acks.push(PendingAck {
                 command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
                 sent_at: now,

@@ -1,0 +1,679 @@
+//! The daemon under hostile and broken links: garbage, bad checksums, unknown ids, foreign and
+//! second vehicles, a reboot, a 10 s outage (UDP and TCP, on the core's injected clock), a real
+//! TCP reconnect, a 20 000 msg/s flood, and MAVLink 2 signing. Every case must give the right
+//! status events, count what it drops, stay bounded and never flag a fault on fault-free input.
+
+#[path = "daemon_support.rs"]
+mod daemon;
+
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use daemon::*;
+use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, SYSTEM_TIME_DATA};
+use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, SigningConfig, SigningData};
+use rotorfdi::link::{
+    DaemonConfig, DaemonCore, DaemonCounters, DaemonEvent, FrameParser, Link, NEW_STREAM_TOLERANCE,
+    Recorder, SigningKey, encode_signed_frame, protocol, run_daemon, signature_timestamp,
+};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::sync::{mpsc, oneshot};
+use tokio::time::timeout;
+
+type NoRecording = Option<Recorder<std::io::Cursor<Vec<u8>>>>;
+
+/// A command to the daemon (system 1, component 191) from `system_id`.
+fn command_to_daemon(system_id: u8) -> Vec<u8> {
+    let command = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 0.0,
+        param2: 0.0,
+        param3: 0.0,
+        param4: 0.0,
+        param5: 0.0,
+        param6: 0.0,
+        param7: 0.0,
+        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        target_system: 1,
+        target_component: 191,
+        confirmation: 0,
+    });
+    frame_from(MavlinkVersion::V2, system_id, 1, &command)
+}
+
+/// A well-formed MAVLink 2 frame with a message id no dialect defines.
+fn unknown_id_frame() -> Vec<u8> {
+    vec![
+        0xFD, 4, 0, 0, 0, 1, 1, 0xFF, 0xFF, 0xFF, 1, 2, 3, 4, 0x55, 0xAA,
+    ]
+}
+
+fn corrupted(mut frame: Vec<u8>) -> Vec<u8> {
+    let middle = frame.len() / 2;
+    frame[middle] ^= 0x40;
+    frame
+}
+
+/// Deterministic noise without framing markers (so it is counted as plain garbage).
+fn noise(seed: &mut u32, n: usize) -> Vec<u8> {
+    (0..n)
+        .map(|_| {
+            *seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            match (*seed >> 16) as u8 {
+                0xFD | 0xFE => 0,
+                b => b,
+            }
+        })
+        .collect()
+}
+
+fn count(h: &Harness, pred: impl Fn(&DaemonEvent) -> bool) -> usize {
+    h.count_events(pred)
+}
+
+#[test]
+fn garbage_bad_checksums_unknown_ids_and_other_systems_never_reach_the_detector() {
+    let mut h = Harness::new(DaemonConfig::default());
+    h.choose_vehicle();
+    let healthy = h.rig.roll_for(None);
+    let motor = 5;
+    let (fault_roll, fault_pitch) = (
+        h.rig.roll_for(Some(h.rig.region_of(motor))),
+        h.rig.pitch_for(motor),
+    );
+    let mut seed = 7;
+    let steps = 300u32;
+    // A second vehicle on the same link announces itself first.
+    h.datagram(&frame_from(MavlinkVersion::V2, 2, 1, &px4_heartbeat()));
+    for _ in 0..steps {
+        let t = h.vehicle_ms;
+        h.datagram(&noise(&mut seed, 64));
+        // The fault signal arrives from everywhere except, intact, from the vehicle.
+        h.datagram(&corrupted(frame_from(
+            MavlinkVersion::V2,
+            1,
+            1,
+            &target(t, fault_roll, fault_pitch),
+        )));
+        h.datagram(&unknown_id_frame());
+        h.datagram(&frame_from(MavlinkVersion::V2, 2, 1, &attitude(t)));
+        h.datagram(&frame_from(
+            MavlinkVersion::V2,
+            2,
+            1,
+            &target(t, fault_roll, fault_pitch),
+        ));
+        h.datagram(&frame_from(MavlinkVersion::V1, 42, 1, &attitude(t)));
+        h.datagram(&frame_from(
+            MavlinkVersion::V1,
+            42,
+            1,
+            &target(t, fault_roll, fault_pitch),
+        ));
+        h.datagram(&command_to_daemon(200));
+        h.step(healthy, 0.0);
+    }
+    let c = h.core.counters();
+    assert!(h.faults().is_empty(), "{:?}", h.faults());
+    assert_eq!(c.attitude_samples, u64::from(steps));
+    assert_eq!(c.setpoint_samples, u64::from(steps));
+    assert_eq!(c.foreign_frames, 1 + 5 * u64::from(steps));
+    assert_eq!(c.ignored_commands, u64::from(steps));
+    // Marker bytes inside a corrupted frame may make more candidates; each is counted.
+    assert!(c.parse.bad_crc >= u64::from(steps));
+    assert!(c.parse.unknown_message_ids >= u64::from(steps));
+    assert!(c.parse.garbage_bytes >= 64 * u64::from(steps));
+    // Commands from other systems are never answered.
+    assert!(
+        h.sent_of(|m| matches!(m, MavMessage::COMMAND_ACK(_)))
+            .is_empty()
+    );
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Ready { .. })), 1);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Stale { .. })), 0);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::StreamOk { .. })), 1);
+    // The same signal from the vehicle is decided: the filters, not the signal, kept it out.
+    let decided = (0..60).any(|_| {
+        h.step(fault_roll, fault_pitch);
+        !h.faults().is_empty()
+    });
+    assert!(decided);
+}
+
+/// Wall seconds of silence, then healthy steps until the streams are judged again.
+fn outage(h: &mut Harness, seconds: f64) {
+    let healthy = h.rig.roll_for(None);
+    h.silence(seconds);
+    h.steps(200, healthy, 0.0);
+}
+
+#[test]
+fn a_10_s_udp_outage_and_a_reboot_give_status_events_and_no_flag() {
+    let mut h = Harness::new(DaemonConfig::default());
+    h.choose_vehicle();
+    let healthy = h.rig.roll_for(None);
+    h.steps(200, healthy, 0.0);
+    let masks_before = h.sent_of(|m| protocol::fdi_mask_of(m).is_some()).len();
+    let heartbeats_before = h.sent_of(|m| matches!(m, MavMessage::HEARTBEAT(_))).len();
+    outage(&mut h, 10.0);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Stale { .. })), 1);
+    assert_eq!(
+        count(
+            &h,
+            |e| matches!(e, DaemonEvent::Resumed { outage_s, .. } if *outage_s > 9.9 && *outage_s < 10.5)
+        ),
+        1
+    );
+    // The daemon kept saying "healthy" and kept asking for the streams while they were gone.
+    let masks = h.sent_of(|m| protocol::fdi_mask_of(m).is_some()).len() - masks_before;
+    let heartbeats = h.sent_of(|m| matches!(m, MavMessage::HEARTBEAT(_))).len() - heartbeats_before;
+    assert!(
+        masks >= 10 && heartbeats >= 10,
+        "{masks} masks, {heartbeats} heartbeats"
+    );
+    assert!(count(&h, |e| matches!(e, DaemonEvent::RateLow { .. })) >= 2);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::StreamOk { .. })), 2);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Ready { .. })), 2);
+
+    // The autopilot reboots: its clock restarts near zero.
+    h.vehicle_ms = 800;
+    h.steps(200, healthy, 0.0);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Reboot { .. })), 1);
+    assert_eq!(
+        count(
+            &h,
+            |e| matches!(e, DaemonEvent::Reset { reason, flags_cleared: true, .. } if reason == "reboot")
+        ),
+        1
+    );
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Ready { .. })), 3);
+    assert!(h.faults().is_empty());
+    assert_eq!(h.core.mask_bits(), 0);
+}
+
+#[test]
+fn a_10_s_tcp_outage_through_the_core_requests_the_streams_again_on_reconnect() {
+    let mut h = Harness::new(DaemonConfig::default());
+    h.core.connected(h.now);
+    let healthy = h.rig.roll_for(None);
+    let stream_steps = |h: &mut Harness, n: usize| {
+        for _ in 0..n {
+            h.now += DT;
+            let t = h.vehicle_ms;
+            let mut bytes = frame_from(MavlinkVersion::V2, 1, 1, &attitude(t));
+            bytes.extend(frame_from(
+                MavlinkVersion::V2,
+                1,
+                1,
+                &target(t, healthy, 0.0),
+            ));
+            // TCP chunks do not respect frame boundaries.
+            let (a, b) = bytes.split_at(bytes.len() / 3);
+            h.core.receive_stream(h.now, a);
+            h.core.receive_stream(h.now, b);
+            h.vehicle_ms += 20;
+            h.tick();
+        }
+    };
+    h.core.receive_stream(
+        h.now,
+        &frame_from(MavlinkVersion::V2, 1, 1, &px4_heartbeat()),
+    );
+    h.collect();
+    stream_steps(&mut h, 200);
+    let requests = |h: &Harness| {
+        h.sent_of(|m| matches!(m, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL))
+            .len()
+    };
+    let before = requests(&h);
+    // The connection drops with half a frame in flight.
+    let half = frame_from(MavlinkVersion::V2, 1, 1, &attitude(h.vehicle_ms));
+    h.core.receive_stream(h.now, &half[..half.len() / 2]);
+    h.core.disconnected(h.now, "reset by peer");
+    h.silence(10.0);
+    let while_down = requests(&h);
+    assert!(
+        while_down >= before + 2,
+        "asked again while the rate was low"
+    );
+    h.core.connected(h.now);
+    h.collect();
+    assert_eq!(
+        requests(&h),
+        while_down + 2,
+        "asked again at once on reconnect"
+    );
+    stream_steps(&mut h, 200);
+    let c = h.core.counters();
+    assert_eq!(c.parse.truncated, 1);
+    assert_eq!(
+        count(&h, |e| matches!(e, DaemonEvent::Disconnected { .. })),
+        1
+    );
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Connected { .. })), 2);
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Resumed { .. })), 1);
+    assert_eq!(c.attitude_samples, 400);
+    assert!(h.faults().is_empty());
+}
+
+#[test]
+fn a_20k_msg_per_s_flood_for_2_s_is_counted_not_stored_and_never_amplified() {
+    let mut h = Harness::new(DaemonConfig::default());
+    h.choose_vehicle();
+    let healthy = h.rig.roll_for(None);
+    let motor = 11;
+    let (fault_roll, fault_pitch) = (
+        h.rig.roll_for(Some(h.rig.region_of(motor))),
+        h.rig.pitch_for(motor),
+    );
+    h.steps(150, healthy, 0.0);
+    let sent_before = h.core.counters().frames_sent;
+    let mut seed = 99;
+    let flood_per_step: u64 = 400; // 20 000 msg/s at the 50 Hz grid
+    let steps = 100; // 2 s
+    for _ in 0..steps {
+        let t = h.vehicle_ms;
+        for k in 0..flood_per_step {
+            let frame = match k % 5 {
+                0 => frame_from(
+                    MavlinkVersion::V2,
+                    2,
+                    1,
+                    &target(t, fault_roll, fault_pitch),
+                ),
+                1 => command_to_daemon(1),
+                2 => frame_from(
+                    MavlinkVersion::V2,
+                    1,
+                    1,
+                    &MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+                        time_unix_usec: 0,
+                        time_boot_ms: t,
+                    }),
+                ),
+                3 => unknown_id_frame(),
+                _ => noise(&mut seed, 40),
+            };
+            h.core.receive_datagram(h.now, &frame);
+        }
+        h.collect();
+        h.step(healthy, 0.0);
+    }
+    let c = h.core.counters();
+    assert!(h.faults().is_empty());
+    assert_eq!(count(&h, |e| matches!(e, DaemonEvent::Stale { .. })), 0);
+    let flood = flood_per_step * steps / 5;
+    assert_eq!(c.foreign_frames, flood);
+    assert_eq!(c.ignored_commands, flood);
+    // 2 s of 10 answers a second at most: the rest are counted, not answered.
+    let answered = h.sent_of(|m| matches!(m, MavMessage::COMMAND_ACK(_))).len() as u64;
+    assert!(answered <= 21, "{answered}");
+    assert_eq!(c.unanswered_commands, flood - answered);
+    // Heartbeats, masks and acks: a few dozen frames, whatever arrived.
+    assert!(
+        c.frames_sent - sent_before < 40,
+        "{}",
+        c.frames_sent - sent_before
+    );
+    assert_eq!(c.parse.unknown_message_ids, flood);
+    // The flood left the daemon working: the vehicle's own fault signal is still decided.
+    let decided = (0..60).any(|_| {
+        h.step(fault_roll, fault_pitch);
+        !h.faults().is_empty()
+    });
+    assert!(decided);
+}
+
+/// Runs the daemon on `link` in the background; returns its events and a stop switch.
+fn spawn_daemon(
+    core: DaemonCore,
+    link: Link,
+) -> (
+    mpsc::UnboundedReceiver<DaemonEvent>,
+    oneshot::Sender<()>,
+    tokio::task::JoinHandle<DaemonCounters>,
+) {
+    let (events_tx, events) = mpsc::unbounded_channel();
+    let (stop, stopped) = oneshot::channel::<()>();
+    let task = tokio::spawn(async move {
+        let (counters, _) = run_daemon(
+            core,
+            link,
+            NoRecording::None,
+            async move {
+                let _ = stopped.await;
+            },
+            move |e| {
+                let _ = events_tx.send(e.clone());
+            },
+        )
+        .await;
+        counters
+    });
+    (events, stop, task)
+}
+
+async fn next_event(
+    events: &mut mpsc::UnboundedReceiver<DaemonEvent>,
+    seen: &mut Vec<DaemonEvent>,
+    pred: impl Fn(&DaemonEvent) -> bool,
+) {
+    timeout(Duration::from_secs(20), async {
+        loop {
+            let event = events.recv().await.expect("daemon stopped");
+            let done = pred(&event);
+            seen.push(event);
+            if done {
+                return;
+            }
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("timed out; events so far: {seen:#?}"));
+}
+
+/// Reads from `socket` until the daemon's interval requests arrive.
+async fn interval_requests_on(socket: &mut tokio::net::TcpStream) -> usize {
+    let mut parser = FrameParser::new();
+    let mut buffer = vec![0u8; 4096];
+    timeout(Duration::from_secs(20), async {
+        let mut requests = 0;
+        while requests < 2 {
+            let n = socket.read(&mut buffer).await.unwrap();
+            assert!(n > 0, "the daemon closed the connection");
+            parser.push_stream(&buffer[..n], |f| {
+                if matches!(&f.message, MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL) {
+                    requests += 1;
+                }
+            });
+        }
+        requests
+    })
+    .await
+    .expect("no interval requests")
+}
+
+#[test]
+fn the_tcp_link_comes_back_by_itself_after_a_real_outage() {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let rig = models::Rig::hexadecarotor();
+        let core = DaemonCore::new(monitor(&rig), DaemonConfig::default()).unwrap();
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let link = Link::open(&format!("tcpout:127.0.0.1:{port}").parse().unwrap())
+            .await
+            .unwrap();
+        let (mut events, stop, task) = spawn_daemon(core, link);
+        let mut seen = Vec::new();
+        let (mut vehicle, _) = listener.accept().await.unwrap();
+        next_event(&mut events, &mut seen, |e| {
+            matches!(e, DaemonEvent::Connected { .. })
+        })
+        .await;
+        vehicle
+            .write_all(&frame_from(MavlinkVersion::V2, 1, 1, &px4_heartbeat()))
+            .await
+            .unwrap();
+        assert_eq!(interval_requests_on(&mut vehicle).await, 2);
+        // The vehicle end goes away; the daemon notices and reconnects with no help.
+        drop(vehicle);
+        next_event(&mut events, &mut seen, |e| {
+            matches!(e, DaemonEvent::Disconnected { .. })
+        })
+        .await;
+        let (mut vehicle, _) = timeout(Duration::from_secs(20), listener.accept())
+            .await
+            .expect("no reconnect")
+            .unwrap();
+        next_event(&mut events, &mut seen, |e| {
+            matches!(e, DaemonEvent::Connected { .. })
+        })
+        .await;
+        // The vehicle is still known, so the streams are asked for at once.
+        assert_eq!(interval_requests_on(&mut vehicle).await, 2);
+        let _ = stop.send(());
+        let counters = task.await.unwrap();
+        assert_eq!(counters.link_inbound_dropped, 0);
+        assert!(
+            !seen
+                .iter()
+                .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
+        );
+    });
+}
+
+#[test]
+fn a_loopback_udp_burst_is_taken_or_dropped_and_counted_never_queued_without_bound() {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let rig = models::Rig::hexadecarotor();
+        let core = DaemonCore::new(monitor(&rig), DaemonConfig::default()).unwrap();
+        let link = Link::open(&"udpin:127.0.0.1:0".parse().unwrap())
+            .await
+            .unwrap();
+        let port: u16 = link
+            .description()
+            .rsplit(':')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let (mut events, stop, task) = spawn_daemon(core, link);
+        let mut seen = Vec::new();
+        next_event(&mut events, &mut seen, |e| {
+            matches!(e, DaemonEvent::Started { .. })
+        })
+        .await;
+        // 2 s worth of a 20 000 msg/s flood, sent as fast as the machine allows.
+        let burst = 40_000u64;
+        let sender = std::thread::spawn(move || {
+            let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+            socket.connect(("127.0.0.1", port)).unwrap();
+            let frame = frame_from(MavlinkVersion::V2, 9, 1, &attitude(1_000));
+            for _ in 0..burst {
+                let _ = socket.send(&frame);
+            }
+        });
+        sender.join().unwrap();
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let _ = stop.send(());
+        let counters = task.await.unwrap();
+        let taken = counters.foreign_frames;
+        // The kernel may drop some too (uncounted); nothing is both taken and dropped.
+        assert!(
+            taken + counters.link_inbound_dropped <= burst,
+            "{counters:?}"
+        );
+        assert!(taken > 0);
+        assert_eq!(counters.attitude_samples, 0);
+        assert!(
+            !seen
+                .iter()
+                .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
+        );
+    });
+}
+
+// ---- signing ----
+
+const KEY: [u8; 32] = [0x5A; 32];
+
+fn unix_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+/// A harness whose core requires signing, its clock tied to the real Unix time.
+fn signed_harness() -> Harness {
+    let mut h = Harness::new(DaemonConfig::default());
+    let core = DaemonCore::new(monitor(&h.rig), DaemonConfig::default())
+        .unwrap()
+        .with_signing(SigningKey::from_bytes(KEY));
+    h.core = core;
+    h.core.set_unix_time(h.now, unix_now());
+    h.events.clear();
+    h.sent.clear();
+    let now = h.now;
+    h.core.start(now, "test");
+    h.collect();
+    h
+}
+
+/// Signs like the vehicle would, with its own timestamps.
+struct SignedVehicle {
+    key: SigningKey,
+    timestamp: u64,
+}
+
+impl SignedVehicle {
+    fn new() -> SignedVehicle {
+        SignedVehicle {
+            key: SigningKey::from_bytes(KEY),
+            timestamp: signature_timestamp(unix_now()),
+        }
+    }
+
+    fn frame(&mut self, message: &MavMessage) -> Vec<u8> {
+        self.timestamp += 1;
+        let header = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        encode_signed_frame(header, message, &self.key, 0, self.timestamp)
+    }
+
+    fn step(&mut self, h: &mut Harness, roll: f32) {
+        h.now += DT;
+        let t = h.vehicle_ms;
+        let a = self.frame(&attitude(t));
+        let b = self.frame(&target(t, roll, 0.0));
+        h.datagram(&a);
+        h.datagram(&b);
+        h.vehicle_ms += 20;
+        h.tick();
+    }
+}
+
+#[test]
+fn with_a_key_only_correctly_signed_fresh_frames_reach_the_detector() {
+    let mut h = signed_harness();
+    assert!(
+        h.events
+            .iter()
+            .any(|e| matches!(e, DaemonEvent::Started { signing: true, .. }))
+    );
+    let mut vehicle = SignedVehicle::new();
+    // Unsigned (MAVLink 2 and 1) and wrongly keyed heartbeats choose nothing.
+    h.vehicle_sends(&px4_heartbeat());
+    h.datagram(&frame_from(MavlinkVersion::V1, 1, 1, &px4_heartbeat()));
+    let mut impostor = SignedVehicle {
+        key: SigningKey::from_bytes([0x11; 32]),
+        ..SignedVehicle::new()
+    };
+    h.datagram(&impostor.frame(&px4_heartbeat()));
+    // A good frame with one payload bit flipped and its checksum fixed up is a forgery.
+    let mut forged = vehicle.frame(&px4_heartbeat());
+    forged[10] ^= 0x01;
+    let checked_end = 10 + usize::from(forged[1]);
+    let crc = mavlink::calculate_crc(
+        &forged[1..checked_end],
+        <MavMessage as mavlink::Message>::extra_crc(0),
+    );
+    forged[checked_end..checked_end + 2].copy_from_slice(&crc.to_le_bytes());
+    h.datagram(&forged);
+    assert_eq!(h.core.counters().parse.bad_crc, 0);
+    assert_eq!(h.core.vehicle(), None);
+    let heartbeat = vehicle.frame(&px4_heartbeat());
+    h.datagram(&heartbeat);
+    assert_eq!(h.core.vehicle().map(|v| v.system_id), Some(1));
+    let healthy = h.rig.roll_for(None);
+    for _ in 0..150 {
+        vehicle.step(&mut h, healthy);
+    }
+    // Replays of a good frame, and a new stream a minute and more behind, are refused.
+    h.datagram(&heartbeat);
+    let stale_stream = encode_signed_frame(
+        MavHeader {
+            system_id: 1,
+            component_id: 2,
+            sequence: 0,
+        },
+        &attitude(h.vehicle_ms),
+        &SigningKey::from_bytes(KEY),
+        0,
+        vehicle.timestamp - 2 * NEW_STREAM_TOLERANCE,
+    );
+    h.datagram(&stale_stream);
+    // The unsigned fault signal never reaches the detector.
+    let motor = 2;
+    let (fault_roll, fault_pitch) = (
+        h.rig.roll_for(Some(h.rig.region_of(motor))),
+        h.rig.pitch_for(motor),
+    );
+    h.steps(100, fault_roll, fault_pitch);
+    assert!(h.faults().is_empty());
+    let c = h.core.counters();
+    let signing = c.signing.unwrap();
+    assert_eq!(signing.unsigned, 2 + 200);
+    assert_eq!(signing.bad_signature, 2);
+    assert_eq!(signing.replayed, 1);
+    assert_eq!(signing.too_old, 1);
+    assert_eq!(signing.accepted, 1 + 300);
+    assert_eq!(c.attitude_samples, 150);
+    // Refused frames are not counted as received messages.
+    let received: u64 = c.frames_by_message_id.values().sum();
+    assert_eq!(received, signing.accepted);
+    // Everything we sent is signed, and an independent implementation (the mavlink crate's
+    // own signing state, on the real clock) accepts it.
+    let checker = SigningData::from_config(SigningConfig::new(KEY, 0, false, false));
+    let outbox: Vec<Vec<u8>> = {
+        let mut core = DaemonCore::new(monitor(&h.rig), DaemonConfig::default())
+            .unwrap()
+            .with_signing(SigningKey::from_bytes(KEY));
+        core.set_unix_time(0.0, unix_now());
+        core.start(0.0, "test");
+        core.receive_datagram(0.1, &SignedVehicle::new().frame(&px4_heartbeat()));
+        core.tick(1.5);
+        core.outbox().frames.drain(..).collect()
+    };
+    assert!(outbox.len() >= 3);
+    for frame in &outbox {
+        let mut bytes = [0u8; mavlink::consts::MAX_FRAME_SIZE];
+        bytes[..frame.len()].copy_from_slice(frame);
+        let raw = MAVLinkV2MessageRaw::from_bytes_unparsed(bytes);
+        assert!(checker.verify_signature(&raw), "{frame:?}");
+    }
+    assert!(h.sent.iter().all(|f| f.signature.is_some()));
+}
+
+#[test]
+fn frames_signed_by_the_mavlink_crate_are_accepted_and_without_a_key_nothing_is_checked() {
+    let data = SigningData::from_config(SigningConfig::new(KEY, 3, true, false));
+    let header = MavHeader {
+        system_id: 1,
+        component_id: 1,
+        sequence: 0,
+    };
+    let mut frame = Vec::new();
+    mavlink::write_v2_msg_signed(&mut frame, header, &px4_heartbeat(), Some(&data)).unwrap();
+    let mut h = signed_harness();
+    h.datagram(&frame);
+    assert_eq!(h.core.vehicle().map(|v| v.system_id), Some(1));
+
+    // No key: signed frames, even with a garbage signature, are taken as they come.
+    let mut open = Harness::new(DaemonConfig::default());
+    let last = frame.len() - 1;
+    frame[last] ^= 0xFF;
+    open.datagram(&frame);
+    assert_eq!(open.core.vehicle().map(|v| v.system_id), Some(1));
+    assert_eq!(open.core.counters().signing, None);
+    assert!(open.sent.iter().all(|f| f.signature.is_none()));
+}
