@@ -11,10 +11,14 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use daemon::*;
 use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, SYSTEM_TIME_DATA};
 use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, SigningConfig, SigningData};
+use rotorfdi::detector::{Detector, DetectorConfig};
 use rotorfdi::link::{
     DaemonConfig, DaemonCore, DaemonCounters, DaemonEvent, FrameParser, Link, NEW_STREAM_TOLERANCE,
     Recorder, SigningKey, encode_signed_frame, protocol, run_daemon, signature_timestamp,
 };
+use rotorfdi::link::{SimVehicle, publish_at_internal_rate};
+use rotorfdi_residual::PipelineConfig;
+use rotorfdi_sim::{Airframe, Effectiveness, Scenario, SimOptions, Simulation};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::timeout;
@@ -497,6 +501,100 @@ fn a_loopback_udp_burst_is_taken_or_dropped_and_counted_never_queued_without_bou
                 .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
         );
     });
+}
+
+/// The shipped detector, if this checkout has weights.
+fn shipped_monitor() -> Option<rotorfdi::detector::Monitor> {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let weights = root.join("weights");
+    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
+        return None;
+    }
+    let airframe = Airframe::from_file(&root.join("sim/airframes/hexadecarotor.toml")).unwrap();
+    let partition = Effectiveness::from_airframe(&airframe).partition();
+    let config = match std::fs::read_to_string(weights.join("detector.json")) {
+        Ok(text) => serde_json::from_str(&text).unwrap(),
+        Err(_) => DetectorConfig::default(),
+    };
+    let detector = Detector::load_dir(&weights, &partition, &airframe.name, config).unwrap();
+    let pipeline = PipelineConfig {
+        rate_hz: detector.rate_hz(),
+        ..PipelineConfig::default()
+    };
+    Some(rotorfdi::detector::Monitor::new(detector, pipeline).unwrap())
+}
+
+/// The simulator as a PX4 vehicle (system 1), fault-free, hovering.
+fn sim_vehicle(seed: u64) -> SimVehicle {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let airframe = Airframe::from_file(&root.join("sim/airframes/hexadecarotor.toml")).unwrap();
+    let mut scenario = Scenario::from_file(&root.join("sim/scenarios/hover_low.toml")).unwrap();
+    publish_at_internal_rate(&mut scenario);
+    let sim = Simulation::new(&airframe, &scenario, vec![], seed, SimOptions::default()).unwrap();
+    SimVehicle::new(sim, 1).unwrap()
+}
+
+#[test]
+fn the_sim_vehicle_amid_hostile_traffic_and_a_reboot_is_never_flagged_by_the_shipped_weights() {
+    let Some(monitor) = shipped_monitor() else {
+        println!("skipping: no shipped weights");
+        return;
+    };
+    let mut core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
+    let mut events = Vec::new();
+    let mut seed = 3;
+    core.start(0.0, "test");
+    let mut wall = 0.0;
+    // Two flights: the second is the autopilot after a reboot. Simulated autopilots boot
+    // 10-60 s before they fly, so take a second flight whose clock starts well before the
+    // first one's end.
+    let first = sim_vehicle(21);
+    let first_end_us = first.simulation().truth().boot_offset_us + 12_000_000;
+    let second = (22..)
+        .map(sim_vehicle)
+        .find(|v| v.simulation().truth().boot_offset_us + 6_000_000 < first_end_us)
+        .unwrap();
+    for (mut vehicle, seconds) in [(first, 12.0), (second, 10.0)] {
+        let start = wall;
+        while vehicle.flight_time_s() < seconds {
+            wall += DT;
+            vehicle.advance_to(wall - start);
+            for frame in vehicle.outbox().frames.drain(..) {
+                core.receive_datagram(wall, &frame);
+                // Every vehicle frame comes with a corrupted copy, garbage and an impostor.
+                core.receive_datagram(wall, &corrupted(frame.clone()));
+                core.receive_datagram(wall, &noise(&mut seed, 30));
+                let mut impostor = frame;
+                if impostor.len() > 6 {
+                    impostor[5] = 77; // another system id: its checksum no longer matches
+                }
+                core.receive_datagram(wall, &impostor);
+            }
+            vehicle.outbox().events.clear();
+            core.tick(wall);
+            let outbox = core.outbox();
+            for frame in outbox.frames.drain(..) {
+                vehicle.receive_datagram(&frame);
+            }
+            events.append(&mut outbox.events);
+            outbox.inputs.clear();
+        }
+    }
+    let count = |pred: &dyn Fn(&DaemonEvent) -> bool| events.iter().filter(|e| pred(e)).count();
+    let faults: Vec<_> = events
+        .iter()
+        .filter(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
+        .collect();
+    assert!(
+        faults.is_empty(),
+        "false flag on a fault-free flight: {faults:#?}"
+    );
+    assert_eq!(count(&|e| matches!(e, DaemonEvent::Reboot { .. })), 1);
+    assert!(count(&|e| matches!(e, DaemonEvent::Ready { .. })) >= 2);
+    assert!(count(&|e| matches!(e, DaemonEvent::StreamOk { .. })) >= 1);
+    let c = core.counters();
+    assert!(c.parse.bad_crc > 1000, "{c:?}");
+    assert_eq!(core.mask_bits(), 0);
 }
 
 // ---- signing ----
