@@ -7,10 +7,14 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
-use rotorfdi::eval::{EvalPlan, evaluate, markdown, summarize, window_markdown, window_tables};
+use rotorfdi::eval::{
+    EvalPlan, check_targets, evaluate, markdown, summarize, targets_markdown, window_markdown,
+    window_tables,
+};
 use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
 
 use super::common::{load_monitor, scenario_files};
+use rotorfdi::DetectorConfig;
 
 /// Arguments of `rotorfdi eval`.
 #[derive(Args, Debug)]
@@ -39,6 +43,14 @@ pub struct EvalArgs {
     /// Failure flights per motor for the window-level tables (0 skips them).
     #[arg(long, default_value_t = 6)]
     pub window_flights: usize,
+    /// Detector thresholds (JSON, as `detector.json`) instead of the ones shipped with the
+    /// weights: for tuning them on a seed of their own before the report run.
+    #[arg(long)]
+    pub detector_config: Option<PathBuf>,
+    /// Also store the figures and the target checks under `"evaluation"` in the weights'
+    /// `model-card.json`.
+    #[arg(long)]
+    pub write_card: bool,
 }
 
 /// Dataset seed of the window tables: far from the small seeds training runs use.
@@ -51,7 +63,14 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         .iter()
         .map(|p| Scenario::from_file(p))
         .collect::<Result<_, _>>()?;
-    let monitor = load_monitor(&args.weights, &airframe)?;
+    let mut monitor = load_monitor(&args.weights, &airframe)?;
+    if let Some(path) = &args.detector_config {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let config: DetectorConfig =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        monitor = rebuild_with(monitor, config)?;
+    }
     let plan = EvalPlan {
         failure_flights: args.failure_flights,
         fault_free_hours: args.fault_free_hours,
@@ -91,9 +110,21 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     bar.finish_and_clear();
     let cascade = summarize(&results, |r| r.cascade);
     let baseline = summarize(&results, |r| r.baseline);
+    let targets = check_targets(&tables, &cascade);
+    let detector_config = monitor.detector().config().clone();
+    if args.write_card {
+        let summary = serde_json::json!({
+            "plan": plan, "detector_config": detector_config, "windows": tables,
+            "cascade": cascade, "baseline": baseline, "targets": targets,
+            "wall_time_s": started.elapsed().as_secs_f64(),
+            "command": std::env::args().collect::<Vec<_>>().join(" "),
+        });
+        write_card(&args.weights, summary)?;
+    }
     if args.json {
         let report = serde_json::json!({
-            "plan": plan, "windows": tables, "cascade": cascade, "baseline": baseline, "flights": results,
+            "plan": plan, "detector_config": detector_config, "windows": tables,
+            "cascade": cascade, "baseline": baseline, "targets": targets, "flights": results,
             "wall_time_s": started.elapsed().as_secs_f64(),
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -110,6 +141,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             plan.seed,
             started.elapsed().as_secs_f64()
         );
+        print!("{}", targets_markdown(&targets));
         print!("{}", window_markdown(&tables));
         print!(
             "{}",
@@ -122,4 +154,33 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The same detector with other thresholds (validated by the detector).
+fn rebuild_with(monitor: rotorfdi::Monitor, config: DetectorConfig) -> Result<rotorfdi::Monitor> {
+    let pipeline = *monitor.pipeline_config();
+    let mut detector = monitor.into_detector();
+    detector
+        .set_config(config)
+        .context("the --detector-config thresholds")?;
+    Ok(rotorfdi::Monitor::new(detector, pipeline)?)
+}
+
+/// Puts `evaluation` into the weights' model card, keeping everything else as it is.
+fn write_card(weights: &std::path::Path, evaluation: serde_json::Value) -> Result<()> {
+    let path = weights.join("model-card.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let mut card: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let Some(fields) = card.as_object_mut() else {
+        anyhow::bail!("{}: not a JSON object", path.display());
+    };
+    fields.insert("evaluation".into(), evaluation);
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&card)? + "\n")
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("replacing {}", path.display()))?;
+    eprintln!("evaluation written into {}", path.display());
+    Ok(())
 }

@@ -10,6 +10,7 @@
 
 mod report;
 mod stats;
+mod targets;
 mod windows;
 
 use rand::{RngExt, SeedableRng};
@@ -24,6 +25,7 @@ use crate::{Monitor, MonitorEvent};
 
 pub use report::markdown;
 pub use stats::{DetectorSummary, Latency, summarize};
+pub use targets::{TargetCheck, check_targets, targets_markdown};
 pub use windows::{WindowTable, window_markdown, window_tables};
 
 /// Evaluation seeds live in their own space: training derives its flight seeds by hashing
