@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
+/// The most gusts per minute a scenario may ask for: one a second is already a storm.
+pub const MAX_GUSTS_PER_MINUTE: f64 = 60.0;
+
 /// A value or a uniform range `[lo, hi]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -194,6 +197,14 @@ impl Randomization {
         }
         if range_hi(self.drop_probability) >= 1.0 {
             return Err("randomization.drop_probability must be below 1".into());
+        }
+        // Gust arrivals are drawn one by one for the whole flight, so an unbounded rate is an
+        // unbounded allocation (fuzzing found `gusts_per_minute = 1e300` exhausting memory).
+        if range_hi(self.gusts_per_minute) > MAX_GUSTS_PER_MINUTE {
+            return Err(format!(
+                "randomization.gusts_per_minute: {:?} must lie in [0, {MAX_GUSTS_PER_MINUTE}]",
+                self.gusts_per_minute
+            ));
         }
         Ok(())
     }
