@@ -1,0 +1,244 @@
+//! The detector cascade per 50 Hz residual step, and its parts alone.
+//!
+//! * `monitor/fault_free` and `monitor/motor8_failure`: the shipped detector (`weights/`, the
+//!   reference airframe, built as `rotorfdi` builds it) in its [`Monitor`], fed a whole
+//!   simulated orbit flight sample by sample and polled after every push, as every front end
+//!   does. In the fault-free flight the region model runs on every step; in the failure flight
+//!   (motor 8 stops at 15 s) the locator runs once the region is confirmed, until the decision
+//!   latches the detector, after which nothing is classified. Throughput is in residual steps.
+//! * `pipeline/resample`: the residual pipeline alone (resampling to the 50 Hz grid, residuals)
+//!   over the fault-free flight.
+//! * `window/push_region`, `window/push_locator`: one step into a model-input window.
+//!
+//! At the end a table gives µs per 50 Hz step and the real-time factor from criterion's
+//! measured medians and fastest samples.
+//!
+//! `cargo bench --bench cascade`; about a minute.
+
+mod support;
+
+use std::time::{Duration, SystemTime};
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group};
+use rotorfdi::Monitor;
+use rotorfdi::feed::{Sample, drive};
+use rotorfdi_residual::{ResidualPipeline, ResidualStep, Window, WindowSpec};
+use rotorfdi_sim::Fault;
+use support::{FlightInput, GRID_HZ, Timing, human_ns, measured, orbit_flight, shipped_monitor};
+
+const FAULT_MOTOR: usize = 8;
+const FAULT_S: f64 = 15.0;
+
+/// What one drive of a flight through a fresh monitor did.
+struct Drive {
+    steps: u64,
+    region_runs: u64,
+    locator_runs: u64,
+    decisions: u64,
+}
+
+fn drive_once(prototype: &Monitor, samples: &[Sample]) -> Drive {
+    let mut monitor = prototype.clone();
+    monitor.reset();
+    let before = monitor.counters();
+    drive(&mut monitor, samples, |_| {});
+    let after = monitor.counters();
+    Drive {
+        steps: after.pipeline.steps - before.pipeline.steps,
+        region_runs: after.detector.region_runs - before.detector.region_runs,
+        locator_runs: after.detector.locator_runs - before.detector.locator_runs,
+        decisions: after.detector.decisions - before.detector.decisions,
+    }
+}
+
+fn pipeline_steps(prototype: &Monitor, samples: &[Sample]) -> u64 {
+    let mut pipeline = ResidualPipeline::new(*prototype.pipeline_config()).expect("pipeline");
+    for sample in samples {
+        push_sample(&mut pipeline, sample);
+        while pipeline.poll().is_some() {}
+    }
+    pipeline.counters().steps
+}
+
+fn push_sample(pipeline: &mut ResidualPipeline, sample: &Sample) {
+    match sample {
+        Sample::Measured(m) => pipeline.push_measured(m),
+        Sample::Setpoint(s) => pipeline.push_setpoint(s),
+    }
+}
+
+fn window_of(model: &rotorfdi_lstm::Model) -> Window {
+    let meta = model.meta();
+    let spec = WindowSpec::from_names(
+        meta.window,
+        &meta.features,
+        meta.mean.clone(),
+        meta.std.clone(),
+    )
+    .expect("window spec");
+    Window::new(spec).expect("window")
+}
+
+struct Flights {
+    fault_free: FlightInput,
+    failure: FlightInput,
+}
+
+fn flights() -> Flights {
+    Flights {
+        fault_free: FlightInput::of(&orbit_flight(vec![], 11)),
+        failure: FlightInput::of(&orbit_flight(vec![Fault::stop(FAULT_MOTOR, FAULT_S)], 12)),
+    }
+}
+
+fn cascade(c: &mut Criterion) {
+    let prototype = shipped_monitor();
+    let flights = flights();
+    let mut group = c.benchmark_group("monitor");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for (name, flight) in [
+        ("fault_free", &flights.fault_free),
+        ("motor8_failure", &flights.failure),
+    ] {
+        let steps = drive_once(&prototype, &flight.samples).steps;
+        group.throughput(Throughput::Elements(steps));
+        group.bench_function(name, |b| {
+            b.iter_batched(
+                || {
+                    let mut monitor = prototype.clone();
+                    monitor.reset();
+                    monitor
+                },
+                |mut monitor| {
+                    drive(&mut monitor, &flight.samples, |_| {});
+                    monitor
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+
+    let mut group = c.benchmark_group("pipeline");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    let samples = &flights.fault_free.samples;
+    group.throughput(Throughput::Elements(pipeline_steps(&prototype, samples)));
+    let config = *prototype.pipeline_config();
+    group.bench_function("resample", |b| {
+        b.iter_batched(
+            || ResidualPipeline::new(config).expect("pipeline"),
+            |mut pipeline| {
+                for sample in samples {
+                    push_sample(&mut pipeline, sample);
+                    while pipeline.poll().is_some() {}
+                }
+                pipeline
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("window");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(200))
+        .measurement_time(Duration::from_millis(500));
+    let detector = prototype.detector();
+    let step = ResidualStep {
+        time_s: 0.0,
+        features: [0.01, -0.02, 0.003, 0.1, -0.2, 0.03],
+    };
+    let mut region = window_of(detector.region_model());
+    group.bench_function("push_region", |b| {
+        b.iter(|| region.push(std::hint::black_box(&step)))
+    });
+    let first_region = detector.partition().regions[0].number;
+    let mut locator = window_of(detector.locator_model(first_region).expect("locator"));
+    group.bench_function("push_locator", |b| {
+        b.iter(|| locator.push(std::hint::black_box(&step)))
+    });
+    group.finish();
+}
+
+fn print_table(since: SystemTime) {
+    let prototype = shipped_monitor();
+    let flights = flights();
+    let grid_step_ns = 1e9 / GRID_HZ;
+    let both = |timing: Option<Timing>, per: f64, format: &dyn Fn(f64) -> String| {
+        timing.map_or("not measured".to_string(), |t| {
+            format!(
+                "{} ({})",
+                format(t.median_ns / per),
+                format(t.fastest_ns / per)
+            )
+        })
+    };
+    let realtime = |t: f64| format!("{:.0}", grid_step_ns / t);
+    println!();
+    println!(
+        "## Cascade per 50 Hz step, shipped weights (criterion: median, fastest sample in brackets)"
+    );
+    println!();
+    println!(
+        "| what | flight s | steps | region runs | locator runs | decided | time per iteration | per 50 Hz step | x real time |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for (name, flight) in [
+        ("fault_free", &flights.fault_free),
+        ("motor8_failure", &flights.failure),
+    ] {
+        let drive = drive_once(&prototype, &flight.samples);
+        let timing = measured("monitor", name, "", since);
+        let steps = drive.steps as f64;
+        println!(
+            "| monitor/{name} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
+            flight.span_s,
+            drive.steps,
+            drive.region_runs,
+            drive.locator_runs,
+            if drive.decisions > 0 { "yes" } else { "no" },
+            both(timing, 1.0, &human_ns),
+            both(timing, steps, &human_ns),
+            both(timing, steps, &realtime),
+        );
+    }
+    let samples = &flights.fault_free.samples;
+    let steps = pipeline_steps(&prototype, samples);
+    let timing = measured("pipeline", "resample", "", since);
+    println!(
+        "| pipeline/resample (fault-free flight) | {:.1} | {steps} | - | - | - | {} | {} | {} |",
+        flights.fault_free.span_s,
+        both(timing, 1.0, &human_ns),
+        both(timing, steps as f64, &human_ns),
+        both(timing, steps as f64, &realtime),
+    );
+    for name in ["push_region", "push_locator"] {
+        let timing = measured("window", name, "", since);
+        println!(
+            "| window/{name} | - | 1 | - | - | - | {} | {} | - |",
+            both(timing, 1.0, &human_ns),
+            both(timing, 1.0, &human_ns),
+        );
+    }
+    println!();
+    println!(
+        "per 50 Hz step = whole-flight time / residual steps (samples arrive at the flight's \
+         randomized publication rates); x real time = 20 ms / per-step time."
+    );
+}
+
+criterion_group!(benches, cascade);
+
+fn main() {
+    let since = SystemTime::now();
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    print_table(since);
+}
