@@ -66,6 +66,8 @@ pub fn window_tables(
             enabled: false,
             ..Augmentation::default()
         },
+        // Scored on the natural mix of no-fault windows, not the training curriculum's.
+        hard_negative_fraction: 0.0,
         ..DatasetConfig::default()
     };
     let set = generate_flights(

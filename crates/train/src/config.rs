@@ -17,6 +17,10 @@ pub struct LabelRule {
     pub max_post_fault_s: f64,
 }
 
+fn default_hard_negative_fraction() -> f64 {
+    0.5
+}
+
 impl LabelRule {
     /// The locators' rule: from 10 steps (0.2 s) after the failure, the earliest the region
     /// votes let the cascade ask a locator.
@@ -136,6 +140,12 @@ pub struct DatasetConfig {
     pub split: SplitFractions,
     /// Windows per class.
     pub targets: BalanceTargets,
+    /// Share of the region model's `no_fault` windows drawn from the hardest quarter of the
+    /// candidates (largest roll/pitch residual energy: aggressive manoeuvres, start-up and gust
+    /// transients) instead of uniformly; the rest stay uniform. Uniform sampling alone left
+    /// the figure-eight's steady ±4° tracking lag rare enough to be taken for a failure.
+    #[serde(default = "default_hard_negative_fraction")]
+    pub hard_negative_fraction: f64,
     /// Training-split augmentation.
     pub augmentation: Augmentation,
     /// The residual pipeline's grid, exactly as the detector runs it.
@@ -158,6 +168,7 @@ impl Default for DatasetConfig {
             locator_labels: LabelRule::locator(),
             split: SplitFractions::default(),
             targets: BalanceTargets::default(),
+            hard_negative_fraction: default_hard_negative_fraction(),
             augmentation: Augmentation::default(),
             pipeline: PipelineConfig::default(),
             threads: 2,
@@ -210,6 +221,12 @@ impl DatasetConfig {
                     rule.max_post_fault_s
                 ));
             }
+        }
+        if !(0.0..=1.0).contains(&self.hard_negative_fraction) {
+            return fail(format!(
+                "hard_negative_fraction {} must be in [0, 1]",
+                self.hard_negative_fraction
+            ));
         }
         let split = self.split;
         if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)

@@ -273,6 +273,7 @@ pub fn region_dataset(set: &FlightSet, config: &DatasetConfig) -> TaskDataset {
         targets,
         window: config.region_window,
         labels: config.labels,
+        hard_negative_fraction: config.hard_negative_fraction,
     };
     build(set, config, task, class_of)
 }
@@ -301,6 +302,7 @@ pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig)
         targets: vec![config.targets.locator_per_motor; region.motors.len()],
         window: config.locator_window,
         labels: config.locator_labels,
+        hard_negative_fraction: 0.0,
     };
     build(set, config, task, class_of)
 }
@@ -313,6 +315,8 @@ struct TaskShape {
     targets: Vec<usize>,
     window: usize,
     labels: LabelRule,
+    /// Share of class 0 (no fault) drawn from its hardest candidates, see [`DatasetConfig`].
+    hard_negative_fraction: f64,
 }
 
 fn build(
@@ -363,7 +367,12 @@ fn build(
                 split.slot() as u64,
                 class as u64,
             ];
-            let chosen = seeds::choose(pool.len(), want, &mut seeds::rng(config.seed, &parts));
+            let mut rng = seeds::rng(config.seed, &parts);
+            let chosen = if class == 0 && task.hard_negative_fraction > 0.0 {
+                choose_with_hard_negatives(set, pool, &task, want, &mut rng)
+            } else {
+                seeds::choose(pool.len(), want, &mut rng)
+            };
             summary.candidates[class] = pool.len();
             summary.selected[class] = chosen.len();
             summary.repeated[class] = chosen.len().saturating_sub(pool.len());
@@ -394,6 +403,40 @@ fn build(
         std,
         summary,
     }
+}
+
+/// `want` candidates of `pool`: `hard_negative_fraction` of them uniformly from the quarter
+/// with the largest roll/pitch residual energy, the rest uniformly from all.
+fn choose_with_hard_negatives(
+    set: &FlightSet,
+    pool: &[WindowRef],
+    task: &TaskShape,
+    want: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Vec<usize> {
+    let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
+    let energy = |w: &WindowRef| -> f64 {
+        let rows = &set.flights[w.flight].segments[w.segment].steps[w.start..][..task.window];
+        rows.iter()
+            .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
+            .sum()
+    };
+    let mut by_energy: Vec<(f64, usize)> = pool.iter().map(energy).zip(0..).collect();
+    // Ties broken by index, so the order (and the dataset) never depends on the sort.
+    by_energy.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let hard: Vec<usize> = by_energy[..pool.len().div_ceil(4)]
+        .iter()
+        .map(|&(_, i)| i)
+        .collect();
+    let hard_want = (want as f64 * task.hard_negative_fraction).round() as usize;
+    let mut chosen = seeds::choose(pool.len(), want.saturating_sub(hard_want), rng);
+    chosen.extend(
+        seeds::choose(hard.len(), hard_want, rng)
+            .into_iter()
+            .map(|i| hard[i]),
+    );
+    chosen.sort_unstable();
+    chosen
 }
 
 /// Scales each training window by its own factor and adds Gaussian noise, each window from its

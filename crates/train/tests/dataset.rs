@@ -159,6 +159,8 @@ fn faulty_windows_show_the_fault_and_no_fault_windows_do_not() {
             enabled: false,
             ..Default::default()
         },
+        // Uniform no-fault windows: this is about the labels, not the hard-negative share.
+        hard_negative_fraction: 0.0,
         ..common::tiny_config(5)
     };
     let set = flights(&config);
@@ -216,4 +218,43 @@ fn normalization_is_fitted_on_the_training_split() {
         rotorfdi_train::feature_stats(&region.validation).0,
         region.mean
     );
+}
+
+#[test]
+fn hard_negatives_bring_in_the_no_fault_windows_with_the_largest_residuals() {
+    let uniform = DatasetConfig {
+        augmentation: rotorfdi_train::Augmentation {
+            enabled: false,
+            ..Default::default()
+        },
+        hard_negative_fraction: 0.0,
+        ..common::tiny_config(5)
+    };
+    let hard = DatasetConfig {
+        hard_negative_fraction: 1.0,
+        ..uniform.clone()
+    };
+    let set = flights(&uniform);
+    let energy = |config: &DatasetConfig| {
+        let region = region_dataset(&set, config);
+        let d = &region.train;
+        let f = region.features.len();
+        let windows: Vec<f64> = (0..d.len())
+            .filter(|&i| d.labels[i] == 0)
+            .map(|i| {
+                let w = d.window_data(i).unwrap();
+                w.chunks_exact(f)
+                    .map(|r| f64::from(r[0]).powi(2) + f64::from(r[1]).powi(2))
+                    .sum::<f64>()
+            })
+            .collect();
+        (
+            windows.len(),
+            windows.iter().sum::<f64>() / windows.len() as f64,
+        )
+    };
+    let (n_uniform, e_uniform) = energy(&uniform);
+    let (n_hard, e_hard) = energy(&hard);
+    assert_eq!(n_uniform, n_hard, "same class size either way");
+    assert!(e_hard > 1.5 * e_uniform, "{e_hard} vs {e_uniform}");
 }
