@@ -175,8 +175,8 @@ pub enum DaemonEvent {
     Stopped {
         /// Wall clock.
         wall_time_s: f64,
-        /// Final totals.
-        counters: DaemonCounters,
+        /// Final totals (boxed: the event enum stays small for the frequent events).
+        counters: Box<DaemonCounters>,
     },
 }
 

@@ -30,7 +30,16 @@
 //! never feed the detector. Of `ATTITUDE` and `ATTITUDE_QUATERNION` the first one seen is used
 //! from then on; mixing two estimators' timestamps in one stream would look like jitter.
 //! Commands addressed to us from other systems are ignored; the vehicle's own components get
-//! `MAV_RESULT_UNSUPPORTED` (nothing is commandable yet).
+//! `MAV_RESULT_UNSUPPORTED` (nothing is commandable yet), at most one answer per 0.1 s so a
+//! flood of commands cannot turn the daemon into an amplifier.
+//!
+//! An id in a header is not an identity, though: without a key, whoever spoofs the vehicle's
+//! ids is the vehicle. [`DaemonCore::with_signing`] requires MAVLink 2 signing; the signature
+//! is checked by the parser (bytes and key only) and the spec's timestamp rules against replay
+//! by the core, on the injected clock like everything else (the caller ties it to Unix time
+//! once with [`DaemonCore::set_unix_time`]), before a frame reaches the dispatch above. Every
+//! queue is bounded and every drop is counted: the transport's queues, the rate meters, the
+//! signing stream table, the list of unanswered requests.
 //!
 //! # Asking for the data it needs
 //!

@@ -256,7 +256,7 @@ impl DaemonCore {
 
     /// The `stopped` event with the final counters.
     pub fn stop(&mut self, now: f64) {
-        let counters = self.counters();
+        let counters = Box::new(self.counters());
         self.outbox.events.push(DaemonEvent::Stopped {
             wall_time_s: now,
             counters,
