@@ -775,3 +775,79 @@ fn frames_signed_by_the_mavlink_crate_are_accepted_and_without_a_key_nothing_is_
     assert_eq!(open.core.counters().signing, None);
     assert!(open.sent.iter().all(|f| f.signature.is_none()));
 }
+
+#[test]
+fn the_binary_with_a_signing_key_file_refuses_unsigned_frames_and_says_so() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+
+    let rig = models::Rig::hexadecarotor();
+    let dir = temp_dir("hostile-signing");
+    write_weights(&rig, &dir);
+    let key_file = dir.join("signing.key");
+    std::fs::write(&key_file, KEY.map(|b| format!("{b:02x}")).concat()).unwrap();
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
+        .args(["run", "--connect", "udpin:127.0.0.1:0", "--weights"])
+        .arg(&dir)
+        .arg("--airframe")
+        .arg(root.join("sim/airframes/hexadecarotor.toml"))
+        .arg("--signing-key")
+        .arg(format!("@{}", key_file.display()))
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let started: serde_json::Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+    assert_eq!(started["event"], "started");
+    assert_eq!(started["signing"], true);
+    let port: u16 = started["link"]
+        .as_str()
+        .unwrap()
+        .rsplit(':')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    socket.connect(("127.0.0.1", port)).unwrap();
+    for _ in 0..5 {
+        socket
+            .send(&frame_from(MavlinkVersion::V2, 1, 1, &px4_heartbeat()))
+            .unwrap();
+    }
+    // A signed heartbeat (the binary's clock is the real one) chooses the vehicle.
+    socket
+        .send(&SignedVehicle::new().frame(&px4_heartbeat()))
+        .unwrap();
+    let mut events = Vec::new();
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    while std::time::Instant::now() < deadline {
+        let line = lines.next().unwrap().unwrap();
+        let event: serde_json::Value = serde_json::from_str(&line).unwrap();
+        let chosen = event["event"] == "vehicle";
+        events.push(event);
+        if chosen {
+            break;
+        }
+    }
+    assert!(
+        events.iter().any(|e| e["event"] == "vehicle"),
+        "{events:#?}"
+    );
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(child.wait().unwrap().success());
+    let stopped: serde_json::Value = lines
+        .map_while(Result::ok)
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(&l).ok())
+        .find(|e| e["event"] == "stopped")
+        .expect("a stopped event");
+    // The unsigned heartbeats arrived before the signed one, on one socket, in order.
+    assert_eq!(stopped["counters"]["signing"]["unsigned"], 5);
+    assert_eq!(stopped["counters"]["signing"]["accepted"], 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
