@@ -91,7 +91,8 @@ pub enum LogError {
     },
     /// [`crate::detect_format`] recognised none of the supported formats.
     #[error(
-        "not a supported flight log (MCAP, ULog or MAVLink tlog); it starts with {leading_bytes:02x?}"
+        "not a supported flight log (MCAP, ULog or MAVLink tlog); {}",
+        leading_bytes_text(leading_bytes)
     )]
     UnrecognisedFormat {
         /// Up to the first 8 bytes of the input.
@@ -115,4 +116,13 @@ pub enum LogError {
         /// What the walker found instead.
         reason: String,
     },
+}
+
+/// "the file is empty", or the leading bytes in hex: `it starts with []` read like a bug.
+fn leading_bytes_text(leading_bytes: &[u8]) -> String {
+    if leading_bytes.is_empty() {
+        "the file is empty".to_owned()
+    } else {
+        format!("it starts with {leading_bytes:02x?}")
+    }
 }

@@ -155,7 +155,7 @@ impl<'a> Parser<'a> {
                 if pos == HEADER_LEN && kind == b'B' {
                     self.flag_bits(body)?;
                 } else {
-                    self.message(kind, body);
+                    self.message(kind, body, pos);
                 }
                 pos = end;
                 continue;
@@ -227,10 +227,11 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    /// Handles one message of a known type, counting it as skipped if it is malformed.
-    fn message(&mut self, kind: u8, body: &'a [u8]) {
+    /// Handles one message of a known type (at file offset `pos`), counting it as skipped if
+    /// it is malformed.
+    fn message(&mut self, kind: u8, body: &'a [u8], pos: usize) {
         let well_formed = match kind {
-            b'F' => self.format(body),
+            b'F' => self.format(body, pos),
             b'A' => self.add_subscription(body),
             b'R' => u16_at(body, 0).map(|id| self.active.remove(&id)).is_some(),
             b'D' => self.data(body),
@@ -260,7 +261,7 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn format(&mut self, body: &[u8]) -> bool {
+    fn format(&mut self, body: &[u8], pos: usize) -> bool {
         let text = String::from_utf8_lossy(body);
         match layout::parse_format(&text) {
             Ok((name, fields)) => {
@@ -276,7 +277,9 @@ impl<'a> Parser<'a> {
                 true
             }
             Err(e) => {
-                self.file.warnings.push(e);
+                self.file
+                    .warnings
+                    .push(format!("format message at offset {pos}: {e}"));
                 false
             }
         }
