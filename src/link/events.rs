@@ -213,6 +213,9 @@ pub struct DaemonCounters {
     /// Frames to send the transport dropped because the link could not keep up.
     #[serde(default)]
     pub link_outbound_dropped: u64,
+    /// `udpout`: datagrams from hosts other than the destination, dropped unread.
+    #[serde(default)]
+    pub link_foreign_sources: u64,
     /// The residual pipeline's and the detector's totals.
     pub monitor: MonitorCounters,
 }

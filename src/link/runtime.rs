@@ -79,7 +79,11 @@ pub async fn run_daemon<W: Write + Seek>(
         }
         flush_daemon(&mut core, &mut link, &mut recorder, &mut on_event);
     }
-    core.note_link_losses(link.inbound_dropped(), link.dropped());
+    core.note_link_losses(
+        link.inbound_dropped(),
+        link.dropped(),
+        link.foreign_source_datagrams(),
+    );
     core.stop(now());
     flush_daemon(&mut core, &mut link, &mut recorder, &mut on_event);
     if link.inbound_dropped() > 0 {

@@ -71,6 +71,7 @@ pub struct Link {
     description: String,
     dropped: u64,
     inbound_dropped: Arc<AtomicU64>,
+    foreign_sources: Arc<AtomicU64>,
 }
 
 async fn resolve(host: &str, port: u16, text: &str) -> Result<SocketAddr, LinkError> {
@@ -94,6 +95,7 @@ impl Link {
         let (outbound, outbound_rx) = mpsc::channel(OUTBOUND_CAPACITY);
         let text = address.to_string();
         let inbound_dropped = Arc::new(AtomicU64::new(0));
+        let foreign_sources = Arc::new(AtomicU64::new(0));
         let description = match address {
             Address::UdpIn { host, port } => {
                 let local = resolve(host, *port, &text).await?;
@@ -105,7 +107,15 @@ impl Link {
                     })?;
                 let bound = socket.local_addr().unwrap_or(local);
                 let drops = Arc::clone(&inbound_dropped);
-                tokio::spawn(udp_task(socket, None, inbound_tx, outbound_rx, drops));
+                let foreign = Arc::clone(&foreign_sources);
+                tokio::spawn(udp_task(
+                    socket,
+                    None,
+                    inbound_tx,
+                    outbound_rx,
+                    drops,
+                    foreign,
+                ));
                 Address::UdpIn {
                     host: bound.ip().to_string(),
                     port: bound.port(),
@@ -127,7 +137,15 @@ impl Link {
                         source,
                     })?;
                 let drops = Arc::clone(&inbound_dropped);
-                tokio::spawn(udp_task(socket, Some(peer), inbound_tx, outbound_rx, drops));
+                let foreign = Arc::clone(&foreign_sources);
+                tokio::spawn(udp_task(
+                    socket,
+                    Some(peer),
+                    inbound_tx,
+                    outbound_rx,
+                    drops,
+                    foreign,
+                ));
                 text
             }
             Address::TcpOut { host, port } => {
@@ -147,6 +165,7 @@ impl Link {
             description,
             dropped: 0,
             inbound_dropped,
+            foreign_sources,
         })
     }
 
@@ -180,6 +199,13 @@ impl Link {
     /// Datagrams received but dropped because the event loop had not taken the earlier ones.
     pub fn inbound_dropped(&self) -> u64 {
         self.inbound_dropped.load(Ordering::Relaxed)
+    }
+
+    /// `udpout`: datagrams from hosts other than the destination, dropped unread. (The socket
+    /// of a `udpout` to another host is bound on every interface so the replies can come back;
+    /// without this filter anyone could feed it.)
+    pub fn foreign_source_datagrams(&self) -> u64 {
+        self.foreign_sources.load(Ordering::Relaxed)
     }
 }
 
@@ -222,6 +248,7 @@ async fn udp_task(
     inbound: mpsc::Sender<Inbound>,
     mut outbound: mpsc::Receiver<Vec<u8>>,
     inbound_dropped: Arc<AtomicU64>,
+    foreign_sources: Arc<AtomicU64>,
 ) {
     let mut buffer = vec![0u8; DATAGRAM_MAX];
     // udpin answers whoever spoke recently; udpout always talks to its destination.
@@ -230,8 +257,15 @@ async fn udp_task(
         tokio::select! {
             received = socket.recv_from(&mut buffer) => match received {
                 Ok((n, from)) => {
-                    if fixed_peer.is_none() {
-                        peers.heard(from);
+                    match fixed_peer {
+                        None => peers.heard(from),
+                        // Replies may come from another port of the destination (a router's
+                        // endpoint), never from another host.
+                        Some(peer) if peer.ip() != from.ip() => {
+                            foreign_sources.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Some(_) => {}
                     }
                     match inbound.try_send(Inbound::Data(buffer[..n].to_vec())) {
                         Ok(()) => {}

@@ -159,10 +159,17 @@ impl DaemonCore {
         self.unix_offset_s = unix_time_s - now;
     }
 
-    /// The transport lost frames the core never saw (a full queue): reported in `stopped`.
-    pub fn note_link_losses(&mut self, inbound_dropped: u64, outbound_dropped: u64) {
+    /// What the transport dropped without the core seeing it (full queues, datagrams from
+    /// hosts other than a `udpout` destination): reported in `stopped`.
+    pub fn note_link_losses(
+        &mut self,
+        inbound_dropped: u64,
+        outbound_dropped: u64,
+        foreign_sources: u64,
+    ) {
         self.counters.link_inbound_dropped = inbound_dropped;
         self.counters.link_outbound_dropped = outbound_dropped;
+        self.counters.link_foreign_sources = foreign_sources;
     }
 
     fn signature_clock(&self) -> u64 {
