@@ -104,8 +104,14 @@ pub fn run(args: ReplayArgs) -> Result<ExitCode> {
                     summary.warnings.push(format!("{problem:#}"));
                 }
                 if let FileStatus::Unusable { reason } = &summary.status {
-                    progress
-                        .suspend(|| eprintln!("{name}: read, but cannot be replayed: {reason}"));
+                    // The reader's notes say why (e.g. a format definition that does not parse,
+                    // with its offset); the text summary of an unusable file shows none.
+                    progress.suspend(|| {
+                        eprintln!("{name}: read, but cannot be replayed: {reason}");
+                        for warning in &summary.warnings {
+                            eprintln!("{name}: note: {warning}");
+                        }
+                    });
                 }
                 if !args.summary {
                     print_events(&name, &done, args.json);
