@@ -141,6 +141,19 @@ fn with_a_key_only_correctly_signed_fresh_frames_reach_the_detector() {
     assert_eq!(signing.replayed, 1);
     assert_eq!(signing.too_old, 1);
     assert_eq!(signing.accepted, 1 + 300);
+    // Each cause was reported once, as it first happened.
+    let refusals: Vec<&str> = h
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            DaemonEvent::SigningRefused { reason, .. } => Some(reason.as_str()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        refusals,
+        ["unsigned", "bad_signature", "replayed", "too_old"]
+    );
     assert_eq!(c.attitude_samples, 150);
     // Refused frames are not counted as received messages.
     let received: u64 = c.frames_by_message_id.values().sum();

@@ -108,6 +108,18 @@ pub enum DaemonEvent {
         /// Vehicle time now, seconds.
         vehicle_time_s: f64,
     },
+    /// With signing required: the first frame refused for this reason (later ones are only
+    /// counted, in `stopped`).
+    SigningRefused {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// `unsigned`, `bad_signature`, `replayed`, `too_old` or `too_many_streams`.
+        reason: String,
+        /// Its sender's system id.
+        system_id: u8,
+        /// Its sender's component id.
+        component_id: u8,
+    },
     /// The vehicle answered one of our commands.
     CommandAck {
         /// Wall clock.

@@ -206,6 +206,20 @@ pub(super) enum Verdict {
     TooManyStreams,
 }
 
+impl Verdict {
+    /// The counter's name, for the `signing_refused` event.
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            Verdict::Accept => "accepted",
+            Verdict::Unsigned => "unsigned",
+            Verdict::BadSignature => "bad_signature",
+            Verdict::Replayed => "replayed",
+            Verdict::TooOld => "too_old",
+            Verdict::TooManyStreams => "too_many_streams",
+        }
+    }
+}
+
 /// The receiving and sending side of signing on one link.
 #[derive(Debug, Clone)]
 pub(super) struct SignatureGate {
@@ -215,6 +229,8 @@ pub(super) struct SignatureGate {
     local_timestamp: u64,
     streams: HashMap<(u8, u8, u8), u64>,
     counters: SigningCounters,
+    /// Refusal causes already reported once.
+    reported: Vec<Verdict>,
 }
 
 impl SignatureGate {
@@ -225,7 +241,18 @@ impl SignatureGate {
             local_timestamp: 0,
             streams: HashMap::with_capacity(MAX_SIGNING_STREAMS),
             counters: SigningCounters::default(),
+            reported: Vec::new(),
         }
+    }
+
+    /// Whether `verdict` is a refusal not reported before (each cause is reported once; later
+    /// ones are only counted).
+    pub(super) fn first_refusal(&mut self, verdict: Verdict) -> bool {
+        if verdict == Verdict::Accept || self.reported.contains(&verdict) {
+            return false;
+        }
+        self.reported.push(verdict);
+        true
     }
 
     pub(super) fn key(&self) -> &SigningKey {

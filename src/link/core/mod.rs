@@ -328,18 +328,29 @@ impl DaemonCore {
     }
 
     /// With signing required: whether the frame passes the signing rules.
-    fn signature_admits(&mut self, frame: &ParsedFrame) -> bool {
+    fn signature_admits(&mut self, now: f64, frame: &ParsedFrame) -> bool {
         let clock = self.signature_clock();
         let Some(gate) = self.signing.as_mut() else {
             return true;
         };
         // Frames with a 32-bit system id are refused by the parser; this is the 8-bit one.
         let system_id = u8::try_from(frame.header.system_id).unwrap_or(u8::MAX);
-        gate.admit(system_id, frame.header.component_id, frame.signature, clock) == Verdict::Accept
+        let component_id = frame.header.component_id;
+        let verdict = gate.admit(system_id, component_id, frame.signature, clock);
+        // An operator whose vehicle does not sign should hear it once, not only at the end.
+        if gate.first_refusal(verdict) {
+            self.outbox.events.push(DaemonEvent::SigningRefused {
+                wall_time_s: now,
+                reason: verdict.name().to_string(),
+                system_id,
+                component_id,
+            });
+        }
+        verdict == Verdict::Accept
     }
 
     fn handle_frame(&mut self, now: f64, frame: ParsedFrame) {
-        if !self.signature_admits(&frame) {
+        if !self.signature_admits(now, &frame) {
             return;
         }
         let id = mavlink::Message::message_id(&frame.message);
