@@ -129,6 +129,8 @@ pub use flights::{
 pub use metrics::{ClassMetrics, Metrics};
 pub use model::LstmClassifier;
 pub use progress::Progress;
-pub use run::{DatasetSizes, ModelCard, ModelEntry, RunConfig, train_all};
+pub use run::{
+    DatasetSizes, ModelCard, ModelEntry, ModelSelection, RunConfig, train_all, train_models,
+};
 pub use train::{EpochReport, TrainConfig, TrainOutcome, evaluate, train};
 pub use windows::{WindowLabel, WindowRef, candidate_windows};

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use rotorfdi_sim::{Airframe, Scenario};
-use rotorfdi_train::{Progress, RunConfig, train_all};
+use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_models};
 
 /// Train the rotorfdi fault classifiers on simulated flights.
 #[derive(Debug, Parser)]
@@ -46,9 +46,72 @@ struct Args {
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
+    /// Train only these models (`region` or `locators`) and merge them into the model card
+    /// already in `--out`; the others stay as they are.
+    #[arg(long, value_enum, default_value_t = Only::All)]
+    only: Only,
     /// Small datasets, narrow models, five epochs: checks the pipeline in well under a minute.
     #[arg(long)]
     quick: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Only {
+    All,
+    Region,
+    Locators,
+}
+
+/// Puts a partial run's models, histories and settings into the card in `out`, recording the
+/// run under `"partial_runs"`. Without a card there yet, the partial card is written as is.
+fn merge_card(out: &Path, card: &ModelCard, selection: ModelSelection) -> Result<()> {
+    let path = out.join("model-card.json");
+    let fresh = serde_json::to_value(card)?;
+    let merged = match std::fs::read_to_string(&path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => fresh,
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+        Ok(text) => {
+            let mut old: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("parsing {}", path.display()))?;
+            let part = match selection {
+                ModelSelection::Region => "region",
+                _ => "locator",
+            };
+            for (key, list) in [("models", &fresh["models"]), ("history", &fresh["history"])] {
+                let file_of = |v: &serde_json::Value| {
+                    if key == "models" {
+                        v["file"].clone()
+                    } else {
+                        v[0].clone()
+                    }
+                };
+                let Some(entries) = old[key].as_array_mut() else {
+                    bail!("{}: no {key} list", path.display());
+                };
+                for new in list.as_array().into_iter().flatten() {
+                    match entries.iter_mut().find(|e| file_of(e) == file_of(new)) {
+                        Some(slot) => *slot = new.clone(),
+                        None => entries.push(new.clone()),
+                    }
+                }
+            }
+            old["config"]["dataset"] = fresh["config"]["dataset"].clone();
+            old["config"][part] = fresh["config"][part].clone();
+            let run = serde_json::json!({
+                "selection": selection, "git_commit": fresh["git_commit"],
+                "created_unix_s": fresh["created_unix_s"], "total_time_s": fresh["total_time_s"],
+                "command": std::env::args().collect::<Vec<_>>().join(" "),
+            });
+            match old["partial_runs"].as_array_mut() {
+                Some(runs) => runs.push(run),
+                None => old["partial_runs"] = serde_json::json!([run]),
+            }
+            old
+        }
+    };
+    std::fs::write(&path, serde_json::to_string_pretty(&merged)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 fn scenario_files(path: &Path) -> Result<Vec<PathBuf>> {
@@ -119,13 +182,22 @@ fn main() -> Result<()> {
         config.dataset.faulty_flights_per_motor * airframe.rotor_count(),
         args.seed
     );
-    let card = train_all(
+    let selection = match args.only {
+        Only::All => ModelSelection::All,
+        Only::Region => ModelSelection::Region,
+        Only::Locators => ModelSelection::Locators,
+    };
+    let card = train_models(
         &airframe,
         &scenarios,
         &config,
+        selection,
         &args.out,
         &Progress::visible(),
     )?;
+    if selection != ModelSelection::All {
+        merge_card(&args.out, &card, selection)?;
+    }
     eprintln!(
         "dataset: {} flights in {:.1} s; total {:.1} s",
         card.flights, card.dataset_generation_s, card.total_time_s

@@ -141,12 +141,45 @@ pub struct ModelCard {
     pub total_time_s: f64,
 }
 
+/// Which models a run trains. Each model's dataset and initial weights come from the run seed
+/// and its own task alone, so retraining one part (say the region model with other settings)
+/// gives exactly the files a whole run with those settings would have written for it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelSelection {
+    /// The region model and every locator.
+    All,
+    /// Only the region model.
+    Region,
+    /// Only the locators.
+    Locators,
+}
+
 /// Simulates the flights, trains the region model and every locator, writes
 /// `region.safetensors`, `locator-r{N}.safetensors` and `model-card.json` into `out_dir`.
 pub fn train_all(
     airframe: &Airframe,
     scenarios: &[Scenario],
     config: &RunConfig,
+    out_dir: &Path,
+    progress: &Progress,
+) -> Result<ModelCard, TrainError> {
+    train_models(
+        airframe,
+        scenarios,
+        config,
+        ModelSelection::All,
+        out_dir,
+        progress,
+    )
+}
+
+/// [`train_all`] for a selection of the models; the card lists only those trained.
+pub fn train_models(
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    config: &RunConfig,
+    selection: ModelSelection,
     out_dir: &Path,
     progress: &Progress,
 ) -> Result<ModelCard, TrainError> {
@@ -163,12 +196,19 @@ pub fn train_all(
 
     let mut models = Vec::new();
     let mut history = Vec::new();
-    let region = region_dataset(&set, &config.dataset);
-    let (entry, epochs) =
-        train_and_export(&set, &region, &config.region, out_dir, &commit, progress)?;
-    models.push(entry.clone());
-    history.push((entry.file, epochs));
-    for region in &set.partition.regions {
+    if selection != ModelSelection::Locators {
+        let region = region_dataset(&set, &config.dataset);
+        let (entry, epochs) =
+            train_and_export(&set, &region, &config.region, out_dir, &commit, progress)?;
+        models.push(entry.clone());
+        history.push((entry.file, epochs));
+    }
+    let locators = if selection == ModelSelection::Region {
+        &[][..]
+    } else {
+        &set.partition.regions[..]
+    };
+    for region in locators {
         let task = locator_dataset(&set, region, &config.dataset);
         let (entry, epochs) =
             train_and_export(&set, &task, &config.locator, out_dir, &commit, progress)?;
@@ -202,12 +242,16 @@ pub fn train_all(
         history,
         total_time_s: started.elapsed().as_secs_f64(),
     };
-    let card_path = out_dir.join("model-card.json");
-    let json = serde_json::to_string_pretty(&card)?;
-    std::fs::write(&card_path, json).map_err(|source| TrainError::Io {
-        path: card_path,
-        source,
-    })?;
+    // A partial run's card describes only part of the set: the caller decides how it joins
+    // the card already there (the binary merges it).
+    if selection == ModelSelection::All {
+        let card_path = out_dir.join("model-card.json");
+        let json = serde_json::to_string_pretty(&card)?;
+        std::fs::write(&card_path, json).map_err(|source| TrainError::Io {
+            path: card_path,
+            source,
+        })?;
+    }
     Ok(card)
 }
 
