@@ -18,6 +18,8 @@ const RECORD_FRAME_LEN: usize = 1 + 8;
 const MAGIC_LEN: usize = 8;
 const CHUNK_OPCODE: u8 = 0x06;
 const FOOTER_OPCODE: u8 = 0x02;
+/// Footer body: summary start, summary offset start (u64 each), summary CRC (u32).
+const FOOTER_BODY_LEN: usize = 8 + 8 + 4;
 /// Chunk header before the compression name: start time, end time, uncompressed size (u64
 /// each), uncompressed CRC (u32).
 const CHUNK_FIXED_HEADER_LEN: usize = 8 + 8 + 8 + 4;
@@ -48,13 +50,37 @@ fn le_u32(bytes: &[u8], at: usize) -> Option<u32> {
 }
 
 /// Checks every chunk header, and that the records inside every uncompressed chunk tile its
-/// declared records length, as far as the file goes.
+/// declared records length, as far as the file goes: in the data section and, separately, in
+/// the summary section the footer points to (the summary is read on its own, so damage before
+/// it must not hide a bad chunk inside it; fuzzing found that case too).
 ///
 /// A damaged outer record structure (or a truncated file) ends the check silently: the main
 /// reader meets it too and reports it with the message count and input offset.
 pub(crate) fn check_uncompressed_chunks(bytes: &[u8]) -> Result<(), BadChunk> {
-    let mut at = MAGIC_LEN;
     let mut chunk_index = 0_u64;
+    walk_records(bytes, MAGIC_LEN, &mut chunk_index)?;
+    if let Some(summary_start) = summary_start(bytes) {
+        walk_records(bytes, summary_start, &mut chunk_index)?;
+    }
+    Ok(())
+}
+
+/// Where the footer says the summary section starts, if the file ends in a footer and magic
+/// and that offset lies between the leading magic and the footer.
+fn summary_start(bytes: &[u8]) -> Option<usize> {
+    let footer_at = bytes
+        .len()
+        .checked_sub(MAGIC_LEN + RECORD_FRAME_LEN + FOOTER_BODY_LEN)?;
+    if bytes[footer_at] != FOOTER_OPCODE {
+        return None;
+    }
+    let start = usize::try_from(le_u64(bytes, footer_at + RECORD_FRAME_LEN)?).ok()?;
+    (MAGIC_LEN..footer_at).contains(&start).then_some(start)
+}
+
+/// Walks records from `at` to the footer or the first record that does not fit the file,
+/// checking every chunk on the way; `chunk_index` counts chunks in file order.
+fn walk_records(bytes: &[u8], mut at: usize, chunk_index: &mut u64) -> Result<(), BadChunk> {
     while let (Some(&opcode), Some(length)) = (bytes.get(at), le_u64(bytes, at + 1)) {
         let body_start = at + RECORD_FRAME_LEN;
         let body_end = usize::try_from(length)
@@ -64,10 +90,10 @@ pub(crate) fn check_uncompressed_chunks(bytes: &[u8]) -> Result<(), BadChunk> {
             let declared = usize::try_from(length).unwrap_or(usize::MAX);
             let available = &bytes[body_start.min(bytes.len())..];
             check_chunk(available, declared, body_start).map_err(|reason| BadChunk {
-                chunk_index,
+                chunk_index: *chunk_index,
                 reason,
             })?;
-            chunk_index += 1;
+            *chunk_index += 1;
         }
         match body_end {
             Some(end) if end <= bytes.len() && opcode != FOOTER_OPCODE => at = end,

@@ -91,3 +91,57 @@ fn chunk_records_length_beyond_its_record_is_rejected() {
     set_u64(&mut bytes, at, u64::MAX / 2);
     expect_corrupt_chunk(&bytes, "bytes of records");
 }
+
+/// The same stray-bytes chunk, but inside the summary section, behind data-section damage
+/// that stops the walk from the start of the file: `mcap::Summary::read` reaches the summary
+/// through the footer, so the guard must check it on its own. (The fuzzer's input that made
+/// `Summary::read` panic this way is kept in `fuzz/regressions/mcap/`.)
+#[test]
+fn bad_chunk_in_the_summary_section_behind_data_damage_is_an_error_not_a_panic() {
+    let (mut bytes, chunk) = uncompressed_log();
+    let chunk_len = get_u64(&bytes, chunk + 1) as usize;
+    let mut bad_chunk = bytes[chunk..chunk + 9 + chunk_len].to_vec();
+    // Shorten the last inner record by 2 bytes: 2 stray bytes remain at the chunk's end.
+    let records_start = 9 + COMPRESSION_LEN_AT + 4 + 8;
+    let mut inner = records_start;
+    let mut last = inner;
+    while inner < bad_chunk.len() {
+        last = inner;
+        inner += 9 + get_u64(&bad_chunk, inner + 1) as usize;
+    }
+    let last_len = get_u64(&bad_chunk, last + 1);
+    set_u64(&mut bad_chunk, last + 1, last_len - 2);
+
+    // Into the summary section, after its schemas and channels (before the summary offsets),
+    // where the fuzzer put it; the offsets section moves with it and the CRC is cleared
+    // (0 means "not computed").
+    let footer_at = bytes.len() - mcap::MAGIC.len() - (9 + 20);
+    let offsets_start = get_u64(&bytes, footer_at + 9 + 8) as usize;
+    let insert_at = if offsets_start == 0 {
+        footer_at
+    } else {
+        offsets_start
+    };
+    let shift = bad_chunk.len();
+    bytes.splice(insert_at..insert_at, bad_chunk);
+    let footer_at = bytes.len() - mcap::MAGIC.len() - (9 + 20);
+    if offsets_start != 0 {
+        set_u64(
+            &mut bytes,
+            footer_at + 9 + 8,
+            (offsets_start + shift) as u64,
+        );
+    }
+    bytes[footer_at + 9 + 16..footer_at + 9 + 20].copy_from_slice(&[0; 4]);
+    // The record after the header claims more bytes than the file has.
+    let header_len = get_u64(&bytes, mcap::MAGIC.len() + 1) as usize;
+    let second = mcap::MAGIC.len() + 9 + header_len;
+    set_u64(&mut bytes, second + 1, 1 << 40);
+
+    match read_mcap(&bytes) {
+        Err(LogError::CorruptChunk { reason, .. }) => {
+            assert!(reason.contains("stray bytes"), "{reason}")
+        }
+        other => panic!("expected a corrupt-chunk error, got {other:?}"),
+    }
+}
