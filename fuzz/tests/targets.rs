@@ -110,6 +110,25 @@ fn every_committed_seed_is_accepted() {
     }
 }
 
+/// Inputs that once made a target panic (`fuzz/regressions/<target>/`) run cleanly.
+#[test]
+fn past_crashes_stay_fixed() {
+    let mut checked = 0;
+    for target in Target::ALL {
+        let dir = crate_dir().join("regressions").join(target.name());
+        if !dir.is_dir() {
+            continue;
+        }
+        for (name, bytes) in load_dir(&dir).unwrap() {
+            if let Err(message) = run_caught(target, &bytes) {
+                panic!("{}/{name} panics again: {message}", target.name());
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 0, "no regression inputs found");
+}
+
 #[test]
 fn the_committed_corpus_stays_small() {
     let mut total = 0;
