@@ -59,37 +59,37 @@ fn campaign(target: Target, executions: u64) {
 
 #[test]
 fn fuzz_tlog() {
-    campaign(Target::Tlog, 1_500);
+    campaign(Target::Tlog, 3_000);
 }
 
 #[test]
 fn fuzz_mcap() {
-    campaign(Target::Mcap, 4_000);
+    campaign(Target::Mcap, 12_000);
 }
 
 #[test]
 fn fuzz_px4_msgs() {
-    campaign(Target::Px4Msgs, 100_000);
+    campaign(Target::Px4Msgs, 400_000);
 }
 
 #[test]
 fn fuzz_ulog() {
-    campaign(Target::Ulog, 1_000);
+    campaign(Target::Ulog, 1_500);
 }
 
 #[test]
 fn fuzz_weights() {
-    campaign(Target::Weights, 30_000);
+    campaign(Target::Weights, 150_000);
 }
 
 #[test]
 fn fuzz_airframe() {
-    campaign(Target::Airframe, 20_000);
+    campaign(Target::Airframe, 50_000);
 }
 
 #[test]
 fn fuzz_scenario() {
-    campaign(Target::Scenario, 20_000);
+    campaign(Target::Scenario, 50_000);
 }
 
 /// The committed seeds are what they claim: each is accepted by its reader, so the campaigns
