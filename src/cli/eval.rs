@@ -111,7 +111,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let cascade = summarize(&results, |r| r.cascade);
     let baseline = summarize(&results, |r| r.baseline);
     let targets = check_targets(&tables, &cascade);
-    let detector_config = monitor.detector().config().clone();
+    let detector_config = *monitor.detector().config();
     if args.write_card {
         let summary = serde_json::json!({
             "plan": plan, "detector_config": detector_config, "windows": tables,
