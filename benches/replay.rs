@@ -13,8 +13,9 @@
 //!   big-endian UNIX-µs timestamp.
 //!
 //! The `split` group times the stages of the fault-free MCAP replay one by one (reading,
-//! conversion, the monitor loop, one region-model window), so the table printed at the end
-//! says where the time goes.
+//! conversion, the monitor loop, and the region model alone on the same residuals), so the
+//! table printed at the end says where the time goes. Stages are compared by their fastest
+//! samples; a negative remainder (noise) shows as 0.
 //!
 //! `cargo bench --bench replay`; about two minutes.
 
@@ -26,9 +27,12 @@ use std::time::{Duration, SystemTime};
 use criterion::{Criterion, Throughput, criterion_group};
 use mavlink::{MavHeader, MavlinkVersion};
 use rotorfdi::Monitor;
+use rotorfdi::feed::Sample;
 use rotorfdi::link::{SimVehicle, encode_frame, protocol, publish_at_internal_rate};
 use rotorfdi::replay::{flight_samples, replay, replay_bytes};
 use rotorfdi_flightlog::read_flight;
+use rotorfdi_lstm::Model;
+use rotorfdi_residual::{PipelineEvent, ResidualPipeline, Window, WindowSpec};
 use rotorfdi_sim::{Fault, Flight, Scenario, SimOptions, Simulation};
 use support::{GRID_HZ, human_ns, measured, orbit_flight, reference_airframe, root};
 
@@ -154,29 +158,78 @@ fn replay_speed(c: &mut Criterion) {
     group.bench_function("convert", |b| b.iter(|| flight_samples(&flight)));
     let samples = flight_samples(&flight).samples;
     group.bench_function("monitor_loop", |b| b.iter(|| replay(&monitor, &samples)));
-    let (mut region, window) = region_window(&monitor, &samples);
-    group.bench_function("region_window", |b| {
-        b.iter(|| {
-            region
-                .classify_window(std::hint::black_box(&window))
-                .unwrap()[0]
-        })
-    });
+    let events = pipeline_events(&monitor, &samples);
+    let mut region = RegionRuns::of(&monitor);
+    group.bench_function("region_lstm", |b| b.iter(|| region.run(&events)));
     group.finish();
 }
 
-/// The shipped region model and a full window of its inputs, for timing one model run.
-fn region_window(
-    monitor: &Monitor,
-    samples: &[rotorfdi::feed::Sample],
-) -> (rotorfdi_lstm::Model, Vec<f32>) {
-    let model = monitor.detector().region_model().clone();
-    let inputs = model.input_size() * model.meta().window;
-    // Normalized residual-like values; the timing of a dense LSTM does not depend on them.
-    let window = (0..inputs)
-        .map(|i| ((i * 37 + samples.len()) % 101) as f32 / 50.0 - 1.0)
-        .collect();
-    (model, window)
+/// The residual pipeline's output for `samples`, collected once.
+fn pipeline_events(monitor: &Monitor, samples: &[Sample]) -> Vec<PipelineEvent> {
+    let mut pipeline = ResidualPipeline::new(*monitor.pipeline_config()).expect("pipeline");
+    let mut events = Vec::new();
+    for sample in samples {
+        match sample {
+            Sample::Measured(m) => pipeline.push_measured(m),
+            Sample::Setpoint(s) => pipeline.push_setpoint(s),
+        }
+        events.extend(std::iter::from_fn(|| pipeline.poll()));
+    }
+    events
+}
+
+/// The region model's share of the detector's work alone: the same window of the real
+/// residuals, pushed on every step and classified on every step once the detector is ready
+/// (every model's window full), as the detector does while it watches (`region_every` = 1 in
+/// the shipped thresholds).
+struct RegionRuns {
+    model: Model,
+    window: Window,
+    steps_to_ready: usize,
+}
+
+impl RegionRuns {
+    fn of(monitor: &Monitor) -> RegionRuns {
+        let model = monitor.detector().region_model().clone();
+        let meta = model.meta();
+        let spec = WindowSpec::from_names(
+            meta.window,
+            &meta.features,
+            meta.mean.clone(),
+            meta.std.clone(),
+        )
+        .expect("window spec");
+        RegionRuns {
+            window: Window::new(spec).expect("window"),
+            model,
+            steps_to_ready: monitor.detector().steps_to_ready(),
+        }
+    }
+
+    /// Returns the number of model runs.
+    fn run(&mut self, events: &[PipelineEvent]) -> usize {
+        self.window.reset();
+        let (mut runs, mut since_reset) = (0, 0);
+        for event in events {
+            match event {
+                PipelineEvent::Step(step) => {
+                    self.window.push(step);
+                    since_reset += 1;
+                    if since_reset < self.steps_to_ready {
+                        continue;
+                    }
+                    if let Some(window) = self.window.as_contiguous() {
+                        runs += usize::from(self.model.classify_window(window).is_ok());
+                    }
+                }
+                PipelineEvent::SegmentReset { .. } => {
+                    self.window.reset();
+                    since_reset = 0;
+                }
+            }
+        }
+        runs
+    }
 }
 
 fn print_table(since: SystemTime) {
@@ -221,13 +274,16 @@ fn print_table(since: SystemTime) {
     let counters = done.replay.as_ref().map(|r| r.counters).unwrap_or_default();
     let fastest = |group: &str, name: &str| measured(group, name, "", since).map(|t| t.fastest_ns);
     let total = fastest("replay", log.name);
-    let (read, convert, monitor_loop, window) = (
+    let (read, convert, monitor_loop, region_lstm) = (
         fastest("split", "read"),
         fastest("split", "convert"),
         fastest("split", "monitor_loop"),
-        fastest("split", "region_window"),
+        fastest("split", "region_lstm"),
     );
-    let region_lstm = window.map(|w| w * counters.region_runs as f64);
+    let runs = RegionRuns::of(&monitor).run(&pipeline_events(
+        &monitor,
+        &flight_samples(&done.flight).samples,
+    ));
     println!();
     println!(
         "### Where the time goes: {} ({:.1} s, {} steps at {GRID_HZ} Hz), fastest samples",
@@ -253,15 +309,15 @@ fn print_table(since: SystemTime) {
     row("monitor loop (replay)", monitor_loop);
     row(
         &format!(
-            "- of which region LSTM: {} runs x one classify_window ({})",
-            counters.region_runs,
-            window.map_or("?".into(), human_ns)
+            "- of which the region LSTM alone: its window over the same residuals, {runs} \
+             classify_window runs ({} each)",
+            region_lstm.map_or("?".into(), |t| human_ns(t / runs.max(1) as f64))
         ),
         region_lstm,
     );
     row(
         "- of which everything else (pipeline, windows, voting, trace)",
-        monitor_loop.zip(region_lstm).map(|(m, r)| m - r),
+        monitor_loop.zip(region_lstm).map(|(m, r)| (m - r).max(0.0)),
     );
     let rest = match (total, read, convert, monitor_loop) {
         (Some(t), Some(r), Some(c), Some(m)) => Some(t - r - c - m),
