@@ -160,11 +160,9 @@ fn main() -> Result<()> {
         config.dataset.faulty_flights_per_motor = flights;
         config.dataset.fault_free_flights = 2 * flights;
     }
-    if let Some(counts) = args.region_windows.as_deref() {
-        if let [no_fault, per_region] = *counts {
-            config.dataset.targets.region_no_fault = no_fault;
-            config.dataset.targets.region_per_region = per_region;
-        }
+    if let Some(&[no_fault, per_region]) = args.region_windows.as_deref() {
+        config.dataset.targets.region_no_fault = no_fault;
+        config.dataset.targets.region_per_region = per_region;
     }
     if let Some(per_motor) = args.locator_windows {
         config.dataset.targets.locator_per_motor = per_motor;
