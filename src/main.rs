@@ -1,6 +1,7 @@
 //! The `rotorfdi` command line: simulator front end, and (as they land) the live daemon,
 //! log replay, evaluation and the demo. Each subcommand lives in its own module under `cli/`;
 //! this file only parses arguments and sets up logging.
+#![forbid(unsafe_code)]
 
 use std::process::ExitCode;
 

@@ -1,5 +1,6 @@
 //! `rotorfdi-fuzz`: runs every fuzz target (or the named ones) for a bounded time from a fixed
 //! seed, prints executions per target, saves crashing inputs and exits 1 if there were any.
+#![forbid(unsafe_code)]
 
 use std::path::PathBuf;
 use std::process::ExitCode;

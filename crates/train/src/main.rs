@@ -1,5 +1,6 @@
 //! `rotorfdi-train`: simulate flights, train the region classifier and one locator per region,
 //! write `region.safetensors`, `locator-r{N}.safetensors` and `model-card.json`.
+#![forbid(unsafe_code)]
 
 use std::path::{Path, PathBuf};
 
