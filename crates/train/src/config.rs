@@ -17,6 +17,10 @@ pub struct LabelRule {
     pub max_post_fault_s: f64,
 }
 
+fn default_fault_warmup_s() -> f64 {
+    1.0
+}
+
 fn default_hard_negative_fraction() -> f64 {
     0.5
 }
@@ -127,8 +131,15 @@ pub struct DatasetConfig {
     pub locator_window: usize,
     /// Candidate windows start every `stride` steps within a segment.
     pub stride: usize,
-    /// No window may start before this flight time, seconds (start-up transient).
+    /// No window may start before this flight time, seconds. 0: the detector classifies from
+    /// the first full window of a flight, start-up transient included, so it must have seen
+    /// such windows (with 1 s, the first windows of fault-free flights were never trained on
+    /// and raised three of five false alarms on a tuning run).
     pub warmup_s: f64,
+    /// Failures are injected no earlier than this plus one longest window plus 0.5 s, so every
+    /// failure flight has full fault-free windows before the failure.
+    #[serde(default = "default_fault_warmup_s")]
+    pub fault_warmup_s: f64,
     /// Window labelling for the region model.
     pub labels: LabelRule,
     /// Window labelling for the locators. They are only consulted once the region model has
@@ -163,7 +174,8 @@ impl Default for DatasetConfig {
             region_window: 130,
             locator_window: 150,
             stride: 2,
-            warmup_s: 1.0,
+            warmup_s: 0.0,
+            fault_warmup_s: default_fault_warmup_s(),
             labels: LabelRule::default(),
             locator_labels: LabelRule::locator(),
             split: SplitFractions::default(),
@@ -212,6 +224,12 @@ impl DatasetConfig {
         }
         if !(self.warmup_s.is_finite() && self.warmup_s >= 0.0) {
             return fail(format!("warmup_s {} must be >= 0", self.warmup_s));
+        }
+        if !(self.fault_warmup_s.is_finite() && self.fault_warmup_s >= 0.0) {
+            return fail(format!(
+                "fault_warmup_s {} must be >= 0",
+                self.fault_warmup_s
+            ));
         }
         for rule in [self.labels, self.locator_labels] {
             let min_post_s = rule.min_post_fault_steps as f64 / self.pipeline.rate_hz;

@@ -263,7 +263,7 @@ pub fn simulate_flight(
 /// to mid-flight.
 fn fault_time(config: &DatasetConfig, duration_s: f64, seed: u64) -> f64 {
     let window_s = config.longest_window() as f64 / config.pipeline.rate_hz;
-    let earliest = config.warmup_s + window_s + 0.5;
+    let earliest = config.fault_warmup_s + window_s + 0.5;
     let latest = duration_s - config.labels.max_post_fault_s - 0.2;
     if latest <= earliest {
         return 0.5 * duration_s;
