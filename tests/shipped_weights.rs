@@ -1,0 +1,94 @@
+//! Regression guard on the shipped weights: a small fixed-seed evaluation, end to end through
+//! the same `evaluate` the `rotorfdi eval` command runs (simulated flights, the streaming
+//! cascade on the vehicle clock). The levels sit a little below what the shipped models reach
+//! on this set (see the numbers in the assertion messages and `weights/model-card.json`), so
+//! retraining that makes the detector worse, or a pipeline change that shifts the features it
+//! was trained on, fails here.
+
+mod replay_support;
+
+use replay_support::{reference_airframe, shipped_monitor};
+use rotorfdi::baseline::BaselineConfig;
+use rotorfdi::eval::{EvalPlan, OutcomeKind, evaluate, summarize};
+use rotorfdi_sim::{Airframe, Scenario};
+
+/// Far from the report's seed (0) and the threshold-tuning seed (1).
+const REGRESSION_SEED: u64 = 77;
+
+fn scenarios() -> Vec<Scenario> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sim/scenarios");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|p| Scenario::from_file(p).unwrap())
+        .collect()
+}
+
+#[test]
+fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let monitor = shipped_monitor(&weights);
+    let plan = EvalPlan {
+        // Two failures per motor, spread over the scenarios, and a quarter hour fault-free.
+        failure_flights: 2 * airframe.rotor_count(),
+        fault_free_hours: 0.25,
+        seed: REGRESSION_SEED,
+        ..EvalPlan::default()
+    };
+    let results = evaluate(
+        &plan,
+        &airframe,
+        &scenarios(),
+        &monitor,
+        BaselineConfig::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    let cascade = summarize(&results, |r| r.cascade);
+    let baseline = summarize(&results, |r| r.baseline);
+    println!("cascade: {cascade:#?}\nbaseline: {baseline:#?}");
+
+    assert_eq!(cascade.failure_flights, plan.failure_flights);
+    assert!(
+        cascade.motor_accuracy >= MIN_MOTOR_ACCURACY,
+        "motor accuracy {:.3} < {MIN_MOTOR_ACCURACY}",
+        cascade.motor_accuracy
+    );
+    assert!(
+        cascade.motor_accuracy > baseline.motor_accuracy + 0.2,
+        "cascade {:.3} barely beats the non-learned baseline {:.3}",
+        cascade.motor_accuracy,
+        baseline.motor_accuracy
+    );
+    let false_alarms: Vec<_> = results
+        .iter()
+        .filter(|r| r.cascade.kind == OutcomeKind::FalseAlarm)
+        .map(|r| (r.scenario.as_str(), r.seed, r.decision_time_s))
+        .collect();
+    assert!(
+        false_alarms.len() <= MAX_FALSE_ALARMS,
+        "false alarms: {false_alarms:?}"
+    );
+    let latency = cascade.latency.expect("correct detections have latencies");
+    assert!(
+        latency.p50_s <= MAX_P50_LATENCY_S,
+        "p50 latency {:.3} s",
+        latency.p50_s
+    );
+}
+
+// Levels set from the shipped models on this set (30 of 32 failures located, 1 false alarm on
+// a fault-free flight in 0.26 h, p50 0.36 s), with room for about one more flight. The
+// product's target is zero false flags; the evaluation reports how far from it the weights are.
+/// The shipped weights: 0.9375.
+const MIN_MOTOR_ACCURACY: f64 = 0.85;
+/// The shipped weights: 1.
+const MAX_FALSE_ALARMS: usize = 1;
+/// The shipped weights: 0.36 s.
+const MAX_P50_LATENCY_S: f64 = 0.5;
