@@ -11,14 +11,14 @@ use std::time::Duration;
 use daemon::models::Rig;
 use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, MavResult};
 use mavlink::{MavHeader, MavlinkVersion};
-use rotorfdi::detector::{Detector, DetectorConfig, Monitor};
+use rotorfdi::detector::{DetectorConfig, Monitor};
 use rotorfdi::link::{
     Address, DaemonConfig, DaemonCore, DaemonEvent, FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR,
     FrameParser, Link, Pace, Recorder, SimVehicle, VehicleEvent, encode_frame,
     publish_at_internal_rate, run_daemon, run_vehicle,
 };
 use rotorfdi_residual::PipelineConfig;
-use rotorfdi_sim::{Airframe, Effectiveness, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{Airframe, Scenario, SimOptions, Simulation};
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::timeout;
 
@@ -267,17 +267,7 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
         return;
     }
     let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
-    let partition = Effectiveness::from_airframe(&airframe).partition();
-    let config = match std::fs::read_to_string(weights.join("detector.json")) {
-        Ok(text) => serde_json::from_str(&text).unwrap(),
-        Err(_) => DetectorConfig::default(),
-    };
-    let detector = Detector::load_dir(&weights, &partition, &airframe.name, config).unwrap();
-    let pipeline = PipelineConfig {
-        rate_hz: detector.rate_hz(),
-        ..PipelineConfig::default()
-    };
-    let monitor = Monitor::new(detector, pipeline).unwrap();
+    let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
     let core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

@@ -11,11 +11,10 @@ mod daemon;
 use daemon::*;
 use mavlink::MavlinkVersion;
 use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, SYSTEM_TIME_DATA};
-use rotorfdi::detector::{Detector, DetectorConfig};
+
 use rotorfdi::link::{DaemonConfig, DaemonCore, DaemonEvent, protocol};
 use rotorfdi::link::{SimVehicle, publish_at_internal_rate};
-use rotorfdi_residual::PipelineConfig;
-use rotorfdi_sim::{Airframe, Effectiveness, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{Airframe, Scenario, SimOptions, Simulation};
 
 /// A command to the daemon (system 1, component 191) from `system_id`.
 fn command_to_daemon(system_id: u8) -> Vec<u8> {
@@ -325,17 +324,7 @@ fn shipped_monitor() -> Option<rotorfdi::detector::Monitor> {
         return None;
     }
     let airframe = Airframe::from_file(&root.join("sim/airframes/hexadecarotor.toml")).unwrap();
-    let partition = Effectiveness::from_airframe(&airframe).partition();
-    let config = match std::fs::read_to_string(weights.join("detector.json")) {
-        Ok(text) => serde_json::from_str(&text).unwrap(),
-        Err(_) => DetectorConfig::default(),
-    };
-    let detector = Detector::load_dir(&weights, &partition, &airframe.name, config).unwrap();
-    let pipeline = PipelineConfig {
-        rate_hz: detector.rate_hz(),
-        ..PipelineConfig::default()
-    };
-    Some(rotorfdi::detector::Monitor::new(detector, pipeline).unwrap())
+    Some(rotorfdi::detector::load_monitor(&weights, &airframe).unwrap())
 }
 
 /// The simulator as a PX4 vehicle (system 1), fault-free, hovering.

@@ -188,18 +188,6 @@ pub fn files_with(dir: &Path, extensions: &[&str]) -> Vec<PathBuf> {
 
 /// The monitor the CLI builds from the shipped weights for the reference airframe.
 pub fn shipped_monitor(dir: &Path) -> Monitor {
-    use rotorfdi::Detector;
-    use rotorfdi_sim::{Airframe, Effectiveness};
-    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
-    let partition = Effectiveness::from_airframe(&airframe).partition();
-    let config = match std::fs::read_to_string(dir.join("detector.json")) {
-        Ok(text) => serde_json::from_str(&text).unwrap(),
-        Err(_) => DetectorConfig::default(),
-    };
-    let detector = Detector::load_dir(dir, &partition, &airframe.name, config).unwrap();
-    let pipeline = PipelineConfig {
-        rate_hz: detector.rate_hz(),
-        ..PipelineConfig::default()
-    };
-    Monitor::new(detector, pipeline).unwrap()
+    let airframe = rotorfdi_sim::Airframe::from_file(&reference_airframe()).unwrap();
+    rotorfdi::detector::load_monitor(dir, &airframe).unwrap()
 }

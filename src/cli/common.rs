@@ -3,9 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use rotorfdi::{Detector, DetectorConfig, Monitor};
-use rotorfdi_residual::PipelineConfig;
-use rotorfdi_sim::{Airframe, Effectiveness};
+use rotorfdi::Monitor;
+use rotorfdi_sim::Airframe;
 
 /// Every scenario file named directly or inside a named folder, sorted for determinism.
 pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
@@ -29,28 +28,8 @@ pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// The detector for `airframe` from the weights in `dir`, wrapped in a monitor with the
-/// default pipeline at the models' grid rate.
+/// The detector for `airframe` from the weights in `dir`, with their thresholds, in a monitor.
 pub fn load_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor> {
-    let partition = Effectiveness::from_airframe(airframe).partition();
-    let config = detector_config(dir)?;
-    let detector = Detector::load_dir(dir, &partition, &airframe.name, config)
-        .with_context(|| format!("loading the detector from {}", dir.display()))?;
-    let pipeline = PipelineConfig {
-        rate_hz: detector.rate_hz(),
-        ..PipelineConfig::default()
-    };
-    Ok(Monitor::new(detector, pipeline)?)
-}
-
-/// The detector thresholds shipped with the weights (`detector.json`), else the defaults.
-pub fn detector_config(dir: &Path) -> Result<DetectorConfig> {
-    let path = dir.join("detector.json");
-    match std::fs::read_to_string(&path) {
-        Ok(text) => {
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(DetectorConfig::default()),
-        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
-    }
+    rotorfdi::detector::load_monitor(dir, airframe)
+        .with_context(|| format!("loading the detector from {}", dir.display()))
 }

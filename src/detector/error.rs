@@ -198,4 +198,12 @@ pub enum DetectorError {
     /// The residual pipeline configuration is invalid.
     #[error("residual pipeline: {0}")]
     Pipeline(#[from] ConfigError),
+    /// The thresholds file shipped with the weights could not be read or parsed.
+    #[error("{}: {reason}", path.display())]
+    ThresholdsFile {
+        /// `detector.json`.
+        path: PathBuf,
+        /// What was wrong.
+        reason: String,
+    },
 }

@@ -99,6 +99,7 @@ mod error;
 mod events;
 mod flags;
 mod monitor;
+mod shipped;
 
 pub use build::{REGION_FILE, locator_file_name};
 pub use cascade::Detector;
@@ -110,3 +111,4 @@ pub use events::{
 };
 pub use flags::{FaultFlags, MAX_ROTORS};
 pub use monitor::{Monitor, MonitorCounters, MonitorEvent};
+pub use shipped::{THRESHOLDS_FILE, load_monitor, shipped_config};
