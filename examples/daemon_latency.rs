@@ -33,13 +33,12 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, TIMESYNC_DATA};
 use mavlink::{MavHeader, MavlinkVersion};
-use rotorfdi::detector::{Detector, DetectorConfig, Monitor};
+use rotorfdi::detector::Monitor;
 use rotorfdi::link::{
     DaemonConfig, DaemonCore, DaemonEvent, FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR,
     FrameParser, Inbound, Link, SimVehicle, encode_frame, publish_at_internal_rate,
 };
-use rotorfdi_residual::PipelineConfig;
-use rotorfdi_sim::{Airframe, Effectiveness, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{Airframe, Scenario, SimOptions, Simulation};
 
 /// System id of the latency probes.
 const PROBE_SYSTEM_ID: u8 = 250;
@@ -57,18 +56,7 @@ fn root() -> PathBuf {
 fn shipped_monitor() -> Result<Monitor> {
     let weights = root().join("weights");
     let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml"))?;
-    let partition = Effectiveness::from_airframe(&airframe).partition();
-    let config = match std::fs::read_to_string(weights.join("detector.json")) {
-        Ok(text) => serde_json::from_str(&text)?,
-        Err(_) => DetectorConfig::default(),
-    };
-    let detector = Detector::load_dir(&weights, &partition, &airframe.name, config)
-        .context("loading the shipped weights")?;
-    let pipeline = PipelineConfig {
-        rate_hz: detector.rate_hz(),
-        ..PipelineConfig::default()
-    };
-    Ok(Monitor::new(detector, pipeline)?)
+    rotorfdi::detector::load_monitor(&weights, &airframe).context("loading the shipped weights")
 }
 
 fn sim_vehicle(seed: u64) -> Result<SimVehicle> {

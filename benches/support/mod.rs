@@ -14,10 +14,9 @@
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
+use rotorfdi::Monitor;
 use rotorfdi::feed::{Sample, sim_samples};
-use rotorfdi::{Detector, DetectorConfig, Monitor};
-use rotorfdi_residual::PipelineConfig;
-use rotorfdi_sim::{Airframe, Effectiveness, Fault, Flight, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{Airframe, Fault, Flight, Scenario, SimOptions, Simulation};
 
 /// The residual grid rate the shipped models run at, Hz (also read from the models).
 pub const GRID_HZ: f64 = 50.0;
@@ -37,24 +36,10 @@ pub fn reference_airframe() -> Airframe {
     Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).expect("airframe")
 }
 
-/// The shipped detector in a monitor, built exactly as `src/cli/common.rs::load_monitor`
-/// builds it: the airframe's partition, `detector.json` thresholds (defaults if absent), the
-/// default residual pipeline at the models' grid rate.
+/// The shipped detector in a monitor, exactly as every front end loads it.
 pub fn shipped_monitor() -> Monitor {
-    let airframe = reference_airframe();
-    let dir = weights_dir();
-    let partition = Effectiveness::from_airframe(&airframe).partition();
-    let config = match std::fs::read_to_string(dir.join("detector.json")) {
-        Ok(text) => serde_json::from_str(&text).expect("detector.json"),
-        Err(_) => DetectorConfig::default(),
-    };
-    let detector =
-        Detector::load_dir(&dir, &partition, &airframe.name, config).expect("shipped detector");
-    let pipeline = PipelineConfig {
-        rate_hz: detector.rate_hz(),
-        ..PipelineConfig::default()
-    };
-    Monitor::new(detector, pipeline).expect("monitor")
+    rotorfdi::detector::load_monitor(&weights_dir(), &reference_airframe())
+        .expect("shipped detector")
 }
 
 /// One simulated orbit flight of the reference airframe (randomized, deterministic per seed).
