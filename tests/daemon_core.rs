@@ -6,8 +6,7 @@ mod daemon;
 use daemon::*;
 use mavlink::MavlinkVersion;
 use mavlink::dialects::common::{
-    COMMAND_ACK_DATA, COMMAND_LONG_DATA, MavAutopilot, MavCmd, MavMessage, MavResult, MavSeverity,
-    MavType,
+    COMMAND_ACK_DATA, MavAutopilot, MavCmd, MavMessage, MavResult, MavSeverity, MavType,
 };
 use rotorfdi::link::{DaemonConfig, DaemonEvent, VehicleId, protocol};
 
@@ -439,28 +438,15 @@ fn acks_of_our_requests_are_reported_and_commands_from_others_ignored() {
             ("MAV_CMD_SET_MESSAGE_INTERVAL".to_string(), false)
         ]
     );
-    let command = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: 0.0,
-        param2: 0.0,
-        param3: 0.0,
-        param4: 0.0,
-        param5: 0.0,
-        param6: 0.0,
-        param7: 0.0,
-        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        target_system: 1,
-        target_component: 191,
-        confirmation: 0,
-    });
     let sent_before = h.sent.len();
-    h.datagram(&frame_from(MavlinkVersion::V2, 200, 1, &command));
+    h.datagram(&command_to_daemon(200));
     assert_eq!(
         h.sent.len(),
         sent_before,
         "a foreign command gets no answer"
     );
     assert_eq!(h.core.counters().ignored_commands, 1);
-    h.datagram(&frame_from(MavlinkVersion::V2, 1, 1, &command));
+    h.datagram(&command_to_daemon(1));
     assert_eq!(h.core.counters().ignored_commands, 2);
     let answers = h.sent_of(|m| matches!(m, MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_UNSUPPORTED));
     assert_eq!(answers.len(), 1);

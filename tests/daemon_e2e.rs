@@ -124,16 +124,17 @@ async fn rig_up(core: DaemonCore, vehicle: SimVehicle, speed: f64) -> Rigging {
     }
 }
 
-/// Receives daemon events until `pred` holds (bounded by `limit` of wall time).
-async fn daemon_until(
-    events: &mut mpsc::UnboundedReceiver<DaemonEvent>,
-    seen: &mut Vec<DaemonEvent>,
+/// Receives events until `pred` holds (bounded by `limit` of wall time), keeping every one
+/// in `seen` for the failure message.
+async fn wait_for<E: Clone + std::fmt::Debug>(
+    events: &mut mpsc::UnboundedReceiver<E>,
+    seen: &mut Vec<E>,
     limit: Duration,
-    pred: impl Fn(&DaemonEvent) -> bool,
-) -> DaemonEvent {
+    pred: impl Fn(&E) -> bool,
+) -> E {
     timeout(limit, async {
         loop {
-            let event = events.recv().await.expect("daemon stopped");
+            let event = events.recv().await.expect("event source stopped");
             seen.push(event.clone());
             if pred(&event) {
                 return event;
@@ -141,26 +142,7 @@ async fn daemon_until(
         }
     })
     .await
-    .unwrap_or_else(|_| panic!("timed out; daemon events so far: {seen:#?}"))
-}
-
-async fn vehicle_until(
-    events: &mut mpsc::UnboundedReceiver<VehicleEvent>,
-    seen: &mut Vec<VehicleEvent>,
-    limit: Duration,
-    pred: impl Fn(&VehicleEvent) -> bool,
-) -> VehicleEvent {
-    timeout(limit, async {
-        loop {
-            let event = events.recv().await.expect("vehicle stopped");
-            seen.push(event.clone());
-            if pred(&event) {
-                return event;
-            }
-        }
-    })
-    .await
-    .unwrap_or_else(|_| panic!("timed out; vehicle events so far: {seen:#?}"))
+    .unwrap_or_else(|_| panic!("timed out; events so far: {seen:#?}"))
 }
 
 /// The ground station's socket gets the vehicle's ack among its telemetry.
@@ -205,7 +187,7 @@ fn the_sim_vehicle_and_the_daemon_negotiate_streams_and_take_an_injected_failure
         let mut r = rig_up(core, vehicle(3), 4.0).await;
         let (mut seen, mut vseen) = (Vec::new(), Vec::new());
         let limit = Duration::from_secs(15);
-        daemon_until(&mut r.daemon_events, &mut seen, limit, |e| {
+        wait_for(&mut r.daemon_events, &mut seen, limit, |e| {
             matches!(e, DaemonEvent::StreamOk { .. })
         })
         .await;
@@ -239,7 +221,7 @@ fn the_sim_vehicle_and_the_daemon_negotiate_streams_and_take_an_injected_failure
             ack_of(&r.ground, MavCmd::MAV_CMD_INJECT_FAILURE).await,
             MavResult::MAV_RESULT_ACCEPTED
         );
-        vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+        wait_for(&mut r.vehicle_events, &mut vseen, limit, |e| {
             matches!(e, VehicleEvent::Injected { motors, .. } if motors == &vec![3])
         })
         .await;
@@ -280,7 +262,7 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
         let (mut seen, mut vseen) = (Vec::new(), Vec::new());
         let limit = Duration::from_secs(30);
         // Let the start-up transient pass with full windows before the failure.
-        vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+        wait_for(&mut r.vehicle_events, &mut vseen, limit, |e| {
             matches!(e, VehicleEvent::Status { flight_time_s, .. } if *flight_time_s >= 8.0)
         })
         .await;
@@ -293,7 +275,7 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
             "flagged before the injection: {seen:#?}"
         );
         r.ground.send(&inject_failure(motor)).await.unwrap();
-        let decision = daemon_until(&mut r.daemon_events, &mut seen, limit, |e| {
+        let decision = wait_for(&mut r.daemon_events, &mut seen, limit, |e| {
             matches!(e, DaemonEvent::FaultDetected { .. })
         })
         .await;
@@ -301,7 +283,7 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
             unreachable!()
         };
         assert_eq!(flagged, motor);
-        let realloc = vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+        let realloc = wait_for(&mut r.vehicle_events, &mut vseen, limit, |e| {
             matches!(e, VehicleEvent::Reallocated { .. })
         })
         .await;
@@ -315,7 +297,7 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
         };
         assert_eq!(motors, vec![motor]);
         // Three seconds after reallocation the attitude tracks its setpoint within 1°.
-        let settled = vehicle_until(&mut r.vehicle_events, &mut vseen, limit, |e| {
+        let settled = wait_for(&mut r.vehicle_events, &mut vseen, limit, |e| {
             matches!(e, VehicleEvent::Status { flight_time_s, .. } if *flight_time_s >= realloc_at + 3.0)
         })
         .await;

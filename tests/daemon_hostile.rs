@@ -10,29 +10,11 @@ mod daemon;
 
 use daemon::*;
 use mavlink::MavlinkVersion;
-use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, SYSTEM_TIME_DATA};
+use mavlink::dialects::common::{MavCmd, MavMessage, SYSTEM_TIME_DATA};
 
 use rotorfdi::link::{DaemonConfig, DaemonCore, DaemonEvent, protocol};
 use rotorfdi::link::{SimVehicle, publish_at_internal_rate};
 use rotorfdi_sim::{Airframe, Scenario, SimOptions, Simulation};
-
-/// A command to the daemon (system 1, component 191) from `system_id`.
-fn command_to_daemon(system_id: u8) -> Vec<u8> {
-    let command = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: 0.0,
-        param2: 0.0,
-        param3: 0.0,
-        param4: 0.0,
-        param5: 0.0,
-        param6: 0.0,
-        param7: 0.0,
-        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        target_system: 1,
-        target_component: 191,
-        confirmation: 0,
-    });
-    frame_from(MavlinkVersion::V2, system_id, 1, &command)
-}
 
 /// A well-formed MAVLink 2 frame with a message id no dialect defines.
 fn unknown_id_frame() -> Vec<u8> {

@@ -9,8 +9,8 @@ pub mod models;
 use std::path::{Path, PathBuf};
 
 use mavlink::dialects::common::{
-    ATTITUDE_DATA, ATTITUDE_TARGET_DATA, AttitudeTargetTypemask, HEARTBEAT_DATA, MavAutopilot,
-    MavMessage, MavModeFlag, MavState, MavType,
+    ATTITUDE_DATA, ATTITUDE_TARGET_DATA, AttitudeTargetTypemask, COMMAND_LONG_DATA, HEARTBEAT_DATA,
+    MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState, MavType,
 };
 use mavlink::{MavHeader, MavlinkVersion};
 use models::Rig;
@@ -230,4 +230,22 @@ pub fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// A command to the daemon (system 1, component 191) from `system_id`.
+pub fn command_to_daemon(system_id: u8) -> Vec<u8> {
+    let command = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 0.0,
+        param2: 0.0,
+        param3: 0.0,
+        param4: 0.0,
+        param5: 0.0,
+        param6: 0.0,
+        param7: 0.0,
+        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        target_system: 1,
+        target_component: 191,
+        confirmation: 0,
+    });
+    frame_from(MavlinkVersion::V2, system_id, 1, &command)
 }
