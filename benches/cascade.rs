@@ -22,9 +22,11 @@ use std::time::{Duration, SystemTime};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use rotorfdi::Monitor;
 use rotorfdi::feed::{Sample, drive};
-use rotorfdi_residual::{ResidualPipeline, ResidualStep, Window, WindowSpec};
+use rotorfdi_residual::{ResidualPipeline, ResidualStep};
 use rotorfdi_sim::Fault;
-use support::{FlightInput, GRID_HZ, Timing, human_ns, measured, orbit_flight, shipped_monitor};
+use support::{
+    FlightInput, GRID_HZ, Timing, human_ns, measured, orbit_flight, shipped_monitor, window_of,
+};
 
 const FAULT_MOTOR: usize = 8;
 const FAULT_S: f64 = 15.0;
@@ -65,18 +67,6 @@ fn push_sample(pipeline: &mut ResidualPipeline, sample: &Sample) {
         Sample::Measured(m) => pipeline.push_measured(m),
         Sample::Setpoint(s) => pipeline.push_setpoint(s),
     }
-}
-
-fn window_of(model: &rotorfdi_lstm::Model) -> Window {
-    let meta = model.meta();
-    let spec = WindowSpec::from_names(
-        meta.window,
-        &meta.features,
-        meta.mean.clone(),
-        meta.std.clone(),
-    )
-    .expect("window spec");
-    Window::new(spec).expect("window")
 }
 
 struct Flights {

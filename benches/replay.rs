@@ -32,7 +32,7 @@ use rotorfdi::link::{SimVehicle, encode_frame, protocol, publish_at_internal_rat
 use rotorfdi::replay::{flight_samples, replay, replay_bytes};
 use rotorfdi_flightlog::read_flight;
 use rotorfdi_lstm::Model;
-use rotorfdi_residual::{PipelineEvent, ResidualPipeline, Window, WindowSpec};
+use rotorfdi_residual::{PipelineEvent, ResidualPipeline, Window};
 use rotorfdi_sim::{Fault, Flight, Scenario, SimOptions, Simulation};
 use support::{GRID_HZ, human_ns, measured, orbit_flight, reference_airframe, root};
 
@@ -191,16 +191,8 @@ struct RegionRuns {
 impl RegionRuns {
     fn of(monitor: &Monitor) -> RegionRuns {
         let model = monitor.detector().region_model().clone();
-        let meta = model.meta();
-        let spec = WindowSpec::from_names(
-            meta.window,
-            &meta.features,
-            meta.mean.clone(),
-            meta.std.clone(),
-        )
-        .expect("window spec");
         RegionRuns {
-            window: Window::new(spec).expect("window"),
+            window: support::window_of(&model),
             model,
             steps_to_ready: monitor.detector().steps_to_ready(),
         }

@@ -244,3 +244,16 @@ pub fn human_ns(ns: f64) -> String {
         format!("{ns:.0} ns")
     }
 }
+
+/// An empty window shaped and normalized like `model`'s input, as the detector builds it.
+pub fn window_of(model: &rotorfdi_lstm::Model) -> rotorfdi_residual::Window {
+    let meta = model.meta();
+    let spec = rotorfdi_residual::WindowSpec::from_names(
+        meta.window,
+        &meta.features,
+        meta.mean.clone(),
+        meta.std.clone(),
+    )
+    .expect("window spec");
+    rotorfdi_residual::Window::new(spec).expect("window")
+}
