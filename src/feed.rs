@@ -28,11 +28,6 @@ impl Sample {
     }
 }
 
-/// Collective thrust (0..1) of a normalized body thrust vector.
-pub fn thrust_magnitude(thrust_body: [f64; 3]) -> f64 {
-    thrust_body.iter().map(|t| t * t).sum::<f64>().sqrt()
-}
-
 /// Vehicle-clock seconds of a µs timestamp.
 pub fn seconds(timestamp_us: u64) -> f64 {
     timestamp_us as f64 * 1e-6
@@ -52,7 +47,7 @@ pub fn sim_samples(flight: &Flight) -> Vec<Sample> {
         Sample::Setpoint(SetpointSample {
             time_s: seconds(s.timestamp_us),
             attitude: Attitude::Quaternion(s.q_d),
-            thrust: Some(thrust_magnitude(s.thrust_body)),
+            thrust: Some(s.collective_thrust()),
         })
     });
     merge(measured.collect(), setpoint.collect())

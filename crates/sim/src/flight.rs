@@ -74,6 +74,13 @@ pub struct SetpointSample {
     pub thrust_body: [f64; 3],
 }
 
+impl SetpointSample {
+    /// Collective thrust setpoint, 0..1 of full thrust: the magnitude of `thrust_body`.
+    pub fn collective_thrust(&self) -> f64 {
+        self.thrust_body.iter().map(|t| t * t).sum::<f64>().sqrt()
+    }
+}
+
 /// Motor commands as published (PX4 `ActuatorMotors`/`ActuatorOutputs`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MotorSample {

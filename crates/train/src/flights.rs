@@ -296,7 +296,7 @@ pub fn flight_segments(
         .map(|s| SetpointSample {
             time_s: clock_seconds(s.timestamp_us),
             attitude: Attitude::Quaternion(s.q_d),
-            thrust: Some(s.thrust_body.iter().map(|t| t * t).sum::<f64>().sqrt()),
+            thrust: Some(s.collective_thrust()),
         })
         .collect();
     let mut segments = Vec::new();
