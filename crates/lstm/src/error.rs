@@ -159,4 +159,7 @@ pub enum InputError {
         /// Number of values passed.
         found: usize,
     },
+    /// Staggered streams were pushed with a model of another shape than they were built for.
+    #[error("staggered streams were built for a model of another shape (input or hidden sizes)")]
+    StreamShape,
 }

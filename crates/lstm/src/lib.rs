@@ -49,6 +49,12 @@
 //! row by row after a reset yields exactly the window result. Both expect normalized features;
 //! the `_raw` variants apply the metadata's `(x - mean) / std` on the way in. Bad input lengths
 //! return [`InputError`]; non-finite values are not checked and simply propagate to the output.
+//!
+//! A detector that wants a window classification on every row pays `W` steps per row with
+//! `classify_window`. [`StaggeredStreams`] gets nearly the same answer for a fraction of that: a
+//! zero-state stream starts every `spacing` rows and each row is classified by the stream that
+//! has seen `W` to `W + spacing - 1` rows, for `⌈(W + spacing - 1) / spacing⌉` steps per row
+//! (exactly the window result at `spacing = 1`).
 #![forbid(unsafe_code)]
 
 mod error;
@@ -56,10 +62,12 @@ mod format;
 mod kernel;
 mod meta;
 mod model;
+mod stagger;
 mod weights;
 
 pub use error::{InputError, LoadError, SaveError};
 pub use format::{save_model, to_bytes};
 pub use meta::{FORMAT_VERSION, METADATA_KEY, ModelMeta, ModelRole};
 pub use model::Model;
+pub use stagger::StaggeredStreams;
 pub use weights::{GATES, LayerWeights, ModelWeights, names};

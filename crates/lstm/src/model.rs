@@ -14,9 +14,9 @@ use crate::weights::{GATES, LayerWeights, ModelWeights};
 /// `stride`. Multiplying it by the layer's concatenated vector `[x, h, 1, 0, ...]` yields every
 /// gate pre-activation, bias included, in one pass over contiguous memory.
 #[derive(Debug, Clone)]
-struct FusedLayer {
-    input_size: usize,
-    hidden_size: usize,
+pub(crate) struct FusedLayer {
+    pub(crate) input_size: usize,
+    pub(crate) hidden_size: usize,
     stride: usize,
     matrix: Vec<f32>,
 }
@@ -24,7 +24,7 @@ struct FusedLayer {
 /// Carried state of one layer. `concat` is laid out `[x (I), h (H), 1, 0-padding]`, so `h` lives
 /// exactly where the fused matrix wants it and updating it in place needs no copy.
 #[derive(Debug, Clone)]
-struct LayerState {
+pub(crate) struct LayerState {
     concat: Vec<f32>,
     cell: Vec<f32>,
 }
@@ -58,7 +58,7 @@ impl FusedLayer {
         self.input_size..self.input_size + self.hidden_size
     }
 
-    fn zero_state(&self) -> LayerState {
+    pub(crate) fn zero_state(&self) -> LayerState {
         let mut state = LayerState {
             concat: vec![0.0; self.stride],
             cell: vec![0.0; self.hidden_size],
@@ -68,7 +68,7 @@ impl FusedLayer {
     }
 
     /// Zeroes `x`, `h` and `c`; the constant 1 and the padding are never written elsewhere.
-    fn reset(&self, state: &mut LayerState) {
+    pub(crate) fn reset(&self, state: &mut LayerState) {
         state.concat[..self.input_size + self.hidden_size].fill(0.0);
         state.cell.fill(0.0);
     }
@@ -101,7 +101,7 @@ impl FusedLayer {
 
 /// How the first layer's input is produced from the caller's row.
 #[derive(Clone, Copy)]
-enum Feed<'a> {
+pub(crate) enum Feed<'a> {
     /// The row is already normalized.
     AsGiven,
     /// Apply `(x - mean) / std` on the way in.
@@ -109,7 +109,7 @@ enum Feed<'a> {
 }
 
 /// Runs one time step through the whole stack, feeding each layer's new `h` to the next.
-fn advance_stack(
+pub(crate) fn advance_stack(
     layers: &[FusedLayer],
     states: &mut [LayerState],
     gates: &mut [f32],
@@ -343,18 +343,61 @@ impl Model {
         } else {
             &self.window_state
         };
+        let head = OutputHead {
+            layers: &self.layers,
+            fc: &self.fc,
+            fc_stride: self.fc_stride,
+        };
+        head.emit(states, &mut self.logits, &mut self.probs);
+    }
+
+    /// The parts of the model a state stack needs to be stepped and read out by another owner
+    /// of state (the staggered streams): layers, fused fc.
+    pub(crate) fn output_head(&self) -> OutputHead<'_> {
+        OutputHead {
+            layers: &self.layers,
+            fc: &self.fc,
+            fc_stride: self.fc_stride,
+        }
+    }
+
+    /// The largest gate buffer any layer needs (`4H` of the widest layer).
+    pub(crate) fn gate_buffer_len(&self) -> usize {
+        self.gates.len()
+    }
+}
+
+/// Borrowed view of the fused layers and the dense layer, enough to advance and read out any
+/// state stack shaped for this model.
+pub(crate) struct OutputHead<'a> {
+    pub(crate) layers: &'a [FusedLayer],
+    fc: &'a [f32],
+    fc_stride: usize,
+}
+
+impl OutputHead<'_> {
+    /// A zero state stack for these layers.
+    pub(crate) fn zero_states(&self) -> Vec<LayerState> {
+        self.layers.iter().map(FusedLayer::zero_state).collect()
+    }
+
+    /// Zeroes `(x, h, c)` of every layer of `states`.
+    pub(crate) fn reset(&self, states: &mut [LayerState]) {
+        for (layer, state) in self.layers.iter().zip(states.iter_mut()) {
+            layer.reset(state);
+        }
+    }
+
+    /// `softmax(fc([h_last, 1]))` of `states` into `logits` and `probs`.
+    pub(crate) fn emit(&self, states: &[LayerState], logits: &mut [f32], probs: &mut [f32]) {
         let (Some(layer), Some(state)) = (self.layers.last(), states.last()) else {
             return;
         };
         // `[h, 1]` is contiguous in the concat vector, matching the fused `[fc_w, fc_b]` rows.
         let h_and_one = &state.concat[layer.input_size..layer.input_size + layer.hidden_size + 1];
-        for (logit, row) in self
-            .logits
-            .iter_mut()
-            .zip(self.fc.chunks_exact(self.fc_stride))
-        {
+        for (logit, row) in logits.iter_mut().zip(self.fc.chunks_exact(self.fc_stride)) {
             *logit = dot(row, h_and_one);
         }
-        softmax(&self.logits, &mut self.probs);
+        softmax(logits, probs);
     }
 }

@@ -8,7 +8,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use rotorfdi_lstm::{Model, ModelWeights};
+use rotorfdi_lstm::{Model, ModelWeights, StaggeredStreams};
 
 mod common;
 
@@ -85,6 +85,8 @@ fn inference_never_allocates_after_load() {
     let window = common::rows(130, input, 3);
     let bad_window = &window[..window.len() - 1];
     let mut checksum = 0.0f32;
+    // Built outside the counted region: construction is where staggered streams allocate.
+    let mut streams = StaggeredStreams::new(&model, 130, 10);
 
     let counted = allocations_during(|| {
         for round in 0..40 {
@@ -97,6 +99,13 @@ fn inference_never_allocates_after_load() {
                 checksum += model.step_raw(row).unwrap()[0];
             }
             checksum += model.logits()[0];
+            streams.reset();
+            for row in window.chunks_exact(input) {
+                if let Some(probs) = streams.push(&model, row).unwrap() {
+                    checksum += probs[0];
+                }
+            }
+            assert!(streams.push(&model, &window[..input - 1]).is_err());
             // Rejected inputs must not allocate either (the error is plain data).
             assert!(model.classify_window(bad_window).is_err());
             assert!(model.classify_window(&[]).is_err());
@@ -106,6 +115,6 @@ fn inference_never_allocates_after_load() {
     assert!(checksum.is_finite());
     assert_eq!(
         counted, 0,
-        "classify_window / step / reset allocated {counted} times"
+        "classify_window / step / reset / staggered push allocated {counted} times"
     );
 }
