@@ -195,6 +195,18 @@ impl Window {
         &self.spec
     }
 
+    /// The most recently pushed (normalised) row, `None` while empty. Lets a consumer that
+    /// carries its own state across rows (a streaming classifier) read each row once.
+    pub fn latest_row(&self) -> Option<&[f32]> {
+        if self.filled == 0 {
+            return None;
+        }
+        let width = self.spec.width();
+        let length = self.spec.length;
+        let row = (self.next_row + length - 1) % length;
+        self.buffer.get(row * width..(row + 1) * width)
+    }
+
     /// The last `length` rows, oldest first, row-major `[length × width]`, as
     /// one contiguous slice. `None` until the window is full.
     pub fn as_contiguous(&self) -> Option<&[f32]> {
@@ -290,6 +302,25 @@ mod tests {
             assert_slices_close(window.as_contiguous().unwrap(), &flat);
             assert_eq!(window.len(), 3);
         }
+    }
+
+    #[test]
+    fn latest_row_is_the_last_push_across_wraparounds_and_resets() {
+        let spec = WindowSpec::from_names(3, &names(&["roll"]), vec![0.0], vec![1.0]).unwrap();
+        let mut window = Window::new(spec).unwrap();
+        assert!(window.latest_row().is_none());
+        for i in 0..8 {
+            window.push(&step(i as f64, i as f32));
+            assert_slices_close(window.latest_row().unwrap(), &[i as f32]);
+            if window.is_full() {
+                let rows = window.as_contiguous().unwrap();
+                assert_eq!(window.latest_row().unwrap(), &rows[rows.len() - 1..]);
+            }
+        }
+        window.reset();
+        assert!(window.latest_row().is_none());
+        window.push(&step(9.0, 42.0));
+        assert_slices_close(window.latest_row().unwrap(), &[42.0]);
     }
 
     #[test]
