@@ -143,12 +143,24 @@ fn the_hot_path_never_allocates() {
     );
     let quiet = rig.roll_for(None);
     // The locator never gets confident and never gives up: the detector confirms regions and
-    // locates, but never decides.
-    let config = DetectorConfig {
-        locator_confidence: 1.0,
-        locator_max_wait_steps: u32::MAX,
-        ..DetectorConfig::default()
-    };
+    // locates, but never decides. Both region modes: window re-runs and staggered streams.
+    for region_stream_spacing in [0, 3] {
+        let config = DetectorConfig {
+            locator_confidence: 1.0,
+            locator_max_wait_steps: u32::MAX,
+            region_stream_spacing,
+            ..DetectorConfig::default()
+        };
+        hot_path_never_allocates_with(&rig, config, quiet, (roll, pitch));
+    }
+}
+
+fn hot_path_never_allocates_with(
+    rig: &Rig,
+    config: DetectorConfig,
+    quiet: f32,
+    (roll, pitch): (f32, f32),
+) {
     let mut monitor = Monitor::new(rig.detector(config), PipelineConfig::default()).unwrap();
     monitor.set_step_events(true);
     let samples = flight(&[
@@ -163,7 +175,7 @@ fn the_hot_path_never_allocates() {
         monitor.reset();
         drive(&mut monitor, &samples[..80], &mut seen);
     });
-    assert_eq!(allocations, 0, "{seen:?}");
+    assert_eq!(allocations, 0, "{config:?}: {seen:?}");
     assert!(seen.steps > 200 && seen.resets == 1, "{seen:?}");
     assert_eq!((seen.ready, seen.confirmations, seen.decisions), (3, 3, 0));
     assert!(monitor.counters().detector.locator_runs > 20);

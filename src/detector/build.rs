@@ -7,10 +7,11 @@ use rotorfdi_lstm::{Model, ModelMeta, ModelRole};
 use rotorfdi_residual::{Window, WindowSpec};
 use rotorfdi_sim::Partition;
 
-use super::cascade::{Detector, LocatorStage, RegionStage};
+use super::cascade::Detector;
 use super::config::DetectorConfig;
 use super::error::DetectorError;
 use super::flags::FaultFlags;
+use super::stages::{LocatorStage, RegionStage};
 
 /// File name of the region model in a model directory.
 pub const REGION_FILE: &str = "region.safetensors";
@@ -179,11 +180,9 @@ fn build(
     check_vehicle(meta, &region_label, partition, airframe_name)?;
     let class_regions = region_classes(meta, &region_label, partition)?;
     let rate_hz = meta.rate_hz;
-    let region = RegionStage {
-        window: window_for(meta, &region_label)?,
-        class_regions,
-        model: region_model,
-    };
+    let region_window = window_for(meta, &region_label)?;
+    let mut region = RegionStage::new(region_model, region_window, class_regions);
+    region.configure(&config);
 
     let mut slots: Vec<Option<LocatorStage>> = partition.regions.iter().map(|_| None).collect();
     for (model, origin) in locators {

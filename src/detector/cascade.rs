@@ -1,7 +1,7 @@
 //! The detector state machine: windows, votes, confirmation, location, latch.
 
 use rotorfdi_lstm::Model;
-use rotorfdi_residual::{PipelineEvent, ResidualStep, Window};
+use rotorfdi_residual::{PipelineEvent, ResidualStep};
 use rotorfdi_sim::Partition;
 
 use super::config::DetectorConfig;
@@ -10,57 +10,7 @@ use super::events::{
     DecisionBasis, DetectorCounters, DetectorEvent, DetectorEvents, DetectorStatus, FaultDecision,
 };
 use super::flags::FaultFlags;
-
-/// The region classifier with its window. `class_regions[c]` is the index into
-/// `partition.regions` that class `c` stands for, `None` for "no fault".
-#[derive(Debug, Clone)]
-pub(super) struct RegionStage {
-    pub(super) model: Model,
-    pub(super) window: Window,
-    pub(super) class_regions: Vec<Option<usize>>,
-}
-
-/// One region's locator with its window. `class_motors[c]` is the 1-based motor of class `c`.
-#[derive(Debug, Clone)]
-pub(super) struct LocatorStage {
-    pub(super) model: Model,
-    pub(super) window: Window,
-    pub(super) class_motors: Vec<usize>,
-}
-
-/// The latest output of one model, in a buffer sized at construction.
-#[derive(Debug, Clone)]
-pub(super) struct Probabilities {
-    values: Vec<f32>,
-    len: usize,
-    time_s: Option<f64>,
-}
-
-impl Probabilities {
-    pub(super) fn with_capacity(capacity: usize) -> Self {
-        Probabilities {
-            values: vec![0.0; capacity],
-            len: 0,
-            time_s: None,
-        }
-    }
-
-    fn store(&mut self, probabilities: &[f32], time_s: f64) {
-        let len = probabilities.len().min(self.values.len());
-        self.values[..len].copy_from_slice(&probabilities[..len]);
-        self.len = len;
-        self.time_s = Some(time_s);
-    }
-
-    fn clear(&mut self) {
-        self.len = 0;
-        self.time_s = None;
-    }
-
-    fn as_slice(&self) -> &[f32] {
-        &self.values[..self.len]
-    }
-}
+use super::stages::{LocatorStage, Probabilities, RegionStage};
 
 /// A run of consecutive votes for one class (region index or locator class).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,6 +162,7 @@ impl Detector {
     pub fn set_config(&mut self, config: DetectorConfig) -> Result<(), DetectorError> {
         config.validate()?;
         self.config = config;
+        self.region.configure(&self.config);
         self.reset();
         Ok(())
     }
@@ -319,7 +270,7 @@ impl Detector {
 
     /// Empties every window and forgets every vote; flags and latch are the caller's business.
     fn restart(&mut self) {
-        self.region.window.reset();
+        self.region.restart();
         for locator in &mut self.locators {
             locator.window.reset();
         }
@@ -346,11 +297,11 @@ impl Detector {
             self.restart();
             return;
         }
-        self.region.window.push(step);
+        let time_s = step.time_s;
+        self.counters.lstm_steps += self.region.push(step, time_s);
         for locator in &mut self.locators {
             locator.window.push(step);
         }
-        let time_s = step.time_s;
         if self.phase == Phase::Filling {
             if !self.windows_full() {
                 return;
@@ -409,9 +360,9 @@ impl Detector {
 
     /// Runs the region model; returns the index of the region it votes for, if any.
     fn classify_region(&mut self, time_s: f64) -> Option<usize> {
-        let window = self.region.window.as_contiguous()?;
-        let probabilities = self.region.model.classify_window(window).ok()?;
+        let (probabilities, cost) = self.region.classify()?;
         self.counters.region_runs += 1;
+        self.counters.lstm_steps += cost;
         self.region_probabilities.store(probabilities, time_s);
         let Some((class, p)) = top_class(probabilities) else {
             self.counters.nonfinite_outputs += 1;
@@ -445,6 +396,7 @@ impl Detector {
             return Phase::Locating(locating);
         };
         self.counters.locator_runs += 1;
+        self.counters.lstm_steps += stage.window.spec().length as u64;
         self.locator_probabilities.store(probabilities, time_s);
         let Some((class, p)) = top_class(probabilities) else {
             // No evidence: neither a run towards the wait limit nor part of a streak.

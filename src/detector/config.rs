@@ -18,6 +18,12 @@ pub struct DetectorConfig {
     /// step). Consecutive votes count region-model runs, so the time a confirmation takes grows
     /// with k.
     pub region_every: u32,
+    /// How the region model classifies (default 0: the whole window from zero state on every
+    /// run, exactly as trained). `k >= 1` uses staggered streams instead: a zero-state stream
+    /// starts every `k` steps and each run reads the stream that has seen between the window
+    /// length `W` and `W + k - 1` steps, for `⌈(W + k - 1) / k⌉` LSTM steps per 50 Hz step
+    /// instead of `W` per run (`k = 1` gives the same outputs as 0 at the same cost).
+    pub region_stream_spacing: u32,
     /// A region-model run votes for a region only if that region is the top class with at least
     /// this probability (default 0.9).
     pub region_confidence: f32,
@@ -38,6 +44,7 @@ impl Default for DetectorConfig {
     fn default() -> Self {
         DetectorConfig {
             region_every: 1,
+            region_stream_spacing: 0,
             region_confidence: 0.9,
             region_consecutive: 5,
             locator_confidence: 0.6,
@@ -93,6 +100,7 @@ mod tests {
         let config = DetectorConfig::default();
         config.validate().unwrap();
         assert_eq!(config.region_every, 1);
+        assert_eq!(config.region_stream_spacing, 0);
         assert_eq!(config.region_consecutive, 5);
         assert_eq!(config.locator_consecutive, 3);
         assert_eq!(config.locator_max_wait_steps, 25);

@@ -162,4 +162,8 @@ pub struct DetectorCounters {
     pub nonfinite_outputs: u64,
     /// Faults decided.
     pub decisions: u64,
+    /// LSTM time steps computed by all models together: the detector's inference cost (a
+    /// window run costs its length, a staggered-stream update its live stream count).
+    #[serde(default)]
+    pub lstm_steps: u64,
 }

@@ -100,6 +100,7 @@ mod events;
 mod flags;
 mod monitor;
 mod shipped;
+mod stages;
 
 pub use build::{REGION_FILE, locator_file_name};
 pub use cascade::Detector;

@@ -1,0 +1,128 @@
+//! The models' stages inside the cascade: each model with its window (and, for the region
+//! model, the optional staggered streams), and the buffer that keeps a model's latest output.
+
+use rotorfdi_lstm::{Model, StaggeredStreams};
+use rotorfdi_residual::{ResidualStep, Window};
+
+use super::config::DetectorConfig;
+
+/// The region classifier with its window. `class_regions[c]` is the index into
+/// `partition.regions` that class `c` stands for, `None` for "no fault".
+#[derive(Debug, Clone)]
+pub(super) struct RegionStage {
+    pub(super) model: Model,
+    pub(super) window: Window,
+    pub(super) class_regions: Vec<Option<usize>>,
+    /// Present when `region_stream_spacing > 0`: the region model then classifies from these
+    /// streams, advanced on every step, instead of re-running the window.
+    pub(super) streams: Option<StaggeredStreams>,
+    /// The streams' output for the current step, if they have one.
+    pub(super) stream_output: Probabilities,
+}
+
+impl RegionStage {
+    pub(super) fn new(model: Model, window: Window, class_regions: Vec<Option<usize>>) -> Self {
+        let stream_output = Probabilities::with_capacity(model.num_classes());
+        RegionStage {
+            model,
+            window,
+            class_regions,
+            streams: None,
+            stream_output,
+        }
+    }
+
+    /// (Re)builds the streams the configuration asks for; allocates, so only at configuration.
+    pub(super) fn configure(&mut self, config: &DetectorConfig) {
+        self.streams = match config.region_stream_spacing {
+            0 => None,
+            spacing => Some(StaggeredStreams::new(
+                &self.model,
+                self.window.spec().length,
+                spacing as usize,
+            )),
+        };
+        self.stream_output.clear();
+    }
+
+    pub(super) fn restart(&mut self) {
+        self.window.reset();
+        if let Some(streams) = &mut self.streams {
+            streams.reset();
+        }
+        self.stream_output.clear();
+    }
+
+    /// Pushes the step into the window and advances the streams, if any; returns the LSTM
+    /// steps that took.
+    pub(super) fn push(&mut self, step: &ResidualStep, time_s: f64) -> u64 {
+        self.window.push(step);
+        let Some(streams) = &mut self.streams else {
+            return 0;
+        };
+        let cost = streams.steps_per_row() as u64;
+        let output = match self.window.latest_row() {
+            Some(row) => streams.push(&self.model, row).ok().flatten(),
+            None => None,
+        };
+        match output {
+            Some(probabilities) => self.stream_output.store(probabilities, time_s),
+            None => self.stream_output.clear(),
+        }
+        cost
+    }
+
+    /// The region model's output for this step (the streams' if configured, else a window
+    /// run) and the LSTM steps computing it took.
+    pub(super) fn classify(&mut self) -> Option<(&[f32], u64)> {
+        if self.streams.is_some() {
+            return (self.stream_output.time_s.is_some())
+                .then(|| (self.stream_output.as_slice(), 0));
+        }
+        let window = self.window.as_contiguous()?;
+        let cost = self.window.spec().length as u64;
+        Some((self.model.classify_window(window).ok()?, cost))
+    }
+}
+
+/// One region's locator with its window. `class_motors[c]` is the 1-based motor of class `c`.
+#[derive(Debug, Clone)]
+pub(super) struct LocatorStage {
+    pub(super) model: Model,
+    pub(super) window: Window,
+    pub(super) class_motors: Vec<usize>,
+}
+
+/// The latest output of one model, in a buffer sized at construction.
+#[derive(Debug, Clone)]
+pub(super) struct Probabilities {
+    values: Vec<f32>,
+    pub(super) len: usize,
+    pub(super) time_s: Option<f64>,
+}
+
+impl Probabilities {
+    pub(super) fn with_capacity(capacity: usize) -> Self {
+        Probabilities {
+            values: vec![0.0; capacity],
+            len: 0,
+            time_s: None,
+        }
+    }
+
+    pub(super) fn store(&mut self, probabilities: &[f32], time_s: f64) {
+        let len = probabilities.len().min(self.values.len());
+        self.values[..len].copy_from_slice(&probabilities[..len]);
+        self.len = len;
+        self.time_s = Some(time_s);
+    }
+
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+        self.time_s = None;
+    }
+
+    pub(super) fn as_slice(&self) -> &[f32] {
+        &self.values[..self.len]
+    }
+}
