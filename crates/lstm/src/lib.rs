@@ -38,8 +38,11 @@
 //! that vector. Rows are zero-padded to a multiple of eight floats and the dot product keeps
 //! eight partial sums, which lets LLVM vectorize it from plain safe Rust. The dense layer gets
 //! the same trick: the last layer's `[h, 1]` is contiguous, so fc is a fused `[C x (H + 1)]`
-//! product. Activations use the standard library's `exp` and `tanh`; accuracy is checked against
-//! an independent numpy implementation (`tests/fixtures/make_golden.py`) to 1e-5.
+//! product. The gate activations run over whole contiguous gate slices with a branch-free
+//! `exp` (Cephes' polynomial, relative error ~2e-7) instead of the standard library's libm calls,
+//! which cannot vectorize and took slower paths on a trained model's saturated gates: that
+//! halved the shipped models' window time. Accuracy is checked against an independent numpy
+//! implementation (`tests/fixtures/make_golden.py`) to 1e-5.
 //!
 //! # Two ways to run
 //!

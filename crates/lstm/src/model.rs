@@ -4,7 +4,7 @@ use std::path::Path;
 
 use crate::error::{InputError, LoadError, SaveError};
 use crate::format;
-use crate::kernel::{dot, padded_len, sigmoid, softmax};
+use crate::kernel::{dot, padded_len, sigmoid, softmax, tanh};
 use crate::meta::ModelMeta;
 use crate::weights::{GATES, LayerWeights, ModelWeights};
 
@@ -81,20 +81,30 @@ impl FusedLayer {
             *gate = dot(row, &state.concat);
         }
         // PyTorch gate order along the 4H axis: input, forget, cell candidate, output.
-        let (input_gate, rest) = gates.split_at(hidden);
-        let (forget_gate, rest) = rest.split_at(hidden);
-        let (candidate, output_gate) = rest.split_at(hidden);
+        // Activations first, each over a contiguous slice, so each loop vectorizes.
+        let (input_gate, rest) = gates.split_at_mut(hidden);
+        let (forget_gate, rest) = rest.split_at_mut(hidden);
+        let (candidate, output_gate) = rest.split_at_mut(hidden);
+        for g in input_gate.iter_mut().chain(forget_gate.iter_mut()) {
+            *g = sigmoid(*g);
+        }
+        for g in output_gate.iter_mut() {
+            *g = sigmoid(*g);
+        }
+        for g in candidate.iter_mut() {
+            *g = tanh(*g);
+        }
         let h = &mut state.concat[self.hidden_range()];
         let lanes = state
             .cell
             .iter_mut()
             .zip(h)
-            .zip(input_gate.iter().zip(forget_gate))
-            .zip(candidate.iter().zip(output_gate));
+            .zip(input_gate.iter().zip(forget_gate.iter()))
+            .zip(candidate.iter().zip(output_gate.iter()));
         for (((c, h), (&i, &f)), (&g, &o)) in lanes {
-            let cell = sigmoid(f) * *c + sigmoid(i) * g.tanh();
+            let cell = f * *c + i * g;
             *c = cell;
-            *h = sigmoid(o) * cell.tanh();
+            *h = o * tanh(cell);
         }
     }
 }
