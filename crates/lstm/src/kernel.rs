@@ -38,7 +38,7 @@ pub(crate) fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// polynomial for `e^r` (relative error about 2e-7), scaled by `2^n` built in the exponent bits.
 /// Inputs are clamped to `[-87, 88]`, where `2^n` stays a normal float: below, the result is
 /// about 1.6e-38 rather than 0; above, about 1.65e38 rather than infinity. Both are far outside
-/// what a gate needs. NaN stays NaN (the clamp compares, so NaN passes through untouched).
+/// what a gate needs. NaN stays NaN.
 #[inline]
 pub(crate) fn exp(x: f32) -> f32 {
     const LOG2_E: f32 = std::f32::consts::LOG2_E;
@@ -48,13 +48,8 @@ pub(crate) fn exp(x: f32) -> f32 {
     // 1.5 * 2^23: adding it rounds to the nearest integer and leaves that integer in the low
     // mantissa bits.
     const SHIFTER: f32 = 12_582_912.0;
-    let x = if x < -87.0 {
-        -87.0
-    } else if x > 88.0 {
-        88.0
-    } else {
-        x
-    };
+    // `f32::clamp` passes NaN through.
+    let x = x.clamp(-87.0, 88.0);
     let shifted = x * LOG2_E + SHIFTER;
     let n = shifted - SHIFTER;
     let r = x - n * LN2_HI - n * LN2_LO;
@@ -63,7 +58,7 @@ pub(crate) fn exp(x: f32) -> f32 {
     p = p * r + 8.333_452e-3;
     p = p * r + 4.166_579_6e-2;
     p = p * r + 1.666_666_5e-1;
-    p = p * r + 5.000_000_1e-1;
+    p = p * r + 0.5;
     let e_r = p * r * r + r + 1.0;
     let n_int = (shifted.to_bits() as i32).wrapping_sub(SHIFTER.to_bits() as i32);
     let scale = f32::from_bits((n_int.wrapping_add(127) as u32) << 23);
