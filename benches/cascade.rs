@@ -6,6 +6,8 @@
 //!   does. In the fault-free flight the region model runs on every step; in the failure flight
 //!   (motor 8 stops at 15 s) the locator runs once the region is confirmed, until the decision
 //!   latches the detector, after which nothing is classified. Throughput is in residual steps.
+//!   The `_window` variants are the same detector with `region_stream_spacing` 0 (the whole
+//!   region window re-run on every step) beside the shipped staggered streams.
 //! * `pipeline/resample`: the residual pipeline alone (resampling to the 50 Hz grid, residuals)
 //!   over the fault-free flight.
 //! * `window/push_region`, `window/push_locator`: one step into a model-input window.
@@ -21,6 +23,7 @@ use std::time::{Duration, SystemTime};
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use rotorfdi::Monitor;
+use rotorfdi::detector::DetectorConfig;
 use rotorfdi::feed::{Sample, drive};
 use rotorfdi_residual::{ResidualPipeline, ResidualStep};
 use rotorfdi_sim::Fault;
@@ -36,6 +39,7 @@ struct Drive {
     steps: u64,
     region_runs: u64,
     locator_runs: u64,
+    lstm_steps: u64,
     decisions: u64,
 }
 
@@ -49,6 +53,7 @@ fn drive_once(prototype: &Monitor, samples: &[Sample]) -> Drive {
         steps: after.pipeline.steps - before.pipeline.steps,
         region_runs: after.detector.region_runs - before.detector.region_runs,
         locator_runs: after.detector.locator_runs - before.detector.locator_runs,
+        lstm_steps: after.detector.lstm_steps - before.detector.lstm_steps,
         decisions: after.detector.decisions - before.detector.decisions,
     }
 }
@@ -81,19 +86,43 @@ fn flights() -> Flights {
     }
 }
 
+/// The shipped monitor with the region model re-running its whole window on every step.
+fn window_mode(shipped: &Monitor) -> Monitor {
+    let mut detector = shipped.detector().clone();
+    let config = DetectorConfig {
+        region_stream_spacing: 0,
+        ..*detector.config()
+    };
+    detector.set_config(config).expect("valid config");
+    Monitor::new(detector, *shipped.pipeline_config()).expect("monitor")
+}
+
+/// Every monitor bench: name, flight, monitor.
+fn monitor_cases<'a>(
+    shipped: &'a Monitor,
+    window: &'a Monitor,
+    flights: &'a Flights,
+) -> [(&'static str, &'a FlightInput, &'a Monitor); 4] {
+    [
+        ("fault_free", &flights.fault_free, shipped),
+        ("fault_free_window", &flights.fault_free, window),
+        ("motor8_failure", &flights.failure, shipped),
+        ("motor8_failure_window", &flights.failure, window),
+    ]
+}
+
 fn cascade(c: &mut Criterion) {
-    let prototype = shipped_monitor();
+    let shipped = shipped_monitor();
+    let window = window_mode(&shipped);
+    let prototype = &shipped;
     let flights = flights();
     let mut group = c.benchmark_group("monitor");
     group
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(3));
-    for (name, flight) in [
-        ("fault_free", &flights.fault_free),
-        ("motor8_failure", &flights.failure),
-    ] {
-        let steps = drive_once(&prototype, &flight.samples).steps;
+    for (name, flight, prototype) in monitor_cases(&shipped, &window, &flights) {
+        let steps = drive_once(prototype, &flight.samples).steps;
         group.throughput(Throughput::Elements(steps));
         group.bench_function(name, |b| {
             b.iter_batched(
@@ -118,7 +147,7 @@ fn cascade(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(1));
     let samples = &flights.fault_free.samples;
-    group.throughput(Throughput::Elements(pipeline_steps(&prototype, samples)));
+    group.throughput(Throughput::Elements(pipeline_steps(prototype, samples)));
     let config = *prototype.pipeline_config();
     group.bench_function("resample", |b| {
         b.iter_batched(
@@ -158,7 +187,9 @@ fn cascade(c: &mut Criterion) {
 }
 
 fn print_table(since: SystemTime) {
-    let prototype = shipped_monitor();
+    let shipped = shipped_monitor();
+    let window = window_mode(&shipped);
+    let prototype = &shipped;
     let flights = flights();
     let grid_step_ns = 1e9 / GRID_HZ;
     let both = |timing: Option<Timing>, per: f64, format: &dyn Fn(f64) -> String| {
@@ -177,22 +208,20 @@ fn print_table(since: SystemTime) {
     );
     println!();
     println!(
-        "| what | flight s | steps | region runs | locator runs | decided | time per iteration | per 50 Hz step | x real time |"
+        "| what | flight s | steps | region runs | locator runs | LSTM steps | decided | time per iteration | per 50 Hz step | x real time |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for (name, flight) in [
-        ("fault_free", &flights.fault_free),
-        ("motor8_failure", &flights.failure),
-    ] {
-        let drive = drive_once(&prototype, &flight.samples);
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (name, flight, prototype) in monitor_cases(&shipped, &window, &flights) {
+        let drive = drive_once(prototype, &flight.samples);
         let timing = measured("monitor", name, "", since);
         let steps = drive.steps as f64;
         println!(
-            "| monitor/{name} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
+            "| monitor/{name} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} |",
             flight.span_s,
             drive.steps,
             drive.region_runs,
             drive.locator_runs,
+            drive.lstm_steps,
             if drive.decisions > 0 { "yes" } else { "no" },
             both(timing, 1.0, &human_ns),
             both(timing, steps, &human_ns),
@@ -200,10 +229,10 @@ fn print_table(since: SystemTime) {
         );
     }
     let samples = &flights.fault_free.samples;
-    let steps = pipeline_steps(&prototype, samples);
+    let steps = pipeline_steps(prototype, samples);
     let timing = measured("pipeline", "resample", "", since);
     println!(
-        "| pipeline/resample (fault-free flight) | {:.1} | {steps} | - | - | - | {} | {} | {} |",
+        "| pipeline/resample (fault-free flight) | {:.1} | {steps} | - | - | - | - | {} | {} | {} |",
         flights.fault_free.span_s,
         both(timing, 1.0, &human_ns),
         both(timing, steps as f64, &human_ns),
@@ -212,7 +241,7 @@ fn print_table(since: SystemTime) {
     for name in ["push_region", "push_locator"] {
         let timing = measured("window", name, "", since);
         println!(
-            "| window/{name} | - | 1 | - | - | - | {} | {} | - |",
+            "| window/{name} | - | 1 | - | - | - | - | {} | {} | - |",
             both(timing, 1.0, &human_ns),
             both(timing, 1.0, &human_ns),
         );

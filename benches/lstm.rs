@@ -8,8 +8,11 @@
 //!
 //! * `step`: one streaming [`Model::step`] (carried state), the cost of a cascade update if the
 //!   detector streamed;
-//! * `window`: one [`Model::classify_window`] over a whole window, what the detector runs now
-//!   on every 50 Hz step;
+//! * `window`: one [`Model::classify_window`] over a whole window, what the detector runs on
+//!   every 50 Hz step with `region_stream_spacing` 0;
+//! * `staggered`: one [`StaggeredStreams::push`] at the shipped `region_stream_spacing`
+//!   (`weights/detector.json`), what the shipped detector runs per 50 Hz step instead: a
+//!   window-like classification for `⌈(T + k - 1) / k⌉` LSTM steps;
 //! * `candle_train`: the same window through the training crate's candle model
 //!   ([`LstmClassifier::forward_detached`], batch 1, softmax included);
 //! * `candle_nn`: the same window through `candle_nn::rnn::LSTM::seq` plus the dense layer
@@ -30,7 +33,8 @@ use std::time::{Duration, SystemTime};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::rnn::{LSTM, LSTMConfig, RNN};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
-use rotorfdi_lstm::{GATES, Model, ModelMeta, ModelWeights};
+use rotorfdi::detector::shipped_config;
+use rotorfdi_lstm::{GATES, Model, ModelMeta, ModelWeights, StaggeredStreams};
 use rotorfdi_train::LstmClassifier;
 use support::{PeakEstimate, Timing, human_ns, measured, weights_dir};
 
@@ -174,6 +178,12 @@ impl Case {
     }
 }
 
+/// The shipped staggered-stream spacing (at least 1, so the bench always has streams to time).
+fn shipped_spacing() -> usize {
+    let config = shipped_config(&weights_dir()).expect("weights/detector.json");
+    (config.region_stream_spacing as usize).max(1)
+}
+
 fn cases() -> Vec<Case> {
     let dir = weights_dir();
     let region = Model::from_file(&dir.join("region.safetensors")).expect("shipped region model");
@@ -248,6 +258,19 @@ fn lstm(c: &mut Criterion) {
                 })
             },
         );
+        let mut streams = StaggeredStreams::new(engine, case.steps, shipped_spacing());
+        for row in case.window.chunks_exact(case.input) {
+            streams.push(engine, row).unwrap();
+        }
+        group.throughput(Throughput::Elements(streams.steps_per_row() as u64));
+        group.bench_with_input(BenchmarkId::new("staggered", &case.id), &row, |b, row| {
+            b.iter(|| {
+                streams
+                    .push(engine, std::hint::black_box(row))
+                    .unwrap()
+                    .map(|p| p[0])
+            })
+        });
         let (candle, window, shape) = (&case.candle, &case.window, (1, case.steps, case.input));
         group.bench_function(BenchmarkId::new("candle_train", &case.id), |b| {
             b.iter(|| {
@@ -271,18 +294,24 @@ fn print_table(since: SystemTime) {
     let cases = cases();
     let peak = PeakEstimate::detect();
     let timing = |function: &str, id: &str| measured(GROUP, function, id, since);
+    let spacing = shipped_spacing();
     println!();
     println!("## LSTM inference, one core (criterion: median, fastest sample in brackets)");
     println!();
     println!("{}", peak.describe());
     println!();
     println!(
-        "| model | I | H | T | one step | window | ns per LSTM step in a window | GFLOP/s in a window | candle, train model | candle_nn | candle / ours (medians) |"
+        "| model | I | H | T | one step | window | staggered (k = {spacing}) | ns per LSTM step in a window | GFLOP/s in a window | candle, train model | candle_nn | candle / window (medians) | candle / staggered |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for case in &cases {
         let step = timing("step", &case.id);
         let window = timing("window", &case.id);
+        let staggered = timing("staggered", &case.id);
+        let staggered_ratio = match (staggered, candle_median(&timing, &case.id)) {
+            (Some(s), Some(c)) => format!("{:.0}x", c / s.median_ns),
+            _ => "not measured".into(),
+        };
         let candle = timing("candle_train", &case.id);
         let nn = timing("candle_nn", &case.id);
         let ratio = match (window, candle, nn) {
@@ -296,27 +325,41 @@ fn print_table(since: SystemTime) {
         let steps = case.steps as f64;
         let flops = case.window_flops();
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             case.id,
             case.input,
             case.hidden,
             case.steps,
             both(step, human_ns),
             both(window, human_ns),
+            both(staggered, human_ns),
             both(window, |t| format!("{:.0}", t / steps)),
             // Throughput: the fastest sample gives the higher figure, so brackets hold it too.
             both(window, |t| format!("{:.2}", flops / t)),
             both(candle, human_ns),
             both(nn, human_ns),
             ratio,
+            staggered_ratio,
         );
     }
     println!();
     println!(
-        "one step = one streaming Model::step; window = classify_window over T steps; candle \
-         columns: the same window (batch 1, softmax included). GFLOP/s = (T x (8H(I+H) + 9H) + \
-         2C(H+1)) / window time."
+        "one step = one streaming Model::step; window = classify_window over T steps; staggered = \
+         one StaggeredStreams::push at spacing k (ceil((T + k - 1) / k) LSTM steps, a window-like \
+         output every step); candle columns: the same window (batch 1, softmax included), \
+         candle / staggered against the faster candle. GFLOP/s = (T x (8H(I+H) + 9H) + 2C(H+1)) \
+         / window time."
     );
+}
+
+/// The faster of the two candle medians: the alternative a user would keep.
+fn candle_median(timing: &impl Fn(&str, &str) -> Option<Timing>, id: &str) -> Option<f64> {
+    let train = timing("candle_train", id).map(|t| t.median_ns);
+    let nn = timing("candle_nn", id).map(|t| t.median_ns);
+    match (train, nn) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
 }
 
 /// `median (fastest)` of a timing, each formatted by `format`.

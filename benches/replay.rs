@@ -13,7 +13,8 @@
 //!   big-endian UNIX-µs timestamp.
 //!
 //! The `split` group times the stages of the fault-free MCAP replay one by one (reading,
-//! conversion, the monitor loop, and the region model alone on the same residuals), so the
+//! conversion, the monitor loop, and the region model alone on the same residuals, computed the
+//! way the shipped detector computes it), so the
 //! table printed at the end says where the time goes. Stages are compared by their fastest
 //! samples; a negative remainder (noise) shows as 0.
 //!
@@ -31,7 +32,7 @@ use rotorfdi::feed::Sample;
 use rotorfdi::link::{SimVehicle, encode_frame, protocol, publish_at_internal_rate};
 use rotorfdi::replay::{flight_samples, replay, replay_bytes};
 use rotorfdi_flightlog::read_flight;
-use rotorfdi_lstm::Model;
+use rotorfdi_lstm::{Model, StaggeredStreams};
 use rotorfdi_residual::{PipelineEvent, ResidualPipeline, Window};
 use rotorfdi_sim::{Fault, Flight, Scenario, SimOptions, Simulation};
 use support::{GRID_HZ, human_ns, measured, orbit_flight, reference_airframe, root};
@@ -178,35 +179,62 @@ fn pipeline_events(monitor: &Monitor, samples: &[Sample]) -> Vec<PipelineEvent> 
     events
 }
 
-/// The region model's share of the detector's work alone: the same window of the real
-/// residuals, pushed on every step and classified on every step once the detector is ready
-/// (every model's window full), as the detector does while it watches (`region_every` = 1 in
-/// the shipped thresholds).
+/// The region model's share of the detector's work alone, done the way the shipped detector
+/// does it on the same residuals: with staggered streams (`region_stream_spacing` > 0) every
+/// step advances the streams; with the window mode every step once ready (every model's window
+/// full) re-runs the whole window (`region_every` = 1 in the shipped thresholds).
 struct RegionRuns {
     model: Model,
     window: Window,
+    streams: Option<StaggeredStreams>,
     steps_to_ready: usize,
 }
 
 impl RegionRuns {
     fn of(monitor: &Monitor) -> RegionRuns {
-        let model = monitor.detector().region_model().clone();
+        let detector = monitor.detector();
+        let model = detector.region_model().clone();
+        let spacing = detector.config().region_stream_spacing as usize;
         RegionRuns {
             window: support::window_of(&model),
+            streams: (spacing > 0)
+                .then(|| StaggeredStreams::new(&model, model.meta().window, spacing)),
             model,
-            steps_to_ready: monitor.detector().steps_to_ready(),
+            steps_to_ready: detector.steps_to_ready(),
         }
     }
 
-    /// Returns the number of model runs.
+    /// What the region model computes: "staggered streams, k = ..." or "window re-runs".
+    fn mode(&self) -> String {
+        match &self.streams {
+            Some(s) => format!(
+                "staggered streams (k = {}, {} LSTM steps per residual step)",
+                s.spacing(),
+                s.steps_per_row()
+            ),
+            None => format!("a {}-step window re-run per step", self.model.meta().window),
+        }
+    }
+
+    /// Returns the number of classifications.
     fn run(&mut self, events: &[PipelineEvent]) -> usize {
         self.window.reset();
+        if let Some(streams) = &mut self.streams {
+            streams.reset();
+        }
         let (mut runs, mut since_reset) = (0, 0);
         for event in events {
             match event {
                 PipelineEvent::Step(step) => {
                     self.window.push(step);
                     since_reset += 1;
+                    if let (Some(streams), Some(row)) =
+                        (&mut self.streams, self.window.latest_row())
+                    {
+                        let output = streams.push(&self.model, row);
+                        runs += usize::from(matches!(output, Ok(Some(_))));
+                        continue;
+                    }
                     if since_reset < self.steps_to_ready {
                         continue;
                     }
@@ -216,6 +244,9 @@ impl RegionRuns {
                 }
                 PipelineEvent::SegmentReset { .. } => {
                     self.window.reset();
+                    if let Some(streams) = &mut self.streams {
+                        streams.reset();
+                    }
                     since_reset = 0;
                 }
             }
@@ -272,7 +303,8 @@ fn print_table(since: SystemTime) {
         fastest("split", "monitor_loop"),
         fastest("split", "region_lstm"),
     );
-    let runs = RegionRuns::of(&monitor).run(&pipeline_events(
+    let mut region = RegionRuns::of(&monitor);
+    let runs = region.run(&pipeline_events(
         &monitor,
         &flight_samples(&done.flight).samples,
     ));
@@ -301,8 +333,9 @@ fn print_table(since: SystemTime) {
     row("monitor loop (replay)", monitor_loop);
     row(
         &format!(
-            "- of which the region LSTM alone: its window over the same residuals, {runs} \
-             classify_window runs ({} each)",
+            "- of which the region LSTM alone, {} over the same residuals: {runs} \
+             outputs ({} each)",
+            region.mode(),
             region_lstm.map_or("?".into(), |t| human_ns(t / runs.max(1) as f64))
         ),
         region_lstm,
@@ -317,12 +350,7 @@ fn print_table(since: SystemTime) {
     };
     row("summary (the difference)", rest);
     println!();
-    println!(
-        "x real time = flight seconds / replay wall time; the goal is >= 2000x. A streaming \
-         region model (one Model::step per residual step instead of a {}-step window) would \
-         divide the LSTM share by about the window length.",
-        monitor.detector().region_model().meta().window
-    );
+    println!("x real time = flight seconds / replay wall time; the goal is >= 2000x.");
 }
 
 criterion_group!(benches, replay_speed);

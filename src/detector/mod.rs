@@ -13,7 +13,11 @@
 //! 1. The region model runs on its window (130 steps at 50 Hz for the paper's models) every
 //!    `region_every`-th step. A run whose top class is a region with probability at least
 //!    `region_confidence` is a *vote* for that region. `region_consecutive` consecutive votes
-//!    for the same region *confirm* it.
+//!    for the same region *confirm* it. With `region_stream_spacing` k > 0 a "run" reads
+//!    [`StaggeredStreams`](rotorfdi_lstm::StaggeredStreams) instead of re-running the window: a
+//!    zero-state stream starts every k steps and each step is classified by the stream that has
+//!    seen 130 to 129 + k steps, for ⌈(129 + k) / k⌉ LSTM steps per step instead of 130 (the
+//!    shipped k = 26: 6 steps; measured on `rotorfdi eval` to decide as well as the window).
 //! 2. From the confirming step on, that region's locator runs on its own window (150 steps)
 //!    every step. A run whose top motor has probability at least `locator_confidence` votes for
 //!    it; `locator_consecutive` consecutive votes decide the motor. If no motor is decided within
