@@ -35,10 +35,12 @@
 //! `[4H x (I + H + 1)]`: input weights, recurrent weights and the summed bias as a last column.
 //! Each layer keeps a concatenated vector `[x, h, 1]`, so a time step is a single matrix-vector
 //! product followed by an element-wise gate update that writes the new `h` straight back into
-//! that vector. Rows are zero-padded to a multiple of eight floats and the dot product keeps
-//! eight partial sums, which lets LLVM vectorize it from plain safe Rust. The dense layer gets
-//! the same trick: the last layer's `[h, 1]` is contiguous, so fc is a fused `[C x (H + 1)]`
-//! product. The gate activations run over whole contiguous gate slices with a branch-free
+//! that vector. The fused matrix is stored in blocks of 32 rows, column-major inside a block,
+//! so the product accumulates 32 independent rows side by side in registers: plain safe loops
+//! that LLVM vectorizes, with no horizontal sums and no chain of dependent adds (a dot product
+//! per row, tried first, was bound by the add latency). The dense layer reuses the concat
+//! vector too: the last layer's `[h, 1]` is contiguous, so fc is a fused `[C x (H + 1)]`
+//! product of dot products with eight partial sums. The gate activations run over whole contiguous gate slices with a branch-free
 //! `exp` (Cephes' polynomial, relative error ~2e-7) instead of the standard library's libm calls,
 //! which cannot vectorize and took slower paths on a trained model's saturated gates: that
 //! halved the shipped models' window time. Accuracy is checked against an independent numpy
