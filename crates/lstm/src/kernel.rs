@@ -1,9 +1,10 @@
-//! Numeric kernels: the dot product every gate row reduces to, the activations, and softmax.
+//! Numeric kernels: the dot product of the dense layer, the activations, and softmax (the gate
+//! product itself is blocked by rows in `model.rs`).
 //!
 //! Written as plain safe loops shaped so LLVM vectorizes them without `unsafe` or intrinsics.
 
-/// Accumulator lanes in [`dot`]. Eight f32 fill one AVX register (two SSE/NEON registers). Fused
-/// rows are zero-padded to a multiple of this, so the hot loop has no scalar tail.
+/// Accumulator lanes in [`dot`]. Eight f32 fill one AVX register (two SSE/NEON registers). The
+/// layers' concat vectors are zero-padded to a multiple of this.
 pub(crate) const LANES: usize = 8;
 
 /// Rounds `len` up to a whole number of [`LANES`].
