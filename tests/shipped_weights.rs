@@ -84,11 +84,12 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
 }
 
 // Levels set from the shipped models on this set (30 of 32 failures located, 1 false alarm on
-// a fault-free flight in 0.26 h, p50 0.36 s), with room for about one more flight. The
-// product's target is zero false flags; the evaluation reports how far from it the weights are.
+// a fault-free flight in 0.26 h, p50 0.38 s with the staggered region streams and region
+// confidence 0.99), with room for about one more flight. The product's target is zero false
+// flags; the evaluation reports how far from it the weights are.
 /// The shipped weights: 0.9375.
 const MIN_MOTOR_ACCURACY: f64 = 0.85;
 /// The shipped weights: 1.
 const MAX_FALSE_ALARMS: usize = 1;
-/// The shipped weights: 0.36 s.
+/// The shipped weights: 0.38 s.
 const MAX_P50_LATENCY_S: f64 = 0.5;
