@@ -2,6 +2,8 @@
 //! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
 
 use rotorfdi_residual::PipelineConfig;
+use std::path::PathBuf;
+
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
@@ -20,6 +22,10 @@ pub struct LabelRule {
 fn default_fault_warmup_s() -> f64 {
     1.0
 }
+
+/// With [`DatasetConfig::hard_negative_model`], the hard windows are the top 1 / this of a
+/// uniform sample this many times their number.
+pub const MINING_SAMPLE_FACTOR: usize = 20;
 
 fn default_hard_negative_fraction() -> f64 {
     0.5
@@ -157,6 +163,12 @@ pub struct DatasetConfig {
     /// the figure-eight's steady ±4° tracking lag rare enough to be taken for a failure.
     #[serde(default = "default_hard_negative_fraction")]
     pub hard_negative_fraction: f64,
+    /// Mine the hard no-fault windows with this region model instead of by residual energy:
+    /// of a uniform sample of [`MINING_SAMPLE_FACTOR`] times the hard windows wanted, those the
+    /// model gives the highest fault probability (1 − p(no fault)). A previous model's false
+    /// alarms are then exactly what the next one is shown more of.
+    #[serde(default)]
+    pub hard_negative_model: Option<PathBuf>,
     /// Training-split augmentation.
     pub augmentation: Augmentation,
     /// The residual pipeline's grid, exactly as the detector runs it.
@@ -181,6 +193,7 @@ impl Default for DatasetConfig {
             split: SplitFractions::default(),
             targets: BalanceTargets::default(),
             hard_negative_fraction: default_hard_negative_fraction(),
+            hard_negative_model: None,
             augmentation: Augmentation::default(),
             pipeline: PipelineConfig::default(),
             threads: 2,

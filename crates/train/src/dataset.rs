@@ -4,12 +4,12 @@ use std::collections::BTreeSet;
 
 use rand::RngExt;
 use rand_distr::StandardNormal;
-use rotorfdi_lstm::ModelRole;
+use rotorfdi_lstm::{Model, ModelRole};
 use rotorfdi_residual::Feature;
 use rotorfdi_sim::Region;
 use serde::Serialize;
 
-use crate::config::{DatasetConfig, LabelRule};
+use crate::config::{DatasetConfig, LabelRule, MINING_SAMPLE_FACTOR};
 use crate::flights::FlightSet;
 use crate::seeds::{self, tag};
 use crate::windows::{WindowLabel, WindowRef, candidate_windows};
@@ -245,7 +245,19 @@ pub const REGION_FEATURES: [Feature; 4] = [
 ];
 
 /// The region classifier's dataset: `no_fault` plus one class per region of the partition.
+/// Hard no-fault windows by residual energy; see [`region_dataset_mined`] for mining them with
+/// a model.
 pub fn region_dataset(set: &FlightSet, config: &DatasetConfig) -> TaskDataset {
+    region_dataset_mined(set, config, None)
+}
+
+/// [`region_dataset`] with the hard no-fault windows chosen by `miner`, a region model over
+/// [`REGION_FEATURES`] (see [`DatasetConfig::hard_negative_model`]), when given.
+pub fn region_dataset_mined(
+    set: &FlightSet,
+    config: &DatasetConfig,
+    miner: Option<&Miner>,
+) -> TaskDataset {
     let regions = &set.partition.regions;
     let mut classes = vec![ClassSpec {
         label: "no_fault".into(),
@@ -275,7 +287,7 @@ pub fn region_dataset(set: &FlightSet, config: &DatasetConfig) -> TaskDataset {
         labels: config.labels,
         hard_negative_fraction: config.hard_negative_fraction,
     };
-    build(set, config, task, class_of)
+    build(set, config, task, class_of, miner)
 }
 
 /// The locator dataset of `region`: one class per motor of the region, post-fault windows only.
@@ -304,7 +316,7 @@ pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig)
         labels: config.locator_labels,
         hard_negative_fraction: 0.0,
     };
-    build(set, config, task, class_of)
+    build(set, config, task, class_of, None)
 }
 
 struct TaskShape {
@@ -324,6 +336,7 @@ fn build(
     config: &DatasetConfig,
     task: TaskShape,
     class_of: impl Fn(WindowLabel) -> Option<usize>,
+    miner: Option<&Miner>,
 ) -> TaskDataset {
     let num_classes = task.classes.len();
     let mut pools: [Vec<Vec<WindowRef>>; 3] =
@@ -369,7 +382,7 @@ fn build(
             ];
             let mut rng = seeds::rng(config.seed, &parts);
             let chosen = if class == 0 && task.hard_negative_fraction > 0.0 {
-                choose_with_hard_negatives(set, pool, &task, want, &mut rng)
+                choose_with_hard_negatives(set, pool, &task, want, miner, &mut rng)
             } else {
                 seeds::choose(pool.len(), want, &mut rng)
             };
@@ -405,38 +418,117 @@ fn build(
     }
 }
 
-/// `want` candidates of `pool`: `hard_negative_fraction` of them uniformly from the quarter
-/// with the largest roll/pitch residual energy, the rest uniformly from all.
+/// `want` candidates of `pool`: `hard_negative_fraction` of them hard, the rest uniformly from
+/// all. Hard means, without a miner, uniformly from the quarter with the largest roll/pitch
+/// residual energy; with one, the windows it scores most faulty in a uniform sample.
 fn choose_with_hard_negatives(
     set: &FlightSet,
     pool: &[WindowRef],
     task: &TaskShape,
     want: usize,
+    miner: Option<&Miner>,
     rng: &mut rand_chacha::ChaCha8Rng,
 ) -> Vec<usize> {
-    let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
-    let energy = |w: &WindowRef| -> f64 {
-        let rows = &set.flights[w.flight].segments[w.segment].steps[w.start..][..task.window];
-        rows.iter()
-            .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
-            .sum()
-    };
-    let mut by_energy: Vec<(f64, usize)> = pool.iter().map(energy).zip(0..).collect();
-    // Ties broken by index, so the order (and the dataset) never depends on the sort.
-    by_energy.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    let hard: Vec<usize> = by_energy[..pool.len().div_ceil(4)]
-        .iter()
-        .map(|&(_, i)| i)
-        .collect();
+    let rows_of =
+        |w: &WindowRef| &set.flights[w.flight].segments[w.segment].steps[w.start..][..task.window];
     let hard_want = (want as f64 * task.hard_negative_fraction).round() as usize;
     let mut chosen = seeds::choose(pool.len(), want.saturating_sub(hard_want), rng);
-    chosen.extend(
-        seeds::choose(hard.len(), hard_want, rng)
-            .into_iter()
-            .map(|i| hard[i]),
-    );
+    let hard: Vec<usize> = match miner {
+        None => {
+            let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
+            let energy = |w: &WindowRef| -> f64 {
+                rows_of(w)
+                    .iter()
+                    .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
+                    .sum()
+            };
+            let ranked = rank_descending(pool.iter().map(energy).zip(0..).collect());
+            let quarter = &ranked[..pool.len().div_ceil(4)];
+            seeds::choose(quarter.len(), hard_want, rng)
+                .into_iter()
+                .map(|i| quarter[i])
+                .collect()
+        }
+        Some(miner) => {
+            // Distinct candidates; a pool too small for the factor is scored whole.
+            let sample_size = hard_want
+                .saturating_mul(MINING_SAMPLE_FACTOR)
+                .min(pool.len());
+            let sample = seeds::choose(pool.len(), sample_size, rng);
+            let mut model = miner.model.clone();
+            let mut buffer = Vec::with_capacity(task.window * miner.columns.len());
+            let scored = sample
+                .iter()
+                .map(|&i| {
+                    buffer.clear();
+                    for row in rows_of(&pool[i]) {
+                        buffer.extend(miner.columns.iter().map(|&c| row[c]));
+                    }
+                    let fault = model
+                        .classify_raw_window(&buffer)
+                        .ok()
+                        .and_then(|p| p.get(miner.no_fault_class).map(|q| 1.0 - f64::from(*q)))
+                        .unwrap_or(0.0);
+                    (fault, i)
+                })
+                .collect();
+            // A pool smaller than the hard windows wanted repeats them, hardest first.
+            let ranked = rank_descending(scored);
+            ranked.iter().copied().cycle().take(hard_want).collect()
+        }
+    };
+    chosen.extend(hard);
     chosen.sort_unstable();
     chosen
+}
+
+/// Indices ordered by descending score; ties broken by index, so the order (and the dataset)
+/// never depends on the sort.
+fn rank_descending(mut scored: Vec<(f64, usize)>) -> Vec<usize> {
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    scored.into_iter().map(|(_, i)| i).collect()
+}
+
+/// A region model used to mine hard no-fault windows, with where its inputs and its no-fault
+/// output are.
+#[derive(Debug, Clone)]
+pub struct Miner {
+    model: Model,
+    /// Step-row column of each model input, in the model's feature order.
+    columns: Vec<usize>,
+    no_fault_class: usize,
+}
+
+impl Miner {
+    /// Checks that `model` is a region model over [`REGION_FEATURES`] (in any order) with a
+    /// no-fault class; the message says what is wrong otherwise.
+    pub fn new(model: Model) -> Result<Miner, String> {
+        let meta = model.meta();
+        if meta.role != ModelRole::Region {
+            return Err(format!("is a {:?} model, not a region model", meta.role));
+        }
+        let columns = meta
+            .features
+            .iter()
+            .map(|name| {
+                REGION_FEATURES
+                    .iter()
+                    .find(|f| f.name() == name)
+                    .map(|f| f.index())
+                    .ok_or_else(|| format!("has input {name:?}, not a region-model feature"))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let no_fault_class = meta
+            .class_targets
+            .iter()
+            .position(Option::is_none)
+            .ok_or("has no no-fault class")?;
+        Ok(Miner {
+            model,
+            columns,
+            no_fault_class,
+        })
+    }
 }
 
 /// Scales each training window by its own factor and adds Gaussian noise, each window from its

@@ -114,10 +114,12 @@ mod seeds;
 mod train;
 mod windows;
 
-pub use config::{Augmentation, BalanceTargets, DatasetConfig, LabelRule, SplitFractions};
+pub use config::{
+    Augmentation, BalanceTargets, DatasetConfig, LabelRule, MINING_SAMPLE_FACTOR, SplitFractions,
+};
 pub use dataset::{
-    ClassSpec, Dataset, REGION_FEATURES, Split, SplitSummary, TaskDataset, feature_stats,
-    locator_dataset, region_dataset,
+    ClassSpec, Dataset, Miner, REGION_FEATURES, Split, SplitSummary, TaskDataset, feature_stats,
+    locator_dataset, region_dataset, region_dataset_mined,
 };
 pub use error::TrainError;
 pub use export::{digest_hex, export_model, git_commit, model_meta};

@@ -51,6 +51,10 @@ struct Args {
     /// already in `--out`; the others stay as they are.
     #[arg(long, value_enum, default_value_t = Only::All)]
     only: Only,
+    /// Mine the region model's hard no-fault windows with this region model (e.g. the shipped
+    /// `weights/region.safetensors`) instead of by residual energy.
+    #[arg(long)]
+    hard_negative_model: Option<PathBuf>,
     /// Small datasets, narrow models, five epochs: checks the pipeline in well under a minute.
     #[arg(long)]
     quick: bool,
@@ -167,6 +171,9 @@ fn main() -> Result<()> {
     }
     if let Some(per_motor) = args.locator_windows {
         config.dataset.targets.locator_per_motor = per_motor;
+    }
+    if let Some(path) = &args.hard_negative_model {
+        config.dataset.hard_negative_model = Some(path.clone());
     }
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;

@@ -9,7 +9,7 @@ use rotorfdi_sim::{Airframe, Scenario};
 use serde::Serialize;
 
 use crate::config::DatasetConfig;
-use crate::dataset::{SplitSummary, TaskDataset, locator_dataset, region_dataset};
+use crate::dataset::{Miner, SplitSummary, TaskDataset, locator_dataset, region_dataset_mined};
 use crate::export::{digest_hex, export_model, git_commit, model_meta};
 use crate::flights::{FlightSet, generate_flights};
 use crate::metrics::Metrics;
@@ -197,7 +197,17 @@ pub fn train_models(
     let mut models = Vec::new();
     let mut history = Vec::new();
     if selection != ModelSelection::Locators {
-        let region = region_dataset(&set, &config.dataset);
+        let miner = match &config.dataset.hard_negative_model {
+            None => None,
+            Some(path) => {
+                let model = rotorfdi_lstm::Model::from_file(path)?;
+                let miner = Miner::new(model).map_err(|reason| {
+                    TrainError::Config(format!("hard_negative_model {}: {reason}", path.display()))
+                })?;
+                Some(miner)
+            }
+        };
+        let region = region_dataset_mined(&set, &config.dataset, miner.as_ref());
         let (entry, epochs) =
             train_and_export(&set, &region, &config.region, out_dir, &commit, progress)?;
         models.push(entry.clone());

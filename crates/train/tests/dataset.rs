@@ -7,7 +7,8 @@ use std::collections::BTreeSet;
 
 use indicatif::ProgressBar;
 use rotorfdi_train::{
-    DatasetConfig, FlightSet, Split, TaskDataset, generate_flights, locator_dataset, region_dataset,
+    DatasetConfig, FlightSet, Miner, Split, TaskDataset, generate_flights, locator_dataset,
+    region_dataset, region_dataset_mined,
 };
 
 fn flights(config: &DatasetConfig) -> FlightSet {
@@ -257,4 +258,72 @@ fn hard_negatives_bring_in_the_no_fault_windows_with_the_largest_residuals() {
     let (n_hard, e_hard) = energy(&hard);
     assert_eq!(n_uniform, n_hard, "same class size either way");
     assert!(e_hard > 1.5 * e_uniform, "{e_hard} vs {e_uniform}");
+}
+
+#[test]
+fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
+    let uniform = DatasetConfig {
+        augmentation: rotorfdi_train::Augmentation {
+            enabled: false,
+            ..Default::default()
+        },
+        hard_negative_fraction: 0.0,
+        ..common::tiny_config(5)
+    };
+    let mined_config = DatasetConfig {
+        hard_negative_fraction: 0.5,
+        ..uniform.clone()
+    };
+    let set = flights(&uniform);
+    // Any region model over the region features will do: the test checks that the windows it
+    // scores highest are the ones chosen, not that it is a good model.
+    let reference = region_dataset(&set, &uniform);
+    let meta = rotorfdi_train::model_meta(&reference, "octax", 8, serde_json::json!({}));
+    let weights = rotorfdi_lstm::ModelWeights::random(
+        reference.features.len(),
+        &[8],
+        reference.classes.len(),
+        11,
+    );
+    let model = rotorfdi_lstm::Model::from_weights(meta, &weights).unwrap();
+    let miner = Miner::new(model.clone()).unwrap();
+    let mined = region_dataset_mined(&set, &mined_config, Some(&miner));
+
+    let mean_fault_score = |task: &TaskDataset| {
+        let mut model = model.clone();
+        let d = &task.train;
+        let scores: Vec<f64> = (0..d.len())
+            .filter(|&i| d.labels[i] == 0)
+            .map(|i| {
+                let p = model
+                    .classify_raw_window(d.window_data(i).unwrap())
+                    .unwrap();
+                1.0 - f64::from(p[0])
+            })
+            .collect();
+        (
+            scores.len(),
+            scores.iter().sum::<f64>() / scores.len() as f64,
+        )
+    };
+    let (n_uniform, s_uniform) = mean_fault_score(&reference);
+    let (n_mined, s_mined) = mean_fault_score(&mined);
+    assert_eq!(n_uniform, n_mined, "same class size either way");
+    assert!(s_mined > s_uniform, "{s_mined} vs {s_uniform}");
+    // Reproducible like every other dataset.
+    let again = region_dataset_mined(&set, &mined_config, Some(&miner));
+    assert_eq!(again.train.data, mined.train.data);
+
+    // A locator is refused with a reason, not used.
+    let locator = locator_dataset(&set, &set.partition.regions[0], &uniform);
+    let meta = rotorfdi_train::model_meta(&locator, "octax", 8, serde_json::json!({}));
+    let weights = rotorfdi_lstm::ModelWeights::random(
+        locator.features.len(),
+        &[8],
+        locator.classes.len(),
+        12,
+    );
+    let not_region = rotorfdi_lstm::Model::from_weights(meta, &weights).unwrap();
+    let reason = Miner::new(not_region).unwrap_err();
+    assert!(reason.contains("not a region model"), "{reason}");
 }
