@@ -6,6 +6,11 @@
 //! are deliberately forgiving: they stop at the first thing that does not look like a record
 //! and return what they found so far, because a seed is only a starting point.
 
+use rotorfdi_flightlog::mavlink_header::{
+    CHECKSUM_LEN, INCOMPAT_SIGNED, MAVLINK1_HEADER_LEN, MAVLINK1_STX, MAVLINK2_HEADER_LEN,
+    MAVLINK2_STX, SIGNATURE_LEN,
+};
+
 /// Byte order of a length field.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Endian {
@@ -84,12 +89,8 @@ const MCAP_FOOTER_OPCODE: u8 = 0x02;
 const ULOG_HEADER_LEN: usize = 16;
 const ULOG_MESSAGE_HEADER: usize = 3;
 const TLOG_TIMESTAMP_LEN: usize = 8;
-const MAVLINK1_STX: u8 = 0xFE;
-const MAVLINK2_STX: u8 = 0xFD;
-const MAVLINK1_OVERHEAD: usize = 6 + 2;
-const MAVLINK2_OVERHEAD: usize = 10 + 2;
-const MAVLINK2_SIGNATURE_LEN: usize = 13;
-const MAVLINK2_SIGNED_FLAG: u8 = 0x01;
+const MAVLINK1_OVERHEAD: usize = MAVLINK1_HEADER_LEN + CHECKSUM_LEN;
+const MAVLINK2_OVERHEAD: usize = MAVLINK2_HEADER_LEN + CHECKSUM_LEN;
 const SAFETENSORS_HEADER_LEN_FIELD: usize = 8;
 const CDR_ALIGNMENT: usize = 4;
 
@@ -212,10 +213,8 @@ fn tlog_records(bytes: &[u8], found: &mut Vec<Boundary>) {
             MAVLINK2_STX => {
                 let signed = bytes
                     .get(frame + 2)
-                    .is_some_and(|f| f & MAVLINK2_SIGNED_FLAG != 0);
-                MAVLINK2_OVERHEAD
-                    + usize::from(len)
-                    + if signed { MAVLINK2_SIGNATURE_LEN } else { 0 }
+                    .is_some_and(|f| f & INCOMPAT_SIGNED != 0);
+                MAVLINK2_OVERHEAD + usize::from(len) + if signed { SIGNATURE_LEN } else { 0 }
             }
             _ => return,
         };

@@ -19,18 +19,14 @@ use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV1MessageRaw, MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
 use serde::{Deserialize, Serialize};
 
+use rotorfdi_flightlog::mavlink_header::{
+    self, CHECKSUM_LEN, HeaderAt, MAVLINK1_STX, MAVLINK2_STX, SIGNATURE_LEN, header_at,
+};
+
 use super::signing::{FrameSignature, SIGNATURE_VALUE_LEN, SigningKey, signature_of};
 
-const MAGIC_V1: u8 = 0xFE;
-const MAGIC_V2: u8 = 0xFD;
-/// Bytes from the marker to the end of the header (marker included).
-const HEADER_V1: usize = 6;
-const HEADER_V2: usize = 10;
-const CHECKSUM: usize = 2;
-const SIGNATURE: usize = 13;
-const FLAG_SIGNED: u8 = 0x01;
 /// The longest frame: MAVLink 2 header, 255 payload bytes, checksum and signature.
-pub const MAX_FRAME_LEN: usize = HEADER_V2 + u8::MAX as usize + CHECKSUM + SIGNATURE;
+pub const MAX_FRAME_LEN: usize = mavlink_header::MAX_FRAME_LEN;
 
 /// One accepted frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -79,35 +75,16 @@ enum Candidate {
 }
 
 fn examine(data: &[u8], counters: &mut ParseCounters, key: Option<&SigningKey>) -> Candidate {
-    let Some(&magic) = data.first() else {
-        return Candidate::Incomplete;
-    };
-    let (version, header_len) = match magic {
-        MAGIC_V1 => (MavlinkVersion::V1, HEADER_V1),
-        MAGIC_V2 => (MavlinkVersion::V2, HEADER_V2),
-        _ => return Candidate::Reject,
-    };
-    if data.len() < header_len {
-        return Candidate::Incomplete;
-    }
-    let payload_len = usize::from(data[1]);
-    let (signed, sequence, system_id, component_id, message_id) = match version {
-        MavlinkVersion::V1 => (false, data[2], data[3], data[4], u32::from(data[5])),
-        MavlinkVersion::V2 => {
-            let flags = data[2];
-            if flags & !FLAG_SIGNED != 0 {
-                counters.unsupported_flags += 1;
-                return Candidate::Reject;
-            }
-            let id = u32::from_le_bytes([data[7], data[8], data[9], 0]);
-            (flags & FLAG_SIGNED != 0, data[4], data[5], data[6], id)
+    let h = match header_at(data) {
+        HeaderAt::Frame(h) => h,
+        HeaderAt::Incomplete => return Candidate::Incomplete,
+        HeaderAt::NotFrame => return Candidate::Reject,
+        HeaderAt::UnsupportedFlags => {
+            counters.unsupported_flags += 1;
+            return Candidate::Reject;
         }
     };
-    let checked_end = header_len + payload_len;
-    let frame_len = checked_end + CHECKSUM + if signed { SIGNATURE } else { 0 };
-    if data.len() < frame_len {
-        return Candidate::Incomplete;
-    }
+    let (frame_len, message_id, checked_end) = (h.frame_len, h.message_id, h.checked_end());
     if MavMessage::default_message_from_id(message_id).is_none() {
         counters.unknown_message_ids += 1;
         return Candidate::Reject;
@@ -117,28 +94,28 @@ fn examine(data: &[u8], counters: &mut ParseCounters, key: Option<&SigningKey>) 
         counters.bad_crc += 1;
         return Candidate::Reject;
     }
-    let signature = signed.then(|| {
-        let block = &data[checked_end + CHECKSUM..frame_len];
+    let signature = h.signed.then(|| {
+        let block = &data[checked_end + CHECKSUM_LEN..frame_len];
         let mut stamp = [0u8; 8];
-        stamp[..SIGNATURE - 1 - SIGNATURE_VALUE_LEN]
-            .copy_from_slice(&block[1..SIGNATURE - SIGNATURE_VALUE_LEN]);
+        stamp[..SIGNATURE_LEN - 1 - SIGNATURE_VALUE_LEN]
+            .copy_from_slice(&block[1..SIGNATURE_LEN - SIGNATURE_VALUE_LEN]);
         FrameSignature {
             link_id: block[0],
             timestamp: u64::from_le_bytes(stamp),
             matches_key: key.map(|key| {
                 signature_of(key, &data[..frame_len])[..]
-                    == block[SIGNATURE - SIGNATURE_VALUE_LEN..]
+                    == block[SIGNATURE_LEN - SIGNATURE_VALUE_LEN..]
             }),
         }
     });
-    match MavMessage::parse(version, message_id, &data[header_len..checked_end]) {
+    match MavMessage::parse(h.version, message_id, &data[h.header_len..checked_end]) {
         Ok(message) => Candidate::Frame(
             ParsedFrame {
-                version,
+                version: h.version,
                 header: MavHeader {
-                    system_id: u32::from(system_id),
-                    component_id,
-                    sequence,
+                    system_id: u32::from(h.system),
+                    component_id: h.component,
+                    sequence: h.sequence,
                 },
                 message,
                 signature,
@@ -253,7 +230,7 @@ fn scan(
         // Jump to the next marker; everything before it is garbage.
         let Some(offset) = data[at..]
             .iter()
-            .position(|b| *b == MAGIC_V1 || *b == MAGIC_V2)
+            .position(|b| *b == MAVLINK1_STX || *b == MAVLINK2_STX)
         else {
             counters.garbage_bytes += (data.len() - at) as u64;
             return data.len();

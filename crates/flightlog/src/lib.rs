@@ -82,6 +82,7 @@ pub mod codec;
 mod error;
 mod flight;
 mod guard;
+pub mod mavlink_header;
 pub mod msgs;
 mod reader;
 pub mod schema;

@@ -19,18 +19,10 @@ use std::ops::RangeInclusive;
 use mavlink::dialects::common::MavMessage;
 use mavlink::{MavlinkVersion, Message, calculate_crc};
 
+use crate::mavlink_header::{FrameHeader, HeaderAt, MAVLINK1_STX, MAVLINK2_STX, header_at};
+
 /// The big-endian UNIX-µs timestamp before every frame.
 pub(crate) const TIMESTAMP_LEN: usize = 8;
-const MAVLINK1_STX: u8 = 0xFE;
-const MAVLINK2_STX: u8 = 0xFD;
-/// STX, length, sequence, system, component, message id.
-const MAVLINK1_HEADER_LEN: usize = 6;
-/// STX, length, incompat flags, compat flags, sequence, system, component, 3-byte message id.
-const MAVLINK2_HEADER_LEN: usize = 10;
-const CHECKSUM_LEN: usize = 2;
-const SIGNATURE_LEN: usize = 13;
-/// The only MAVLink 2 incompatibility flag the protocol defines.
-const IFLAG_SIGNED: u8 = 0x01;
 /// Record times outside 2000-01-01 .. 2100-01-01 (UNIX µs) are not tlog timestamps.
 const PLAUSIBLE_TIME_US: RangeInclusive<u64> = 946_684_800_000_000..=4_102_444_800_000_000;
 /// Records [`looks_like_tlog`] checks before it believes a file is a tlog.
@@ -80,74 +72,6 @@ pub(crate) struct TlogRecord {
     pub system: u8,
     pub component: u8,
     pub message: MavMessage,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct FrameHeader {
-    version: MavlinkVersion,
-    payload_len: usize,
-    header_len: usize,
-    frame_len: usize,
-    system: u8,
-    component: u8,
-    message_id: u32,
-}
-
-enum Header {
-    NotFrame,
-    Incomplete,
-    Frame(FrameHeader),
-}
-
-/// Parses the frame header at the start of `frame` (which should begin with an STX).
-fn frame_header(frame: &[u8]) -> Header {
-    let Some(&stx) = frame.first() else {
-        return Header::Incomplete;
-    };
-    let header_len = match stx {
-        MAVLINK1_STX => MAVLINK1_HEADER_LEN,
-        MAVLINK2_STX => MAVLINK2_HEADER_LEN,
-        _ => return Header::NotFrame,
-    };
-    let Some(header) = frame.get(..header_len) else {
-        return Header::Incomplete;
-    };
-    let payload_len = usize::from(header[1]);
-    let h = if stx == MAVLINK1_STX {
-        FrameHeader {
-            version: MavlinkVersion::V1,
-            payload_len,
-            header_len,
-            frame_len: header_len + payload_len + CHECKSUM_LEN,
-            system: header[3],
-            component: header[4],
-            message_id: u32::from(header[5]),
-        }
-    } else {
-        let incompat = header[2];
-        if incompat & !IFLAG_SIGNED != 0 {
-            return Header::NotFrame;
-        }
-        let signature = if incompat & IFLAG_SIGNED != 0 {
-            SIGNATURE_LEN
-        } else {
-            0
-        };
-        FrameHeader {
-            version: MavlinkVersion::V2,
-            payload_len,
-            header_len,
-            frame_len: header_len + payload_len + CHECKSUM_LEN + signature,
-            system: header[5],
-            component: header[6],
-            message_id: u32::from_le_bytes([header[7], header[8], header[9], 0]),
-        }
-    };
-    if frame.len() < h.frame_len {
-        Header::Incomplete
-    } else {
-        Header::Frame(h)
-    }
 }
 
 enum Frame {
@@ -201,10 +125,11 @@ fn record_at(bytes: &[u8], pos: usize) -> RecordAt {
         return RecordAt::NotRecord;
     }
     let frame = &bytes[pos + TIMESTAMP_LEN..];
-    match frame_header(frame) {
-        Header::NotFrame => RecordAt::NotRecord,
-        Header::Incomplete => RecordAt::Incomplete,
-        Header::Frame(header) => RecordAt::Record {
+    // A MAVLink 2 header with flags the protocol does not define is no record either.
+    match header_at(frame) {
+        HeaderAt::NotFrame | HeaderAt::UnsupportedFlags => RecordAt::NotRecord,
+        HeaderAt::Incomplete => RecordAt::Incomplete,
+        HeaderAt::Frame(header) => RecordAt::Record {
             time_us,
             header,
             frame: decode(frame, &header),
@@ -325,10 +250,10 @@ pub(crate) fn looks_like_tlog(bytes: &[u8]) -> bool {
         if !PLAUSIBLE_TIME_US.contains(&time_us) {
             return false;
         }
-        match frame_header(&bytes[pos + TIMESTAMP_LEN..]) {
-            Header::Frame(h) => pos += TIMESTAMP_LEN + h.frame_len,
-            Header::Incomplete => return checked > 0,
-            Header::NotFrame => return false,
+        match header_at(&bytes[pos + TIMESTAMP_LEN..]) {
+            HeaderAt::Frame(h) => pos += TIMESTAMP_LEN + h.frame_len,
+            HeaderAt::Incomplete => return checked > 0,
+            HeaderAt::NotFrame | HeaderAt::UnsupportedFlags => return false,
         }
     }
     true
