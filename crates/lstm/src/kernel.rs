@@ -3,14 +3,8 @@
 //!
 //! Written as plain safe loops shaped so LLVM vectorizes them without `unsafe` or intrinsics.
 
-/// Accumulator lanes in [`dot`]. Eight f32 fill one AVX register (two SSE/NEON registers). The
-/// layers' concat vectors are zero-padded to a multiple of this.
+/// Accumulator lanes in [`dot`]. Eight f32 fill one AVX register (two SSE/NEON registers).
 pub(crate) const LANES: usize = 8;
-
-/// Rounds `len` up to a whole number of [`LANES`].
-pub(crate) fn padded_len(len: usize) -> usize {
-    len.div_ceil(LANES) * LANES
-}
 
 /// Dot product with `LANES` independent partial sums.
 ///

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use crate::error::{InputError, LoadError, SaveError};
 use crate::format;
-use crate::kernel::{dot, padded_len, sigmoid, softmax, tanh};
+use crate::kernel::{dot, sigmoid, softmax, tanh};
 
 /// Gate rows computed together, each in its own accumulator lane: 32 f32 are eight SSE (four
 /// AVX) registers, which leaves room for the weights and the broadcast input. 16 and 64 were
@@ -26,15 +26,12 @@ use crate::weights::{GATES, LayerWeights, ModelWeights};
 pub(crate) struct FusedLayer {
     pub(crate) input_size: usize,
     pub(crate) hidden_size: usize,
-    /// Length of the concat vector, `I + H + 1` rounded up to whole [`dot`] lanes, so the dense
-    /// layer can read `[h, 1]` straight out of it.
-    stride: usize,
     /// `blocks[(b * used + j) * ROW_BLOCK + lane]` = fused row `b * ROW_BLOCK + lane`, column
     /// `j`, with `used = I + H + 1`; zero for rows past `4H`.
     blocks: Vec<f32>,
 }
 
-/// Carried state of one layer. `concat` is laid out `[x (I), h (H), 1, 0-padding]`, so `h` lives
+/// Carried state of one layer. `concat` is laid out `[x (I), h (H), 1]`, so `h` lives
 /// exactly where the fused matrix wants it and updating it in place needs no copy.
 #[derive(Debug, Clone)]
 pub(crate) struct LayerState {
@@ -46,7 +43,6 @@ impl FusedLayer {
     fn new(weights: &LayerWeights) -> Self {
         let (input_size, hidden_size) = (weights.input_size, weights.hidden_size);
         let used = input_size + hidden_size + 1;
-        let stride = padded_len(used);
         // The fused rows, row-major, then rearranged into column-major row blocks: block `b`,
         // column `j` holds the weights of rows `b * ROW_BLOCK..(b + 1) * ROW_BLOCK` for concat
         // entry `j` (zero past the last row).
@@ -74,7 +70,6 @@ impl FusedLayer {
         FusedLayer {
             input_size,
             hidden_size,
-            stride,
             blocks,
         }
     }
@@ -85,14 +80,14 @@ impl FusedLayer {
 
     pub(crate) fn zero_state(&self) -> LayerState {
         let mut state = LayerState {
-            concat: vec![0.0; self.stride],
+            concat: vec![0.0; self.input_size + self.hidden_size + 1],
             cell: vec![0.0; self.hidden_size],
         };
         state.concat[self.input_size + self.hidden_size] = 1.0;
         state
     }
 
-    /// Zeroes `x`, `h` and `c`; the constant 1 and the padding are never written elsewhere.
+    /// Zeroes `x`, `h` and `c`; the constant 1 is never written elsewhere.
     pub(crate) fn reset(&self, state: &mut LayerState) {
         state.concat[..self.input_size + self.hidden_size].fill(0.0);
         state.cell.fill(0.0);
