@@ -221,16 +221,43 @@ fn normalization_is_fitted_on_the_training_split() {
     );
 }
 
-#[test]
-fn hard_negatives_bring_in_the_no_fault_windows_with_the_largest_residuals() {
-    let uniform = DatasetConfig {
+/// A tiny set's configuration with every no-fault window drawn uniformly and no augmentation:
+/// the baseline the hard-negative tests compare against.
+fn uniform_negatives_config() -> DatasetConfig {
+    DatasetConfig {
         augmentation: rotorfdi_train::Augmentation {
             enabled: false,
             ..Default::default()
         },
         hard_negative_fraction: 0.0,
         ..common::tiny_config(5)
-    };
+    }
+}
+
+/// Number of no-fault training windows of `task` and the mean of `score` over them.
+fn no_fault_mean(task: &TaskDataset, mut score: impl FnMut(&[f32]) -> f64) -> (usize, f64) {
+    let d = &task.train;
+    let scores: Vec<f64> = (0..d.len())
+        .filter(|&i| d.labels[i] == 0)
+        .map(|i| score(d.window_data(i).unwrap()))
+        .collect();
+    (
+        scores.len(),
+        scores.iter().sum::<f64>() / scores.len() as f64,
+    )
+}
+
+/// A random (fixed-seed) model shaped and labelled for `task`.
+fn random_model_for(task: &TaskDataset, seed: u64) -> rotorfdi_lstm::Model {
+    let meta = rotorfdi_train::model_meta(task, "octax", 8, serde_json::json!({}));
+    let weights =
+        rotorfdi_lstm::ModelWeights::random(task.features.len(), &[8], task.classes.len(), seed);
+    rotorfdi_lstm::Model::from_weights(meta, &weights).unwrap()
+}
+
+#[test]
+fn hard_negatives_bring_in_the_no_fault_windows_with_the_largest_residuals() {
+    let uniform = uniform_negatives_config();
     let hard = DatasetConfig {
         hard_negative_fraction: 1.0,
         ..uniform.clone()
@@ -238,21 +265,12 @@ fn hard_negatives_bring_in_the_no_fault_windows_with_the_largest_residuals() {
     let set = flights(&uniform);
     let energy = |config: &DatasetConfig| {
         let region = region_dataset(&set, config);
-        let d = &region.train;
         let f = region.features.len();
-        let windows: Vec<f64> = (0..d.len())
-            .filter(|&i| d.labels[i] == 0)
-            .map(|i| {
-                let w = d.window_data(i).unwrap();
-                w.chunks_exact(f)
-                    .map(|r| f64::from(r[0]).powi(2) + f64::from(r[1]).powi(2))
-                    .sum::<f64>()
-            })
-            .collect();
-        (
-            windows.len(),
-            windows.iter().sum::<f64>() / windows.len() as f64,
-        )
+        no_fault_mean(&region, |w| {
+            w.chunks_exact(f)
+                .map(|r| f64::from(r[0]).powi(2) + f64::from(r[1]).powi(2))
+                .sum::<f64>()
+        })
     };
     let (n_uniform, e_uniform) = energy(&uniform);
     let (n_hard, e_hard) = energy(&hard);
@@ -262,14 +280,7 @@ fn hard_negatives_bring_in_the_no_fault_windows_with_the_largest_residuals() {
 
 #[test]
 fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
-    let uniform = DatasetConfig {
-        augmentation: rotorfdi_train::Augmentation {
-            enabled: false,
-            ..Default::default()
-        },
-        hard_negative_fraction: 0.0,
-        ..common::tiny_config(5)
-    };
+    let uniform = uniform_negatives_config();
     let mined_config = DatasetConfig {
         hard_negative_fraction: 0.5,
         ..uniform.clone()
@@ -278,33 +289,15 @@ fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
     // Any region model over the region features will do: the test checks that the windows it
     // scores highest are the ones chosen, not that it is a good model.
     let reference = region_dataset(&set, &uniform);
-    let meta = rotorfdi_train::model_meta(&reference, "octax", 8, serde_json::json!({}));
-    let weights = rotorfdi_lstm::ModelWeights::random(
-        reference.features.len(),
-        &[8],
-        reference.classes.len(),
-        11,
-    );
-    let model = rotorfdi_lstm::Model::from_weights(meta, &weights).unwrap();
+    let model = random_model_for(&reference, 11);
     let miner = Miner::new(model.clone()).unwrap();
     let mined = region_dataset_mined(&set, &mined_config, Some(&miner));
 
     let mean_fault_score = |task: &TaskDataset| {
         let mut model = model.clone();
-        let d = &task.train;
-        let scores: Vec<f64> = (0..d.len())
-            .filter(|&i| d.labels[i] == 0)
-            .map(|i| {
-                let p = model
-                    .classify_raw_window(d.window_data(i).unwrap())
-                    .unwrap();
-                1.0 - f64::from(p[0])
-            })
-            .collect();
-        (
-            scores.len(),
-            scores.iter().sum::<f64>() / scores.len() as f64,
-        )
+        no_fault_mean(task, |w| {
+            1.0 - f64::from(model.classify_raw_window(w).unwrap()[0])
+        })
     };
     let (n_uniform, s_uniform) = mean_fault_score(&reference);
     let (n_mined, s_mined) = mean_fault_score(&mined);
@@ -316,14 +309,6 @@ fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
 
     // A locator is refused with a reason, not used.
     let locator = locator_dataset(&set, &set.partition.regions[0], &uniform);
-    let meta = rotorfdi_train::model_meta(&locator, "octax", 8, serde_json::json!({}));
-    let weights = rotorfdi_lstm::ModelWeights::random(
-        locator.features.len(),
-        &[8],
-        locator.classes.len(),
-        12,
-    );
-    let not_region = rotorfdi_lstm::Model::from_weights(meta, &weights).unwrap();
-    let reason = Miner::new(not_region).unwrap_err();
+    let reason = Miner::new(random_model_for(&locator, 12)).unwrap_err();
     assert!(reason.contains("not a region model"), "{reason}");
 }
