@@ -19,15 +19,20 @@ use tokio::time::timeout;
 
 type NoRecording = Option<Recorder<std::io::Cursor<Vec<u8>>>>;
 
-/// Runs the daemon on `link` in the background; returns its events and a stop switch.
-fn spawn_daemon(
-    core: DaemonCore,
-    link: Link,
-) -> (
+/// The daemon's events, its stop switch and its task.
+type RunningDaemon = (
     mpsc::UnboundedReceiver<DaemonEvent>,
     oneshot::Sender<()>,
     tokio::task::JoinHandle<DaemonCounters>,
-) {
+);
+
+/// Opens `address` and runs a daemon with the test models on it in the background; returns the
+/// link's description (which holds the bound port) and the running daemon.
+async fn spawn_daemon_on(address: &str) -> (String, RunningDaemon) {
+    let rig = models::Rig::hexadecarotor();
+    let core = DaemonCore::new(monitor(&rig), DaemonConfig::default()).unwrap();
+    let link = Link::open(&address.parse().unwrap()).await.unwrap();
+    let description = link.description().to_string();
     let (events_tx, events) = mpsc::unbounded_channel();
     let (stop, stopped) = oneshot::channel::<()>();
     let task = tokio::spawn(async move {
@@ -45,7 +50,12 @@ fn spawn_daemon(
         .await;
         counters
     });
-    (events, stop, task)
+    (description, (events, stop, task))
+}
+
+fn any_fault_detected(seen: &[DaemonEvent]) -> bool {
+    seen.iter()
+        .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
 }
 
 async fn next_event(
@@ -95,14 +105,10 @@ fn the_tcp_link_comes_back_by_itself_after_a_real_outage() {
         .build()
         .unwrap();
     runtime.block_on(async {
-        let rig = models::Rig::hexadecarotor();
-        let core = DaemonCore::new(monitor(&rig), DaemonConfig::default()).unwrap();
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let port = listener.local_addr().unwrap().port();
-        let link = Link::open(&format!("tcpout:127.0.0.1:{port}").parse().unwrap())
-            .await
-            .unwrap();
-        let (mut events, stop, task) = spawn_daemon(core, link);
+        let (_, (mut events, stop, task)) =
+            spawn_daemon_on(&format!("tcpout:127.0.0.1:{port}")).await;
         let mut seen = Vec::new();
         let (mut vehicle, _) = listener.accept().await.unwrap();
         next_event(&mut events, &mut seen, |e| {
@@ -133,11 +139,7 @@ fn the_tcp_link_comes_back_by_itself_after_a_real_outage() {
         let _ = stop.send(());
         let counters = task.await.unwrap();
         assert_eq!(counters.link_inbound_dropped, 0);
-        assert!(
-            !seen
-                .iter()
-                .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
-        );
+        assert!(!any_fault_detected(&seen));
     });
 }
 
@@ -149,19 +151,8 @@ fn a_loopback_udp_burst_is_taken_or_dropped_and_counted_never_queued_without_bou
         .build()
         .unwrap();
     runtime.block_on(async {
-        let rig = models::Rig::hexadecarotor();
-        let core = DaemonCore::new(monitor(&rig), DaemonConfig::default()).unwrap();
-        let link = Link::open(&"udpin:127.0.0.1:0".parse().unwrap())
-            .await
-            .unwrap();
-        let port: u16 = link
-            .description()
-            .rsplit(':')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
-        let (mut events, stop, task) = spawn_daemon(core, link);
+        let (description, (mut events, stop, task)) = spawn_daemon_on("udpin:127.0.0.1:0").await;
+        let port: u16 = description.rsplit(':').next().unwrap().parse().unwrap();
         let mut seen = Vec::new();
         next_event(&mut events, &mut seen, |e| {
             matches!(e, DaemonEvent::Started { .. })
@@ -189,11 +180,7 @@ fn a_loopback_udp_burst_is_taken_or_dropped_and_counted_never_queued_without_bou
         );
         assert!(taken > 0);
         assert_eq!(counters.attitude_samples, 0);
-        assert!(
-            !seen
-                .iter()
-                .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
-        );
+        assert!(!any_fault_detected(&seen));
     });
 }
 
@@ -210,12 +197,8 @@ fn a_udpout_link_takes_datagrams_only_from_its_destination_host() {
             return;
         };
         let port = vehicle.local_addr().unwrap().port();
-        let rig = models::Rig::hexadecarotor();
-        let core = DaemonCore::new(monitor(&rig), DaemonConfig::default()).unwrap();
-        let link = Link::open(&format!("udpout:127.0.0.1:{port}").parse().unwrap())
-            .await
-            .unwrap();
-        let (mut events, stop, task) = spawn_daemon(core, link);
+        let (_, (mut events, stop, task)) =
+            spawn_daemon_on(&format!("udpout:127.0.0.1:{port}")).await;
         let mut seen = Vec::new();
         // The daemon's first heartbeat tells us its port.
         let mut buffer = vec![0u8; 2048];
