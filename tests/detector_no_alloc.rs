@@ -143,12 +143,14 @@ fn the_hot_path_never_allocates() {
     );
     let quiet = rig.roll_for(None);
     // The locator never gets confident and never gives up: the detector confirms regions and
-    // locates, but never decides. Both region modes: window re-runs and staggered streams.
-    for region_stream_spacing in [0, 3] {
+    // locates, but never decides. Both region modes (window re-runs and staggered streams),
+    // with and without locator runs ahead of the confirmation.
+    for (region_stream_spacing, locator_lead_votes) in [(0, 0), (3, 0), (3, 4)] {
         let config = DetectorConfig {
             locator_confidence: 1.0,
             locator_max_wait_steps: u32::MAX,
             region_stream_spacing,
+            locator_lead_votes,
             ..DetectorConfig::default()
         };
         hot_path_never_allocates_with(&rig, config, quiet, (roll, pitch));

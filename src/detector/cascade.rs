@@ -39,24 +39,46 @@ impl Run {
     }
 }
 
-/// Locating the motor inside a confirmed region.
+/// What one region's locator has said so far (its probability sums live in
+/// `Detector::locator_sums`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Locating {
+struct LocatorEvidence {
     /// Index into `partition.regions` (and `locators`).
     region: usize,
-    first_evidence_time_s: f64,
-    confirmed_time_s: f64,
     /// Locator runs with finite output so far.
     runs: u32,
     streak: Option<Run>,
+}
+
+impl LocatorEvidence {
+    fn none(region: usize) -> Self {
+        Self {
+            region,
+            runs: 0,
+            streak: None,
+        }
+    }
+}
+
+/// Locating the motor inside a confirmed region.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Locating {
+    first_evidence_time_s: f64,
+    confirmed_time_s: f64,
+    evidence: LocatorEvidence,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     /// Some window is not full.
     Filling,
-    /// Running the region model; `since_ready` counts steps since the windows filled.
-    Watching { since_ready: u64, run: Option<Run> },
+    /// Running the region model; `since_ready` counts steps since the windows filled. `lead`
+    /// is the voted region's locator evidence once `locator_lead_votes` let it start.
+    Watching {
+        since_ready: u64,
+        run: Option<Run>,
+        lead: Option<LocatorEvidence>,
+    },
     /// Running the confirmed region's locator.
     Locating(Locating),
     /// Decided; waiting for `reset`.
@@ -188,7 +210,7 @@ impl Detector {
     /// The confirmed region's number while locating, or the decided one once latched.
     pub fn confirmed_region(&self) -> Option<usize> {
         match self.phase {
-            Phase::Locating(locating) => self.partition.regions.get(locating.region),
+            Phase::Locating(locating) => self.partition.regions.get(locating.evidence.region),
             Phase::Latched => self
                 .decision
                 .as_ref()
@@ -209,8 +231,9 @@ impl Detector {
         self.region_probabilities.time_s
     }
 
-    /// Probabilities of the latest locator run (the confirmed region's locator), in its class
-    /// order; empty until a locator has run since the last (segment) reset.
+    /// Probabilities of the latest locator run (the confirmed region's locator, or with
+    /// `locator_lead_votes` the voted region's ahead of the confirmation), in its class order;
+    /// empty until a locator has run since the last (segment) reset.
     pub fn locator_probabilities(&self) -> &[f32] {
         self.locator_probabilities.as_slice()
     }
@@ -309,36 +332,53 @@ impl Detector {
             self.phase = Phase::Watching {
                 since_ready: 0,
                 run: None,
+                lead: None,
             };
             events.push(DetectorEvent::Ready { time_s });
         }
-        if let Phase::Watching { since_ready, run } = self.phase {
-            self.phase = self.watch(since_ready, run, time_s, events);
+        if let Phase::Watching {
+            since_ready,
+            run,
+            lead,
+        } = self.phase
+        {
+            self.phase = self.watch(since_ready, run, lead, time_s, events);
         }
         if let Phase::Locating(locating) = self.phase {
             self.phase = self.locate(locating, time_s, events);
         }
     }
 
-    /// One step of the watching phase: run the region model if due, count the vote, confirm.
+    /// One step of the watching phase: run the region model if due, count the vote, run the
+    /// voted region's locator ahead of the confirmation if configured, confirm.
     fn watch(
         &mut self,
         since_ready: u64,
         run: Option<Run>,
+        lead: Option<LocatorEvidence>,
         time_s: f64,
         events: &mut DetectorEvents,
     ) -> Phase {
         let due = since_ready.is_multiple_of(u64::from(self.config.region_every));
         let since_ready = since_ready.saturating_add(1);
         if !due {
-            return Phase::Watching { since_ready, run };
+            return Phase::Watching {
+                since_ready,
+                run,
+                lead,
+            };
         }
         let vote = self.classify_region(time_s);
         let run = Run::after(run, vote, time_s);
+        // Evidence gathered ahead of the confirmation only counts for the region it was
+        // gathered for, in one unbroken run of votes.
+        let lead = match (run, lead) {
+            (Some(run), Some(lead)) if lead.region == run.target => Some(lead),
+            _ => None,
+        };
         match run {
             Some(run) if run.votes >= self.config.region_consecutive => {
                 self.counters.region_confirmations += 1;
-                self.locator_sums.fill(0.0);
                 if let Some(region) = self.partition.regions.get(run.target) {
                     events.push(DetectorEvent::RegionConfirmed {
                         region: region.number,
@@ -346,15 +386,35 @@ impl Detector {
                         time_s,
                     });
                 }
+                let evidence = lead.unwrap_or_else(|| {
+                    self.locator_sums.fill(0.0);
+                    LocatorEvidence::none(run.target)
+                });
                 Phase::Locating(Locating {
-                    region: run.target,
                     first_evidence_time_s: run.first_time_s,
                     confirmed_time_s: time_s,
-                    runs: 0,
-                    streak: None,
+                    evidence,
                 })
             }
-            run => Phase::Watching { since_ready, run },
+            Some(run)
+                if run.votes + self.config.locator_lead_votes >= self.config.region_consecutive =>
+            {
+                let mut evidence = lead.unwrap_or_else(|| {
+                    self.locator_sums.fill(0.0);
+                    LocatorEvidence::none(run.target)
+                });
+                self.run_locator(&mut evidence, time_s);
+                Phase::Watching {
+                    since_ready,
+                    run: Some(run),
+                    lead: Some(evidence),
+                }
+            }
+            run => Phase::Watching {
+                since_ready,
+                run,
+                lead: None,
+            },
         }
     }
 
@@ -378,22 +438,18 @@ impl Detector {
         }
     }
 
-    /// One step of the locating phase: run the locator, count the vote, decide.
-    fn locate(
-        &mut self,
-        mut locating: Locating,
-        time_s: f64,
-        events: &mut DetectorEvents,
-    ) -> Phase {
-        let Some(stage) = self.locators.get_mut(locating.region) else {
-            return Phase::Locating(locating);
+    /// Runs `evidence`'s locator once and adds its output: probability sums, run count, and
+    /// the streak of consecutive confident votes.
+    fn run_locator(&mut self, evidence: &mut LocatorEvidence, time_s: f64) {
+        let Some(stage) = self.locators.get_mut(evidence.region) else {
+            return;
         };
         // Always full once ready (all windows fill and reset together); wait if not.
         let Some(window) = stage.window.as_contiguous() else {
-            return Phase::Locating(locating);
+            return;
         };
         let Ok(probabilities) = stage.model.classify_window(window) else {
-            return Phase::Locating(locating);
+            return;
         };
         self.counters.locator_runs += 1;
         self.counters.lstm_steps += stage.window.spec().length as u64;
@@ -401,21 +457,32 @@ impl Detector {
         let Some((class, p)) = top_class(probabilities) else {
             // No evidence: neither a run towards the wait limit nor part of a streak.
             self.counters.nonfinite_outputs += 1;
-            locating.streak = None;
-            return Phase::Locating(locating);
+            evidence.streak = None;
+            return;
         };
         for (sum, &p) in self.locator_sums.iter_mut().zip(probabilities) {
             *sum += p;
         }
-        locating.runs = locating.runs.saturating_add(1);
+        evidence.runs = evidence.runs.saturating_add(1);
         let vote = (p >= self.config.locator_confidence).then_some(class);
-        locating.streak = Run::after(locating.streak, vote, time_s);
-        let classes = probabilities.len();
-        let decided = match locating.streak {
+        evidence.streak = Run::after(evidence.streak, vote, time_s);
+    }
+
+    /// One step of the locating phase: run the locator, count the vote, decide.
+    fn locate(
+        &mut self,
+        mut locating: Locating,
+        time_s: f64,
+        events: &mut DetectorEvents,
+    ) -> Phase {
+        self.run_locator(&mut locating.evidence, time_s);
+        let evidence = locating.evidence;
+        let classes = self.locator_probabilities.len;
+        let decided = match evidence.streak {
             Some(streak) if streak.votes >= self.config.locator_consecutive => {
                 Some((streak.target, DecisionBasis::ConsecutiveVotes))
             }
-            _ if locating.runs >= self.config.locator_max_wait_steps => {
+            _ if evidence.runs >= self.config.locator_max_wait_steps => {
                 top_class(&self.locator_sums[..classes])
                     .map(|(class, _)| (class, DecisionBasis::MeanProbability))
             }
@@ -441,10 +508,10 @@ impl Detector {
         basis: DecisionBasis,
         time_s: f64,
     ) -> Option<FaultDecision> {
-        let region = self.partition.regions.get(locating.region)?;
+        let region = self.partition.regions.get(locating.evidence.region)?;
         let motor = *self
             .locators
-            .get(locating.region)?
+            .get(locating.evidence.region)?
             .class_motors
             .get(class)?;
         // Cannot fail: construction checked every locator motor against the rotor count.
@@ -452,7 +519,7 @@ impl Detector {
         let locator_probabilities = match basis {
             DecisionBasis::ConsecutiveVotes => self.locator_probabilities.as_slice().to_vec(),
             DecisionBasis::MeanProbability => {
-                let runs = locating.runs.max(1) as f32;
+                let runs = locating.evidence.runs.max(1) as f32;
                 let classes = self.locator_probabilities.len;
                 self.locator_sums[..classes]
                     .iter()
@@ -471,7 +538,7 @@ impl Detector {
             first_evidence_time_s: locating.first_evidence_time_s,
             region_confirmed_time_s: locating.confirmed_time_s,
             decision_time_s: time_s,
-            locator_runs: locating.runs,
+            locator_runs: locating.evidence.runs,
         };
         self.counters.decisions += 1;
         self.decision = Some(decision.clone());

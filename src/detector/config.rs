@@ -29,6 +29,13 @@ pub struct DetectorConfig {
     pub region_confidence: f32,
     /// Consecutive votes for the same region that confirm it (default 5).
     pub region_consecutive: u32,
+    /// The locator of the region being voted for starts this many region runs before the run
+    /// that would confirm it (default 0: at the confirming run, the paper's cascade). Its votes
+    /// from those runs count towards the decision once the region is confirmed, so the motor
+    /// can be decided on the confirming step itself; nothing is decided before the
+    /// confirmation, so false alarms still need `region_consecutive` region votes. At most
+    /// `region_consecutive - 1`.
+    pub locator_lead_votes: u32,
     /// A locator run votes for a motor only if it is the top class with at least this
     /// probability (default 0.6).
     pub locator_confidence: f32,
@@ -47,6 +54,7 @@ impl Default for DetectorConfig {
             region_stream_spacing: 0,
             region_confidence: 0.9,
             region_consecutive: 5,
+            locator_lead_votes: 0,
             locator_confidence: 0.6,
             locator_consecutive: 3,
             locator_max_wait_steps: 25,
@@ -71,6 +79,13 @@ impl DetectorConfig {
                     requirement: "at least 1",
                 });
             }
+        }
+        if self.locator_lead_votes >= self.region_consecutive {
+            return Err(DetectorError::InvalidConfig {
+                field: "locator_lead_votes",
+                value: f64::from(self.locator_lead_votes),
+                requirement: "less than region_consecutive",
+            });
         }
         let confidences = [
             ("region_confidence", self.region_confidence),
@@ -102,6 +117,7 @@ mod tests {
         assert_eq!(config.region_every, 1);
         assert_eq!(config.region_stream_spacing, 0);
         assert_eq!(config.region_consecutive, 5);
+        assert_eq!(config.locator_lead_votes, 0);
         assert_eq!(config.locator_consecutive, 3);
         assert_eq!(config.locator_max_wait_steps, 25);
         assert_eq!(config.region_confidence, 0.9);
@@ -124,6 +140,14 @@ mod tests {
                     ..Default::default()
                 },
                 "locator_max_wait_steps",
+            ),
+            (
+                DetectorConfig {
+                    region_consecutive: 4,
+                    locator_lead_votes: 4,
+                    ..Default::default()
+                },
+                "locator_lead_votes",
             ),
             (
                 DetectorConfig {
