@@ -44,6 +44,11 @@ struct Args {
     /// Locator windows per motor over all splits (paper: 600).
     #[arg(long)]
     locator_windows: Option<usize>,
+    /// Locator windows count as faulty from this many 50 Hz steps after the failure (default
+    /// 10, when the paper's cascade first asks a locator; lower it when the detector's
+    /// `locator_lead_votes` asks sooner).
+    #[arg(long)]
+    locator_min_post_fault_steps: Option<usize>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -174,6 +179,9 @@ fn main() -> Result<()> {
     }
     if let Some(path) = &args.hard_negative_model {
         config.dataset.hard_negative_model = Some(path.clone());
+    }
+    if let Some(steps) = args.locator_min_post_fault_steps {
+        config.dataset.locator_labels.min_post_fault_steps = steps;
     }
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;
