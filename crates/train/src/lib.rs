@@ -86,9 +86,10 @@
 //!
 //! [`LstmClassifier`] is an LSTM stack (one layer in the paper's configuration) whose last
 //! hidden state feeds a dense layer; the loss is softmax cross-entropy. It trains with AdamW on
-//! shuffled mini-batches, with global gradient-norm clipping, and stops early once the
-//! validation loss has not improved for `patience` epochs; the weights of the best epoch are
-//! restored ([`train()`]). The test split is evaluated once, at the end, and reported only.
+//! shuffled mini-batches, with global gradient-norm clipping, halves the learning rate each
+//! time the validation loss has not improved for `lr_decay_patience` epochs, and stops early
+//! once it has not improved for `patience` epochs; the weights of the best epoch are restored
+//! ([`train()`]). The test split is evaluated once, at the end, and reported only.
 //!
 //! # Export
 //!
@@ -110,6 +111,7 @@ mod metrics;
 mod model;
 mod progress;
 mod run;
+mod schedule;
 mod seeds;
 mod train;
 mod windows;

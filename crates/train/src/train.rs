@@ -14,6 +14,7 @@ use crate::dataset::{Dataset, TaskDataset};
 use crate::metrics::Metrics;
 use crate::model::LstmClassifier;
 use crate::progress::Progress;
+use crate::schedule::{Plateau, PlateauStep};
 use crate::seeds::{self, tag};
 
 /// Hyperparameters of one model's training run.
@@ -36,10 +37,25 @@ pub struct TrainConfig {
     pub patience: usize,
     /// Smallest decrease of the validation loss that counts as an improvement.
     pub min_delta: f64,
+    /// After every `lr_decay_patience` epochs without an improvement, the learning rate is
+    /// multiplied by this (see `schedule.rs`).
+    #[serde(default = "default_lr_decay_factor")]
+    pub lr_decay_factor: f64,
+    /// Epochs without an improvement before each decay (0: constant rate).
+    #[serde(default = "default_lr_decay_patience")]
+    pub lr_decay_patience: usize,
     /// Rescale the gradient to at most this global L2 norm (LSTMs occasionally spike).
     pub clip_grad_norm: Option<f64>,
     /// Seed of the initial weights and the epoch shuffles.
     pub seed: u64,
+}
+
+fn default_lr_decay_factor() -> f64 {
+    0.5
+}
+
+fn default_lr_decay_patience() -> usize {
+    3
 }
 
 impl TrainConfig {
@@ -54,6 +70,8 @@ impl TrainConfig {
             weight_decay: 1e-4,
             patience: 8,
             min_delta: 1e-4,
+            lr_decay_factor: default_lr_decay_factor(),
+            lr_decay_patience: default_lr_decay_patience(),
             clip_grad_norm: Some(1.0),
             seed,
         }
@@ -71,6 +89,13 @@ impl TrainConfig {
         }
         let rate_ok = self.learning_rate.is_finite() && self.learning_rate > 0.0;
         let decay_ok = self.weight_decay.is_finite() && self.weight_decay >= 0.0;
+        let factor_ok = self.lr_decay_factor > 0.0 && self.lr_decay_factor <= 1.0;
+        if !factor_ok {
+            return Err(TrainError::Config(format!(
+                "lr_decay_factor {} must be in (0, 1]",
+                self.lr_decay_factor
+            )));
+        }
         if !(rate_ok && decay_ok) {
             return Err(TrainError::Config(format!(
                 "learning rate {} must be > 0 and weight decay {} >= 0",
@@ -96,6 +121,8 @@ pub struct EpochReport {
     pub validation_accuracy: f64,
     /// Wall time of the epoch including validation, seconds.
     pub seconds: f64,
+    /// Learning rate the epoch trained at.
+    pub learning_rate: f64,
 }
 
 /// The result of [`train`].
@@ -187,8 +214,14 @@ pub fn train(
 
     let bar = progress.bar(config.max_epochs as u64, &task.name());
     let mut history = Vec::new();
-    let mut best = (f64::INFINITY, 0usize, model.to_weights()?);
-    let mut since_best = 0;
+    let mut best = (0usize, model.to_weights()?);
+    let mut plateau = Plateau::new(
+        config.learning_rate,
+        config.min_delta,
+        config.patience,
+        config.lr_decay_factor,
+        config.lr_decay_patience,
+    );
     for epoch in 1..=config.max_epochs {
         let epoch_start = Instant::now();
         seeds::shuffle(&mut order, &mut shuffle_rng);
@@ -226,30 +259,29 @@ pub fn train(
             validation_loss: validation.loss,
             validation_accuracy: validation.accuracy,
             seconds: epoch_start.elapsed().as_secs_f64(),
+            learning_rate: plateau.rate(),
         };
         progress.log(&bar, &format!(
-            "{} epoch {epoch}: train loss {:.4} acc {:.3} | validation loss {:.4} acc {:.3} ({:.1} s)",
+            "{} epoch {epoch}: train loss {:.4} acc {:.3} | validation loss {:.4} acc {:.3} (lr {:.1e}, {:.1} s)",
             task.name(),
             report.train_loss,
             report.train_accuracy,
             report.validation_loss,
             report.validation_accuracy,
+            report.learning_rate,
             report.seconds
         ));
         bar.inc(1);
         history.push(report);
-        if validation.loss < best.0 - config.min_delta {
-            best = (validation.loss, epoch, model.to_weights()?);
-            since_best = 0;
-        } else {
-            since_best += 1;
-            if since_best >= config.patience {
-                break;
-            }
+        match plateau.after_epoch(validation.loss) {
+            PlateauStep::Improved => best = (epoch, model.to_weights()?),
+            PlateauStep::Wait => {}
+            PlateauStep::Decay(rate) => optimizer.set_learning_rate(rate),
+            PlateauStep::Stop => break,
         }
     }
     bar.finish_and_clear();
-    let (_, best_epoch, weights) = best;
+    let (best_epoch, weights) = best;
     model.load_weights(&weights)?;
     let validation = evaluate_prepared(&model, task, &validation_set, config.eval_batch_size)?;
     let test = evaluate(&model, task, &task.test, config.eval_batch_size)?;
