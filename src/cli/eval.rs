@@ -8,8 +8,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
 use rotorfdi::eval::{
-    EvalPlan, check_targets, evaluate, markdown, summarize, targets_markdown, window_markdown,
-    window_tables,
+    EvalPlan, check_targets, evaluate, markdown, stage_latencies, summarize, targets_markdown,
+    window_markdown, window_tables,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
 
@@ -110,13 +110,14 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     bar.finish_and_clear();
     let cascade = summarize(&results, |r| r.cascade);
     let baseline = summarize(&results, |r| r.baseline);
+    let cascade_stages = stage_latencies(&results);
     let targets = check_targets(&tables, &cascade);
     let detector_config = *monitor.detector().config();
     if args.write_card {
         let summary = serde_json::json!({
             "plan": plan, "detector_config": detector_config, "windows": tables,
-            "cascade": cascade, "baseline": baseline, "targets": targets,
-            "wall_time_s": started.elapsed().as_secs_f64(),
+            "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
+            "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
             "command": std::env::args().collect::<Vec<_>>().join(" "),
         });
         write_card(&args.weights, summary)?;
@@ -124,7 +125,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     if args.json {
         let report = serde_json::json!({
             "plan": plan, "detector_config": detector_config, "windows": tables,
-            "cascade": cascade, "baseline": baseline, "targets": targets, "flights": results,
+            "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
+            "targets": targets, "flights": results,
             "wall_time_s": started.elapsed().as_secs_f64(),
         });
         println!("{}", serde_json::to_string_pretty(&report)?);

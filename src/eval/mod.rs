@@ -24,7 +24,7 @@ use crate::feed::{drive, seconds, sim_samples};
 use crate::{Monitor, MonitorEvent};
 
 pub use report::markdown;
-pub use stats::{DetectorSummary, Latency, summarize};
+pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
 pub use windows::{WindowTable, window_markdown, window_tables};
 
@@ -103,6 +103,20 @@ pub struct FlightResult {
     pub baseline: Outcome,
     /// Vehicle times of every cascade decision event (the first decides the outcome).
     pub decision_time_s: Option<f64>,
+    /// When the cascade's decision stages came after the failure (failure flights flagged
+    /// after the failure).
+    pub cascade_stages: Option<StageTimes>,
+}
+
+/// The three times a cascade decision reports, relative to the failure, seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StageTimes {
+    /// The first vote of the run of region votes that confirmed the region.
+    pub first_evidence_s: f64,
+    /// The region confirmation.
+    pub region_confirmed_s: f64,
+    /// The decision (the flag).
+    pub decided_s: f64,
 }
 
 /// One planned flight.
@@ -256,6 +270,7 @@ fn fly_one(
     monitor.set_step_events(true);
     let mut baseline = Baseline::new(b, baseline_config);
     let mut cascade_decision = None;
+    let mut cascade_times = None;
     let mut baseline_decision = None;
     drive(&mut monitor, &sim_samples(&flight), |event| match event {
         MonitorEvent::Step(step) => {
@@ -268,6 +283,11 @@ fn fly_one(
         }
         MonitorEvent::FaultDetected(d) => {
             cascade_decision.get_or_insert((d.motor, d.decision_time_s));
+            cascade_times.get_or_insert((
+                d.first_evidence_time_s,
+                d.region_confirmed_time_s,
+                d.decision_time_s,
+            ));
         }
         MonitorEvent::Ready { .. } | MonitorEvent::RegionConfirmed { .. } => {}
     });
@@ -281,6 +301,14 @@ fn fly_one(
         cascade: judge(cascade_decision),
         baseline: judge(baseline_decision),
         decision_time_s: cascade_decision.map(|(_, t)| t),
+        cascade_stages: fault_time
+            .zip(cascade_times)
+            .filter(|&(fault, (_, _, decided))| decided >= fault)
+            .map(|(fault, (first, confirmed, decided))| StageTimes {
+                first_evidence_s: first - fault,
+                region_confirmed_s: confirmed - fault,
+                decided_s: decided - fault,
+            }),
     })
 }
 

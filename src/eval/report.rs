@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use super::{DetectorSummary, FlightResult};
+use super::{DetectorSummary, FlightResult, Latency, stage_latencies};
 
 fn row(out: &mut String, name: &str, s: &DetectorSummary) {
     let latency = s.latency.map_or("–".to_string(), |l| {
@@ -44,6 +44,17 @@ pub fn markdown(
         "baseline (sign thresholds + B alignment)",
         baseline,
     );
+    if let Some(stages) = stage_latencies(results) {
+        let show = |l: Latency| format!("{:.3} / {:.3} / {:.3} s", l.p50_s, l.p95_s, l.max_s);
+        let _ = writeln!(
+            out,
+            "\nCascade latency by stage (correct flights, from the failure, p50 / p95 / max): \
+             first confident region vote {}; region confirmed {}; motor decided {}.",
+            show(stages.first_evidence),
+            show(stages.region_confirmed),
+            show(stages.decided)
+        );
+    }
     let _ = writeln!(out, "\n### Per motor (cascade)\n");
     let _ = writeln!(
         out,

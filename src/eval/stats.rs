@@ -42,6 +42,47 @@ pub struct DetectorSummary {
     pub false_flags_per_hour: f64,
 }
 
+/// Where the cascade's latency goes, over the failure flights it got right: percentiles of
+/// the three times each decision reports, from the failure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StageLatencies {
+    /// To the first vote of the confirming run of region votes (the region model's own delay).
+    pub first_evidence: Latency,
+    /// To the region confirmation (plus the region votes).
+    pub region_confirmed: Latency,
+    /// To the decision (plus the locator votes not already cast ahead of the confirmation).
+    pub decided: Latency,
+}
+
+/// The cascade's [`StageLatencies`], `None` without a correct flight.
+pub fn stage_latencies(results: &[FlightResult]) -> Option<StageLatencies> {
+    let stages: Vec<_> = results
+        .iter()
+        .filter(|r| r.cascade.kind == OutcomeKind::Correct)
+        .filter_map(|r| r.cascade_stages)
+        .collect();
+    let latency = |pick: fn(&super::StageTimes) -> f64| {
+        let mut values: Vec<f64> = stages.iter().map(pick).collect();
+        values.sort_by(f64::total_cmp);
+        latency_of(&values)
+    };
+    Some(StageLatencies {
+        first_evidence: latency(|s| s.first_evidence_s)?,
+        region_confirmed: latency(|s| s.region_confirmed_s)?,
+        decided: latency(|s| s.decided_s)?,
+    })
+}
+
+/// Percentiles of sorted values, `None` if there are none.
+fn latency_of(sorted: &[f64]) -> Option<Latency> {
+    let last = *sorted.last()?;
+    Some(Latency {
+        p50_s: percentile(sorted, 50.0),
+        p95_s: percentile(sorted, 95.0),
+        max_s: last,
+    })
+}
+
 /// Nearest-rank percentile of sorted values.
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
@@ -62,11 +103,7 @@ pub fn summarize(
         .filter_map(|r| pick(r).latency_s)
         .collect();
     latencies.sort_by(f64::total_cmp);
-    let latency = (!latencies.is_empty()).then(|| Latency {
-        p50_s: percentile(&latencies, 50.0),
-        p95_s: percentile(&latencies, 95.0),
-        max_s: latencies[latencies.len() - 1],
-    });
+    let latency = latency_of(&latencies);
     let hours: f64 = fault_free.iter().map(|r| r.duration_s).sum::<f64>() / 3600.0;
     let correct = count(&failures, OutcomeKind::Correct);
     let false_flags = count(&fault_free, OutcomeKind::FalseAlarm);
