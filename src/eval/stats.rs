@@ -142,4 +142,42 @@ mod tests {
         assert_eq!(percentile(&v, 100.0), 20.0);
         assert_eq!(percentile(&[3.0], 95.0), 3.0);
     }
+
+    fn flight(kind: OutcomeKind, stages: Option<(f64, f64, f64)>) -> FlightResult {
+        let outcome = Outcome {
+            kind,
+            motor: Some(3),
+            latency_s: stages.map(|s| s.2),
+        };
+        FlightResult {
+            seed: 1,
+            scenario: "hover".into(),
+            duration_s: 30.0,
+            fault: Some(rotorfdi_sim::Fault::stop(3, 10.0)),
+            cascade: outcome,
+            baseline: outcome,
+            decision_time_s: stages.map(|s| 10.0 + s.2),
+            cascade_stages: stages.map(|(first, confirmed, decided)| super::super::StageTimes {
+                first_evidence_s: first,
+                region_confirmed_s: confirmed,
+                decided_s: decided,
+            }),
+        }
+    }
+
+    #[test]
+    fn stage_latencies_cover_correct_flights_only() {
+        let results = [
+            flight(OutcomeKind::Correct, Some((0.10, 0.24, 0.26))),
+            flight(OutcomeKind::Correct, Some((0.14, 0.28, 0.38))),
+            flight(OutcomeKind::WrongMotor, Some((0.02, 0.16, 0.18))),
+            flight(OutcomeKind::Missed, None),
+        ];
+        let stages = stage_latencies(&results).unwrap();
+        assert_eq!(stages.first_evidence.p50_s, 0.10);
+        assert_eq!(stages.first_evidence.max_s, 0.14);
+        assert_eq!(stages.region_confirmed.p50_s, 0.24);
+        assert_eq!(stages.decided.p95_s, 0.38);
+        assert!(stage_latencies(&results[2..]).is_none());
+    }
 }
