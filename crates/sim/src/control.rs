@@ -171,7 +171,7 @@ impl PositionController {
                 }
                 v_sp.z = v_sp.z.clamp(-g.max_speed_m_s[1], g.max_speed_m_s[1]);
                 let accel = self.velocity_loop(&v_sp, velocity, &a_ff, dt);
-                let (yaw, yaw_rate) = self.slew_yaw(yaw, yaw_rate, dt);
+                let (yaw, yaw_rate) = self.slew_yaw(yaw, yaw_rate, attitude, dt);
                 let (attitude_sp, thrust) = self.thrust_to_attitude(&accel, yaw, attitude);
                 AttitudeTarget {
                     attitude: attitude_sp,
@@ -198,10 +198,21 @@ impl PositionController {
     }
 
     /// Moves the yaw setpoint towards `yaw` no faster than the slew limit; returns the new
-    /// setpoint and the yaw-rate feed-forward that goes with it.
-    fn slew_yaw(&mut self, yaw: f64, yaw_rate: f64, dt: f64) -> (f64, f64) {
+    /// setpoint and the yaw-rate feed-forward that goes with it. The first setpoint slews from
+    /// the vehicle's own heading, as PX4 starts a flight task from the current yaw: starting
+    /// from the mission's yaw stepped the setpoint by up to 180° at take-off, which saturated
+    /// the allocation and raised most of the evaluation's false alarms in the first window.
+    fn slew_yaw(
+        &mut self,
+        yaw: f64,
+        yaw_rate: f64,
+        attitude: &UnitQuaternion<f64>,
+        dt: f64,
+    ) -> (f64, f64) {
         let limit = self.gains.max_yaw_slew_deg_s.to_radians();
-        let previous = self.yaw_setpoint.unwrap_or(yaw);
+        let previous = self
+            .yaw_setpoint
+            .unwrap_or_else(|| attitude.euler_angles().2);
         let error = wrap_pi(yaw - previous);
         let step = error.clamp(-limit * dt, limit * dt);
         let next = wrap_pi(previous + step);
@@ -408,5 +419,41 @@ impl RateController {
                 - g.rate_d[axis] * self.filtered_acceleration[axis];
         }
         accel.component_mul(&self.inertia)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn heading_of(target: &AttitudeTarget) -> f64 {
+        target.attitude.euler_angles().2
+    }
+
+    #[test]
+    fn first_yaw_setpoint_slews_from_the_vehicle_heading_not_the_missions() {
+        let gains = Gains::default();
+        let limit = gains.max_yaw_slew_deg_s.to_radians();
+        let mut controller = PositionController::new(gains, 5.0);
+        let heading = 0.3;
+        let attitude = UnitQuaternion::from_euler_angles(0.0, 0.0, heading);
+        let setpoint = Setpoint::Position {
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            yaw: heading + 3.0,
+            yaw_rate: 0.0,
+        };
+        let dt = 0.01;
+        let zero = Vector3::zeros();
+        let first = controller.update(&setpoint, &zero, &zero, &attitude, dt);
+        assert!(
+            (heading_of(&first) - (heading + limit * dt)).abs() < 1e-9,
+            "first yaw setpoint {} should be one slew step from the heading {heading}",
+            heading_of(&first)
+        );
+        assert!((first.yaw_rate - limit).abs() < 1e-9);
+        let second = controller.update(&setpoint, &zero, &zero, &attitude, dt);
+        assert!((heading_of(&second) - (heading + 2.0 * limit * dt)).abs() < 1e-9);
     }
 }
