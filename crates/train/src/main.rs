@@ -44,6 +44,10 @@ struct Args {
     /// Locator windows per motor over all splits (paper: 600).
     #[arg(long)]
     locator_windows: Option<usize>,
+    /// Locator window length, 50 Hz steps (paper: 150). The detector reads each model's window
+    /// from its metadata, so any length deploys as is.
+    #[arg(long)]
+    locator_window: Option<usize>,
     /// Locator windows count as faulty from this many 50 Hz steps after the failure (default
     /// 10, when the paper's cascade first asks a locator; lower it when the detector's
     /// `locator_lead_votes` asks sooner).
@@ -179,6 +183,9 @@ fn main() -> Result<()> {
     }
     if let Some(path) = &args.hard_negative_model {
         config.dataset.hard_negative_model = Some(path.clone());
+    }
+    if let Some(steps) = args.locator_window {
+        config.dataset.locator_window = steps;
     }
     if let Some(steps) = args.locator_min_post_fault_steps {
         config.dataset.locator_labels.min_post_fault_steps = steps;
