@@ -120,7 +120,7 @@ fn hostile_traffic_gives_status_events_but_never_a_flag() {
     // A MAVLink 1 vehicle with garbage around its frames.
     send(&frame_from(MavlinkVersion::V1, 1, 1, &px4_heartbeat()));
     let healthy = rig.roll_for(None);
-    let (fault_roll, fault_pitch) = (rig.roll_for(Some(rig.region_of(2))), rig.pitch_for(2));
+    let (fault_roll, fault_pitch) = rig.failure_of(2);
     let mut time_ms = 50_000u32;
     let flight = |steps: usize, time_ms: &mut u32, wall_step: Duration| {
         for k in 0..steps {

@@ -5,27 +5,11 @@
 #[path = "detector_support.rs"]
 mod support;
 
-use rotorfdi::detector::{DecisionBasis, DetectorConfig, DetectorEvent, FaultDecision};
+use rotorfdi::detector::{DecisionBasis, DetectorConfig, DetectorEvent};
 use support::*;
 
-/// Index of the step that fills the last window when feeding starts at step 0.
-const READY_STEP: usize = LOCATOR_WINDOW - 1;
-
-fn decisions(events: &[(usize, DetectorEvent)]) -> Vec<(usize, FaultDecision)> {
-    events
-        .iter()
-        .filter_map(|(k, e)| match e {
-            DetectorEvent::FaultDetected(d) => Some((*k, d.clone())),
-            _ => None,
-        })
-        .collect()
-}
-
 fn confirmation_steps(events: &[(usize, DetectorEvent)]) -> Vec<usize> {
-    events
-        .iter()
-        .filter_map(|(k, e)| matches!(e, DetectorEvent::RegionConfirmed { .. }).then_some(*k))
-        .collect()
+    confirmations(events).into_iter().map(|(k, _)| k).collect()
 }
 
 fn lead_config(region_consecutive: u32, lead: u32, locator_consecutive: u32) -> DetectorConfig {
@@ -41,16 +25,13 @@ fn lead_config(region_consecutive: u32, lead: u32, locator_consecutive: u32) -> 
 fn a_full_lead_decides_on_the_confirming_step() {
     let rig = Rig::hexadecarotor();
     let motor = 11;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let (votes, lead) = (5, 4);
     let mut detector = rig.detector(lead_config(votes, lead, 5));
     let events = feed_range(&mut detector, 0..40, roll, pitch);
     let confirmed = READY_STEP + votes as usize - 1;
     assert_eq!(confirmation_steps(&events), vec![confirmed]);
-    let decided = decisions(&events);
+    let decided = decision_of(&events);
     assert_eq!(decided.len(), 1, "{events:?}");
     let (k, decision) = &decided[0];
     assert_eq!(*k, confirmed, "decided with the confirmation, not after it");
@@ -67,23 +48,20 @@ fn a_full_lead_decides_on_the_confirming_step() {
     // Without a lead the same flight decides locator_consecutive - 1 steps later.
     let mut paper = rig.detector(lead_config(votes, 0, 5));
     let events = feed_range(&mut paper, 0..40, roll, pitch);
-    assert_eq!(decisions(&events)[0].0, confirmed + 4);
+    assert_eq!(decision_of(&events)[0].0, confirmed + 4);
 }
 
 #[test]
 fn nothing_is_decided_before_the_region_is_confirmed() {
     let rig = Rig::hexadecarotor();
     let motor = 2;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     // The locator's streak is long enough after its second run, the region's after its sixth.
     let mut detector = rig.detector(lead_config(6, 5, 2));
     let events = feed_range(&mut detector, 0..40, roll, pitch);
     let confirmed = READY_STEP + 5;
     assert_eq!(confirmation_steps(&events), vec![confirmed]);
-    let decided = decisions(&events);
+    let decided = decision_of(&events);
     assert_eq!(decided.len(), 1);
     assert_eq!(decided[0].0, confirmed);
     assert_eq!(decided[0].1.motor, motor);
@@ -121,7 +99,7 @@ fn lead_evidence_of_a_broken_run_is_forgotten() {
     ));
     let confirmed = restart + votes as usize - 1;
     assert_eq!(confirmation_steps(&events), vec![confirmed]);
-    let decided = decisions(&events);
+    let decided = decision_of(&events);
     assert_eq!(decided.len(), 1, "{events:?}");
     let (step, decision) = &decided[0];
     assert_eq!(decision.motor, b);
@@ -136,14 +114,11 @@ fn lead_evidence_of_a_broken_run_is_forgotten() {
 fn a_lead_of_zero_is_the_paper_cascade() {
     let rig = Rig::hexadecarotor();
     let motor = 7;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let mut detector = rig.detector(lead_config(5, 0, 3));
     let events = feed_range(&mut detector, 0..40, roll, pitch);
     let confirmed = READY_STEP + 4;
     assert_eq!(confirmation_steps(&events), vec![confirmed]);
-    assert_eq!(decisions(&events)[0].0, confirmed + 2);
-    assert_eq!(decisions(&events)[0].1.locator_runs, 3);
+    assert_eq!(decision_of(&events)[0].0, confirmed + 2);
+    assert_eq!(decision_of(&events)[0].1.locator_runs, 3);
 }

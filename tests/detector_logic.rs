@@ -4,37 +4,12 @@
 #[path = "detector_support.rs"]
 mod support;
 
-use rotorfdi::detector::{
-    DecisionBasis, Detector, DetectorConfig, DetectorEvent, DetectorStatus, FaultDecision,
-};
+use rotorfdi::detector::{DecisionBasis, Detector, DetectorConfig, DetectorEvent, DetectorStatus};
 use rotorfdi_residual::{PipelineEvent, ResetReason, ResidualStep, Stream};
 use support::*;
 
-/// Index of the step that fills the last window when feeding starts at step 0.
-const READY_STEP: usize = LOCATOR_WINDOW - 1;
-
 fn config() -> DetectorConfig {
     DetectorConfig::default()
-}
-
-fn decision_of(events: &[(usize, DetectorEvent)]) -> Vec<(usize, FaultDecision)> {
-    events
-        .iter()
-        .filter_map(|(k, e)| match e {
-            DetectorEvent::FaultDetected(d) => Some((*k, d.clone())),
-            _ => None,
-        })
-        .collect()
-}
-
-fn confirmations(events: &[(usize, DetectorEvent)]) -> Vec<(usize, usize)> {
-    events
-        .iter()
-        .filter_map(|(k, e)| match e {
-            DetectorEvent::RegionConfirmed { region, .. } => Some((*k, *region)),
-            _ => None,
-        })
-        .collect()
 }
 
 fn segment_reset(k: usize) -> PipelineEvent {
@@ -232,10 +207,7 @@ fn consecutive_votes_n_minus_one_is_not_enough_and_any_interruption_restarts() {
 fn region_every_counts_consecutive_runs_not_steps() {
     let rig = Rig::hexadecarotor();
     let motor = 6;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let every = 3;
     let mut detector = rig.detector(DetectorConfig {
         region_every: every,
@@ -338,10 +310,7 @@ fn latched_until_reset_then_detects_again() {
     let runs_at_latch = detector.counters().region_runs + detector.counters().locator_runs;
     // Another fault, a segment reset, more steps: nothing changes while latched.
     let second = 14;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(second))),
-        rig.pitch_for(second),
-    );
+    let (roll, pitch) = rig.failure_of(second);
     let mut later = feed_range(&mut detector, 30..60, roll, pitch);
     later.extend(detector.update(&segment_reset(60)).map(|e| (60, e)));
     later.extend(feed_range(&mut detector, 61..100, roll, pitch));
@@ -377,10 +346,7 @@ fn latched_until_reset_then_detects_again() {
 fn segment_reset_forgets_votes_and_nothing_is_decided_while_refilling() {
     let rig = Rig::hexadecarotor();
     let motor = 11;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let mut detector = rig.detector(config());
     // Four votes (one short of confirming), then the segment ends.
     let events = feed_range(&mut detector, 0..READY_STEP + 4, roll, pitch);
@@ -414,10 +380,7 @@ fn segment_reset_forgets_votes_and_nothing_is_decided_while_refilling() {
 fn segment_reset_while_locating_abandons_the_region() {
     let rig = Rig::hexadecarotor();
     let motor = 8;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let mut detector = rig.detector(config());
     let events = feed_range(&mut detector, 0..READY_STEP + 6, roll, pitch);
     assert_eq!(confirmations(&events).len(), 1);

@@ -83,10 +83,7 @@ fn decisions(events: &[MonitorEvent]) -> Vec<FaultDecision> {
 fn a_fault_is_detected_with_times_on_the_vehicle_clock() {
     let rig = Rig::hexadecarotor();
     let motor = 10;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let first = 123_456;
     let quiet_steps = 50;
     let samples = flight(
@@ -121,10 +118,7 @@ fn a_fault_is_detected_with_times_on_the_vehicle_clock() {
 fn replays_are_identical_and_a_shifted_clock_shifts_every_time() {
     let rig = Rig::hexadecarotor();
     let motor = 5;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let segments = [
         (30, rig.roll_for(None), 0.0),
         (3, roll, pitch),
@@ -217,10 +211,7 @@ fn step_events_come_first_and_see_the_state_after_their_step() {
 fn a_gap_resets_the_segment_and_the_windows_refill() {
     let rig = Rig::hexadecarotor();
     let motor = 15;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let mut monitor = monitor(&rig);
     // Four fault steps after the windows are full: one vote short of a confirmation.
     let mut samples = flight(0, &[(20, rig.roll_for(None), 0.0), (4, roll, pitch)]);
@@ -253,10 +244,7 @@ fn a_gap_resets_the_segment_and_the_windows_refill() {
 fn reset_clears_flags_and_streams() {
     let rig = Rig::hexadecarotor();
     let motor = 7;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let mut monitor = monitor(&rig);
     let events = run(&mut monitor, &flight(0, &[(30, roll, pitch)]));
     assert_eq!(decisions(&events).len(), 1);

@@ -137,10 +137,7 @@ fn the_hot_path_never_allocates() {
 
     let rig = Rig::hexadecarotor();
     let motor = 9;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let quiet = rig.roll_for(None);
     // The locator never gets confident and never gives up: the detector confirms regions and
     // locates, but never decides. Both region modes (window re-runs and staggered streams),
@@ -187,10 +184,7 @@ fn hot_path_never_allocates_with(
 fn only_the_decision_allocates_and_latched_steps_do_not() {
     let rig = Rig::hexadecarotor();
     let motor = 4;
-    let (roll, pitch) = (
-        rig.roll_for(Some(rig.region_of(motor))),
-        rig.pitch_for(motor),
-    );
+    let (roll, pitch) = rig.failure_of(motor);
     let mut monitor = Monitor::new(
         rig.detector(DetectorConfig::default()),
         PipelineConfig::default(),

@@ -29,7 +29,7 @@
 
 use std::path::PathBuf;
 
-use rotorfdi::detector::{Detector, DetectorConfig, DetectorEvent};
+use rotorfdi::detector::{Detector, DetectorConfig, DetectorEvent, FaultDecision};
 use rotorfdi_lstm::{FORMAT_VERSION, LayerWeights, Model, ModelMeta, ModelRole, ModelWeights};
 use rotorfdi_residual::{PipelineEvent, ResidualStep};
 use rotorfdi_sim::{Airframe, Effectiveness, Partition};
@@ -261,6 +261,15 @@ impl Rig {
         code_input(centre(class, targets.len())) * LOCATOR_STD + LOCATOR_MEAN
     }
 
+    /// Raw (roll, pitch) residuals of a confident failure of `motor`: the region model names
+    /// its region and that region's locator names it.
+    pub fn failure_of(&self, motor: usize) -> (f32, f32) {
+        (
+            self.roll_for(Some(self.region_of(motor))),
+            self.pitch_for(motor),
+        )
+    }
+
     pub fn region_of(&self, motor: usize) -> usize {
         self.partition.region_of(motor).unwrap().number
     }
@@ -295,6 +304,31 @@ impl Rig {
             .unwrap()
             .to_vec()
     }
+}
+
+/// Index of the step that fills the last window when feeding starts at step 0.
+pub const READY_STEP: usize = LOCATOR_WINDOW - 1;
+
+/// The decisions among `events`, with their steps.
+pub fn decision_of(events: &[(usize, DetectorEvent)]) -> Vec<(usize, FaultDecision)> {
+    events
+        .iter()
+        .filter_map(|(k, e)| match e {
+            DetectorEvent::FaultDetected(d) => Some((*k, d.clone())),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The region confirmations among `events`: (step, region number).
+pub fn confirmations(events: &[(usize, DetectorEvent)]) -> Vec<(usize, usize)> {
+    events
+        .iter()
+        .filter_map(|(k, e)| match e {
+            DetectorEvent::RegionConfirmed { region, .. } => Some((*k, *region)),
+            _ => None,
+        })
+        .collect()
 }
 
 /// Time of step `k`: an arbitrary epoch (not 0) so times cannot be confused with indices.

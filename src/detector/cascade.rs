@@ -386,10 +386,7 @@ impl Detector {
                         time_s,
                     });
                 }
-                let evidence = lead.unwrap_or_else(|| {
-                    self.locator_sums.fill(0.0);
-                    LocatorEvidence::none(run.target)
-                });
+                let evidence = self.evidence_or_fresh(lead, run.target);
                 Phase::Locating(Locating {
                     first_evidence_time_s: run.first_time_s,
                     confirmed_time_s: time_s,
@@ -399,10 +396,7 @@ impl Detector {
             Some(run)
                 if run.votes + self.config.locator_lead_votes >= self.config.region_consecutive =>
             {
-                let mut evidence = lead.unwrap_or_else(|| {
-                    self.locator_sums.fill(0.0);
-                    LocatorEvidence::none(run.target)
-                });
+                let mut evidence = self.evidence_or_fresh(lead, run.target);
                 self.run_locator(&mut evidence, time_s);
                 Phase::Watching {
                     since_ready,
@@ -436,6 +430,19 @@ impl Detector {
         } else {
             None
         }
+    }
+
+    /// The lead evidence if there is any, else none for `region`, with the probability sums
+    /// cleared for it.
+    fn evidence_or_fresh(
+        &mut self,
+        lead: Option<LocatorEvidence>,
+        region: usize,
+    ) -> LocatorEvidence {
+        lead.unwrap_or_else(|| {
+            self.locator_sums.fill(0.0);
+            LocatorEvidence::none(region)
+        })
     }
 
     /// Runs `evidence`'s locator once and adds its output: probability sums, run count, and

@@ -270,7 +270,6 @@ fn fly_one(
     monitor.set_step_events(true);
     let mut baseline = Baseline::new(b, baseline_config);
     let mut cascade_decision = None;
-    let mut cascade_times = None;
     let mut baseline_decision = None;
     drive(&mut monitor, &sim_samples(&flight), |event| match event {
         MonitorEvent::Step(step) => {
@@ -282,12 +281,7 @@ fn fly_one(
             baseline.update(&PipelineEvent::SegmentReset { time_s, reason });
         }
         MonitorEvent::FaultDetected(d) => {
-            cascade_decision.get_or_insert((d.motor, d.decision_time_s));
-            cascade_times.get_or_insert((
-                d.first_evidence_time_s,
-                d.region_confirmed_time_s,
-                d.decision_time_s,
-            ));
+            cascade_decision.get_or_insert(d);
         }
         MonitorEvent::Ready { .. } | MonitorEvent::RegionConfirmed { .. } => {}
     });
@@ -298,16 +292,20 @@ fn fly_one(
         scenario: scenario.name.clone(),
         duration_s,
         fault,
-        cascade: judge(cascade_decision),
+        cascade: judge(
+            cascade_decision
+                .as_ref()
+                .map(|d| (d.motor, d.decision_time_s)),
+        ),
         baseline: judge(baseline_decision),
-        decision_time_s: cascade_decision.map(|(_, t)| t),
+        decision_time_s: cascade_decision.as_ref().map(|d| d.decision_time_s),
         cascade_stages: fault_time
-            .zip(cascade_times)
-            .filter(|&(fault, (_, _, decided))| decided >= fault)
-            .map(|(fault, (first, confirmed, decided))| StageTimes {
-                first_evidence_s: first - fault,
-                region_confirmed_s: confirmed - fault,
-                decided_s: decided - fault,
+            .zip(cascade_decision)
+            .filter(|(fault, d)| d.decision_time_s >= *fault)
+            .map(|(fault, d)| StageTimes {
+                first_evidence_s: d.first_evidence_time_s - fault,
+                region_confirmed_s: d.region_confirmed_time_s - fault,
+                decided_s: d.decision_time_s - fault,
             }),
     })
 }
