@@ -125,6 +125,7 @@ pub struct PositionController {
     velocity_integral: Vector3<f64>,
     last_velocity_error: Option<Vector3<f64>>,
     yaw_setpoint: Option<f64>,
+    attitude_yaw_offset: f64,
 }
 
 impl PositionController {
@@ -136,7 +137,18 @@ impl PositionController {
             velocity_integral: Vector3::zeros(),
             last_velocity_error: None,
             yaw_setpoint: None,
+            attitude_yaw_offset: 0.0,
         }
+    }
+
+    /// Steps the commanded heading by `delta` rad at once, bypassing the slew. In position
+    /// control the slew then brings it back to the mission's yaw; in attitude control the
+    /// offset stays, as a new heading would.
+    pub fn step_yaw_setpoint(&mut self, delta: f64) {
+        if let Some(yaw) = self.yaw_setpoint.as_mut() {
+            *yaw = wrap_pi(*yaw + delta);
+        }
+        self.attitude_yaw_offset = wrap_pi(self.attitude_yaw_offset + delta);
     }
 
     /// Computes the attitude target for `setpoint` from the estimated position, velocity and attitude.
@@ -184,7 +196,8 @@ impl PositionController {
                     .clamp(-g.max_speed_m_s[1], g.max_speed_m_s[1]);
                 let v_sp = Vector3::new(velocity.x, velocity.y, v_sp_z);
                 let accel = self.velocity_loop(&v_sp, velocity, &Vector3::zeros(), dt);
-                let attitude_sp = UnitQuaternion::from_euler_angles(euler.x, euler.y, euler.z);
+                let yaw = wrap_pi(euler.z + self.attitude_yaw_offset);
+                let attitude_sp = UnitQuaternion::from_euler_angles(euler.x, euler.y, yaw);
                 let body_z = attitude.transform_vector(&Vector3::z());
                 let specific = Vector3::new(0.0, 0.0, accel.z - GRAVITY);
                 let thrust = (-self.mass_kg * specific.z / body_z.z.max(0.5)).max(0.0);

@@ -19,7 +19,7 @@ use crate::dynamics::{BodyState, Dynamics};
 use crate::effectiveness::Effectiveness;
 use crate::faults::{Fault, FaultKind};
 use crate::mission::MissionPlan;
-use crate::randomize::{DrawnWorld, draw_world};
+use crate::randomize::{DrawnWorld, draw_world, draw_yaw_setpoint_steps};
 use crate::scenario::Scenario;
 use crate::sensors::{Schedule, Sensors};
 use crate::wind::Wind;
@@ -167,6 +167,7 @@ pub struct Simulation {
     effectiveness: Vec<f64>,
     saturated: [bool; 3],
     reallocated: Vec<bool>,
+    next_yaw_step: usize,
     outbox: Vec<Published>,
 }
 
@@ -205,11 +206,16 @@ impl Simulation {
         }
         let mut draw = stream(seed, 0);
         let plan = MissionPlan::draw(scenario, &mut draw);
-        let world = draw_world(
+        let mut world = draw_world(
             airframe,
             &scenario.randomization,
             plan.duration_s,
             &mut draw,
+        );
+        world.yaw_setpoint_steps = draw_yaw_setpoint_steps(
+            &scenario.randomization,
+            plan.duration_s,
+            &mut stream(seed, 4),
         );
         let boot_offset_us = 10_000_000 + (rand::RngExt::random_range(&mut draw, 0..50_000_000u64));
         let dt = 1.0 / options.physics_rate_hz;
@@ -278,6 +284,7 @@ impl Simulation {
             effectiveness: vec![1.0; n],
             saturated: [false; 3],
             reallocated: vec![false; n],
+            next_yaw_step: 0,
             outbox: Vec::new(),
             truth,
         })
@@ -399,6 +406,13 @@ impl Simulation {
         if position_tick {
             let position_dt = self.dt * f64::from(self.truth.options.position_divider);
             let setpoint = self.truth.plan.setpoint(t);
+            let steps = &self.truth.world.yaw_setpoint_steps;
+            while let Some(step) = steps.get(self.next_yaw_step)
+                && step.time_s <= t
+            {
+                self.position_controller.step_yaw_setpoint(step.delta_rad);
+                self.next_yaw_step += 1;
+            }
             self.target = self.position_controller.update(
                 &setpoint,
                 &body.position,

@@ -42,7 +42,8 @@
 //!
 //! # Determinism
 //! One seed drives every draw through independent ChaCha8 streams (world, sensors, wind,
-//! publication); the same seed gives the same flight and the same log bytes.
+//! publication, yaw-setpoint steps); the same seed gives the same flight and the same log bytes,
+//! and turning the yaw-setpoint steps on leaves every other draw of that seed as it was.
 #![forbid(unsafe_code)]
 
 pub mod airframe;

@@ -22,6 +22,43 @@ pub struct DrawnWorld {
     pub sensors: SensorParams,
     /// Wind.
     pub wind: WindParams,
+    /// Abrupt yaw-setpoint steps, in flight time order (drawn from a stream of their own, so
+    /// turning them on leaves every other draw of a seed as it was).
+    pub yaw_setpoint_steps: Vec<YawSetpointStep>,
+}
+
+/// One abrupt change of the commanded heading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct YawSetpointStep {
+    /// Flight time, seconds.
+    pub time_s: f64,
+    /// Signed step, rad.
+    pub delta_rad: f64,
+}
+
+/// Draws the yaw-setpoint steps of a flight of `duration_s`: Poisson arrivals at the scenario's
+/// rate, each of a drawn size and random sign. None at all when the rate or size is zero.
+pub fn draw_yaw_setpoint_steps(
+    r: &Randomization,
+    duration_s: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<YawSetpointStep> {
+    let rate = r.yaw_setpoint_steps_per_minute.sample(rng) / 60.0;
+    let mut steps = Vec::new();
+    if rate <= 0.0 || r.yaw_setpoint_step_deg.nominal() <= 0.0 {
+        return steps;
+    }
+    let mut time_s = 0.0;
+    loop {
+        let u: f64 = rng.random_range(1e-12..1.0);
+        time_s += -u.ln() / rate;
+        if time_s >= duration_s {
+            return steps;
+        }
+        let size = r.yaw_setpoint_step_deg.sample(rng).to_radians();
+        let delta_rad = if rng.random_bool(0.5) { size } else { -size };
+        steps.push(YawSetpointStep { time_s, delta_rad });
+    }
 }
 
 /// Draws vehicle, gains, sensors and wind for a flight of `duration_s`.
@@ -120,5 +157,6 @@ pub fn draw_world(
         gains,
         sensors,
         wind,
+        yaw_setpoint_steps: Vec::new(),
     }
 }

@@ -93,6 +93,13 @@ pub struct Randomization {
     pub timestamp_jitter_s: Range,
     /// Probability that a published sample is dropped.
     pub drop_probability: Range,
+    /// Abrupt yaw-setpoint steps per minute (Poisson arrivals; 0 = none). Stands in for what a
+    /// slewed mission never produces but real vehicles do: an estimator heading reset the
+    /// controller does not absorb, an operator or companion computer commanding a new heading
+    /// without a slew. The setpoint jumps, then the position loop slews it back.
+    pub yaw_setpoint_steps_per_minute: Range,
+    /// Size of each yaw-setpoint step, degrees (random sign).
+    pub yaw_setpoint_step_deg: Range,
 }
 
 impl Default for Randomization {
@@ -118,6 +125,8 @@ impl Default for Randomization {
             setpoint_rate_hz: Fixed(50.0),
             timestamp_jitter_s: Between([0.0, 0.003]),
             drop_probability: Between([0.0, 0.01]),
+            yaw_setpoint_steps_per_minute: Fixed(0.0),
+            yaw_setpoint_step_deg: Fixed(0.0),
         }
     }
 }
@@ -146,6 +155,8 @@ impl Randomization {
             setpoint_rate_hz: Fixed(50.0),
             timestamp_jitter_s: Fixed(0.0),
             drop_probability: Fixed(0.0),
+            yaw_setpoint_steps_per_minute: Fixed(0.0),
+            yaw_setpoint_step_deg: Fixed(0.0),
         }
     }
 
@@ -194,6 +205,20 @@ impl Randomization {
             return Err(format!(
                 "randomization.motor_time_constant_s: {tau:?} must be positive"
             ));
+        }
+        for (name, range, most) in [
+            (
+                "yaw_setpoint_steps_per_minute",
+                self.yaw_setpoint_steps_per_minute,
+                MAX_GUSTS_PER_MINUTE,
+            ),
+            ("yaw_setpoint_step_deg", self.yaw_setpoint_step_deg, 180.0),
+        ] {
+            if !range.valid() || range_lo(range) < 0.0 || range_hi(range) > most {
+                return Err(format!(
+                    "randomization.{name}: {range:?} must lie in [0, {most}]"
+                ));
+            }
         }
         if range_hi(self.drop_probability) >= 1.0 {
             return Err("randomization.drop_probability must be below 1".into());

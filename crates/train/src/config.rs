@@ -2,6 +2,7 @@
 //! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
 
 use rotorfdi_residual::PipelineConfig;
+use rotorfdi_sim::Range;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -122,6 +123,30 @@ impl Default for Augmentation {
     }
 }
 
+/// Abrupt yaw-setpoint steps put into every flight of a dataset, in place of the scenarios'
+/// own `yaw_setpoint_steps_per_minute` / `yaw_setpoint_step_deg`.
+///
+/// Why: slewed missions never step the heading, so a model trained on them alone has never
+/// seen the roll/pitch transient of a yaw-saturated vehicle with all rotors working, and takes
+/// it for a failure. Until the simulator fixed its start-up yaw step, every tangent-yaw flight
+/// happened to begin with one; retraining without it doubled the false flags.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct YawStepAugmentation {
+    /// Steps per minute (Poisson), drawn per flight.
+    pub per_minute: Range,
+    /// Size of each step, degrees (random sign).
+    pub step_deg: Range,
+}
+
+impl Default for YawStepAugmentation {
+    fn default() -> Self {
+        Self {
+            per_minute: Range::Between([0.5, 3.0]),
+            step_deg: Range::Between([10.0, 180.0]),
+        }
+    }
+}
+
 /// Everything that determines a dataset. Same config, airframe and scenarios: same bytes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DatasetConfig {
@@ -171,6 +196,10 @@ pub struct DatasetConfig {
     pub hard_negative_model: Option<PathBuf>,
     /// Training-split augmentation.
     pub augmentation: Augmentation,
+    /// Yaw-setpoint steps in every flight (all splits: they change the flights, not the
+    /// windows). None: the scenarios' own.
+    #[serde(default)]
+    pub yaw_steps: Option<YawStepAugmentation>,
     /// The residual pipeline's grid, exactly as the detector runs it.
     pub pipeline: PipelineConfig,
     /// Threads simulating flights. The result does not depend on it.
@@ -195,6 +224,7 @@ impl Default for DatasetConfig {
             hard_negative_fraction: default_hard_negative_fraction(),
             hard_negative_model: None,
             augmentation: Augmentation::default(),
+            yaw_steps: None,
             pipeline: PipelineConfig::default(),
             threads: 2,
         }
@@ -258,6 +288,17 @@ impl DatasetConfig {
                 "hard_negative_fraction {} must be in [0, 1]",
                 self.hard_negative_fraction
             ));
+        }
+        if let Some(steps) = self.yaw_steps {
+            let within = |range: Range, most: f64| match range {
+                Range::Fixed(v) => (0.0..=most).contains(&v),
+                Range::Between([lo, hi]) => 0.0 <= lo && lo <= hi && hi <= most,
+            };
+            if !(within(steps.per_minute, 60.0) && within(steps.step_deg, 180.0)) {
+                return fail(format!(
+                    "yaw_steps {steps:?} needs 0..=60 per minute and 0..=180 degrees"
+                ));
+            }
         }
         let split = self.split;
         if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)

@@ -224,6 +224,16 @@ pub fn simulate_flight(
         seed: spec.seed,
         source,
     };
+    let mut stepped;
+    let scenario = match config.yaw_steps {
+        Some(steps) => {
+            stepped = scenario.clone();
+            stepped.randomization.yaw_setpoint_steps_per_minute = steps.per_minute;
+            stepped.randomization.yaw_setpoint_step_deg = steps.step_deg;
+            &stepped
+        }
+        None => scenario,
+    };
     let mut simulation = Simulation::new(
         airframe,
         scenario,

@@ -118,6 +118,7 @@ mod windows;
 
 pub use config::{
     Augmentation, BalanceTargets, DatasetConfig, LabelRule, MINING_SAMPLE_FACTOR, SplitFractions,
+    YawStepAugmentation,
 };
 pub use dataset::{
     ClassSpec, Dataset, Miner, REGION_FEATURES, Split, SplitSummary, TaskDataset, feature_stats,

@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use rotorfdi_sim::{Airframe, Scenario};
-use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_models};
+use rotorfdi_sim::{Airframe, Range, Scenario};
+use rotorfdi_train::{
+    ModelCard, ModelSelection, Progress, RunConfig, YawStepAugmentation, train_models,
+};
 
 /// Train the rotorfdi fault classifiers on simulated flights.
 #[derive(Debug, Parser)]
@@ -53,6 +55,14 @@ struct Args {
     /// `locator_lead_votes` asks sooner).
     #[arg(long)]
     locator_min_post_fault_steps: Option<usize>,
+    /// Put abrupt yaw-setpoint steps into every flight at this many per minute (drawn per
+    /// flight between the two values), overriding the scenarios'. Either yaw-step flag turns
+    /// them on; the other keeps its default (0.5-3 per minute, 10-180 degrees).
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
+    yaw_steps_per_minute: Option<Vec<f64>>,
+    /// Size of those yaw-setpoint steps, degrees (drawn per step between the two values).
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
+    yaw_step_deg: Option<Vec<f64>>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -189,6 +199,16 @@ fn main() -> Result<()> {
     }
     if let Some(steps) = args.locator_min_post_fault_steps {
         config.dataset.locator_labels.min_post_fault_steps = steps;
+    }
+    if args.yaw_steps_per_minute.is_some() || args.yaw_step_deg.is_some() {
+        let mut steps = YawStepAugmentation::default();
+        if let Some(&[lo, hi]) = args.yaw_steps_per_minute.as_deref() {
+            steps.per_minute = Range::Between([lo, hi]);
+        }
+        if let Some(&[lo, hi]) = args.yaw_step_deg.as_deref() {
+            steps.step_deg = Range::Between([lo, hi]);
+        }
+        config.dataset.yaw_steps = Some(steps);
     }
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;
