@@ -11,7 +11,8 @@ use rotorfdi::eval::{
     EvalPlan, check_targets, evaluate, markdown, stage_latencies, summarize, targets_markdown,
     window_markdown, window_tables,
 };
-use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
+use rotorfdi_sim::{Airframe, Effectiveness, Range, Scenario};
+use rotorfdi_train::{DatasetConfig, YawStepAugmentation};
 
 use super::common::{load_monitor, scenario_files};
 use rotorfdi::DetectorConfig;
@@ -47,6 +48,14 @@ pub struct EvalArgs {
     /// weights: for tuning them on a seed of their own before the report run.
     #[arg(long)]
     pub detector_config: Option<PathBuf>,
+    /// Stress test: put abrupt yaw-setpoint steps into every flight at this many per minute
+    /// (drawn per flight between the two values), overriding the scenarios'. Either yaw-step
+    /// flag turns them on; the other keeps the training default (0.5-3 per minute, 10-180°).
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
+    pub yaw_steps_per_minute: Option<Vec<f64>>,
+    /// Size of those yaw-setpoint steps, degrees (drawn per step between the two values).
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
+    pub yaw_step_deg: Option<Vec<f64>>,
     /// Also store the figures and the target checks under `"evaluation"` in the weights'
     /// `model-card.json`.
     #[arg(long)]
@@ -56,13 +65,42 @@ pub struct EvalArgs {
 /// Dataset seed of the window tables: far from the small seeds training runs use.
 const WINDOW_DATASET_SEED: u64 = 0x0E7A_1000_0000;
 
+/// The yaw-step stress settings, if either flag asks for them.
+fn yaw_steps(args: &EvalArgs) -> Result<Option<YawStepAugmentation>> {
+    if args.yaw_steps_per_minute.is_none() && args.yaw_step_deg.is_none() {
+        return Ok(None);
+    }
+    let mut steps = YawStepAugmentation::default();
+    if let Some(&[lo, hi]) = args.yaw_steps_per_minute.as_deref() {
+        steps.per_minute = Range::Between([lo, hi]);
+    }
+    if let Some(&[lo, hi]) = args.yaw_step_deg.as_deref() {
+        steps.step_deg = Range::Between([lo, hi]);
+    }
+    // The dataset check is the one place that knows the bounds.
+    DatasetConfig {
+        yaw_steps: Some(steps),
+        ..DatasetConfig::default()
+    }
+    .validate()
+    .context("--yaw-steps-per-minute / --yaw-step-deg")?;
+    Ok(Some(steps))
+}
+
 /// Runs the subcommand.
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let airframe = Airframe::from_file(&args.airframe)?;
-    let scenarios: Vec<Scenario> = scenario_files(&args.scenarios)?
+    let mut scenarios: Vec<Scenario> = scenario_files(&args.scenarios)?
         .iter()
         .map(|p| Scenario::from_file(p))
         .collect::<Result<_, _>>()?;
+    let stress = yaw_steps(&args)?;
+    if let Some(steps) = stress {
+        for scenario in &mut scenarios {
+            scenario.randomization.yaw_setpoint_steps_per_minute = steps.per_minute;
+            scenario.randomization.yaw_setpoint_step_deg = steps.step_deg;
+        }
+    }
     let mut monitor = load_monitor(&args.weights, &airframe)?;
     if let Some(path) = &args.detector_config {
         let text =
@@ -115,7 +153,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let detector_config = *monitor.detector().config();
     if args.write_card {
         let summary = serde_json::json!({
-            "plan": plan, "detector_config": detector_config, "windows": tables,
+            "plan": plan, "yaw_steps": stress, "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
             "command": std::env::args().collect::<Vec<_>>().join(" "),
@@ -124,7 +162,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     }
     if args.json {
         let report = serde_json::json!({
-            "plan": plan, "detector_config": detector_config, "windows": tables,
+            "plan": plan, "yaw_steps": stress, "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "flights": results,
             "wall_time_s": started.elapsed().as_secs_f64(),
@@ -143,6 +181,13 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             plan.seed,
             started.elapsed().as_secs_f64()
         );
+        if let Some(steps) = stress {
+            println!(
+                "Stress test: abrupt yaw-setpoint steps in every flight, {} per minute of {} \
+                 degrees\n",
+                steps.per_minute, steps.step_deg
+            );
+        }
         print!("{}", targets_markdown(&targets));
         print!("{}", window_markdown(&tables));
         print!(

@@ -205,7 +205,12 @@ impl Simulation {
             return Err(SimError::Invalid(format!("bad loop rates {options:?}")));
         }
         let mut draw = stream(seed, 0);
-        let plan = MissionPlan::draw(scenario, &mut draw);
+        let mut plan = MissionPlan::draw(scenario, &mut draw);
+        // Drawn from a stream of its own so that the draws before it stay as they were.
+        plan.smoothing_s = scenario
+            .randomization
+            .trajectory_smoothing_s
+            .sample(&mut stream(seed, 5));
         let mut world = draw_world(
             airframe,
             &scenario.randomization,

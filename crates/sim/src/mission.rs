@@ -81,6 +81,11 @@ pub struct MissionPlan {
     pub duration_s: f64,
     /// The manoeuvre.
     pub mission: Mission,
+    /// Width of the moving average the path setpoint passes through, seconds (0 = none): the
+    /// trajectory generator's jerk limit. Speed ramps and rest-to-rest segments change the
+    /// acceleration in steps; averaging over `τ` turns each step of `Δa` into a ramp of `τ`
+    /// (jerk `Δa/τ`), as PX4's and ArduPilot's jerk-limited trajectories do.
+    pub smoothing_s: f64,
 }
 
 impl MissionPlan {
@@ -175,11 +180,53 @@ impl MissionPlan {
             start_yaw,
             duration_s,
             mission,
+            smoothing_s: 0.0,
         }
     }
 
-    /// The setpoint at flight time `t`.
+    /// The setpoint at flight time `t`: the path's, through the moving average of
+    /// [`smoothing_s`](Self::smoothing_s). Before take-off (t < 0) the vehicle is at rest.
     pub fn setpoint(&self, t: f64) -> Setpoint {
+        let tau = self.smoothing_s;
+        let raw = self.path_setpoint(t);
+        let Setpoint::Position { yaw, yaw_rate, .. } = raw else {
+            return raw;
+        };
+        if tau <= 0.0 {
+            return raw;
+        }
+        let path = |s: f64| match self.path_setpoint(s.max(0.0)) {
+            Setpoint::Position {
+                position, velocity, ..
+            } => (position, velocity),
+            Setpoint::Attitude { .. } => (Vector3::from(self.start), Vector3::zeros()),
+        };
+        // Mean position over [t - τ, t] by Simpson's rule; velocity and acceleration are the
+        // exact derivatives of the moving average.
+        const INTERVALS: usize = 8;
+        let h = tau / INTERVALS as f64;
+        let mut sum = Vector3::zeros();
+        for i in 0..=INTERVALS {
+            let weight = match i {
+                0 | INTERVALS => 1.0,
+                i if i % 2 == 1 => 4.0,
+                _ => 2.0,
+            };
+            sum += path(t - tau + i as f64 * h).0 * weight;
+        }
+        let (p_now, v_now) = path(t);
+        let (p_then, v_then) = path(t - tau);
+        Setpoint::Position {
+            position: sum * (h / 3.0) / tau,
+            velocity: (p_now - p_then) / tau,
+            acceleration: (v_now - v_then) / tau,
+            yaw,
+            yaw_rate,
+        }
+    }
+
+    /// The path's own setpoint at flight time `t`, before any smoothing.
+    fn path_setpoint(&self, t: f64) -> Setpoint {
         let start = Vector3::from(self.start);
         let hold = |position: Vector3<f64>, yaw: f64, yaw_rate: f64| Setpoint::Position {
             position,

@@ -24,6 +24,15 @@ pub enum Range {
     Between([f64; 2]),
 }
 
+impl std::fmt::Display for Range {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Range::Fixed(v) => write!(f, "{v}"),
+            Range::Between([lo, hi]) => write!(f, "{lo}-{hi}"),
+        }
+    }
+}
+
 impl Range {
     /// Draws a value.
     pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> f64 {
@@ -100,6 +109,11 @@ pub struct Randomization {
     pub yaw_setpoint_steps_per_minute: Range,
     /// Size of each yaw-setpoint step, degrees (random sign).
     pub yaw_setpoint_step_deg: Range,
+    /// Moving-average width of the position setpoint path, seconds: the trajectory
+    /// generator's jerk limit (0.2-1.5 s is 1-7.5 m/s³ at the missions' 1.5 m/s², the span of
+    /// PX4's and ArduPilot's defaults). 0 = the raw path, whose acceleration steps at every
+    /// ramp end and waypoint with no feed-forward of it.
+    pub trajectory_smoothing_s: Range,
 }
 
 impl Default for Randomization {
@@ -127,6 +141,7 @@ impl Default for Randomization {
             drop_probability: Between([0.0, 0.01]),
             yaw_setpoint_steps_per_minute: Fixed(0.0),
             yaw_setpoint_step_deg: Fixed(0.0),
+            trajectory_smoothing_s: Between([0.2, 1.5]),
         }
     }
 }
@@ -157,6 +172,7 @@ impl Randomization {
             drop_probability: Fixed(0.0),
             yaw_setpoint_steps_per_minute: Fixed(0.0),
             yaw_setpoint_step_deg: Fixed(0.0),
+            trajectory_smoothing_s: Fixed(0.0),
         }
     }
 
@@ -213,6 +229,7 @@ impl Randomization {
                 MAX_GUSTS_PER_MINUTE,
             ),
             ("yaw_setpoint_step_deg", self.yaw_setpoint_step_deg, 180.0),
+            ("trajectory_smoothing_s", self.trajectory_smoothing_s, 10.0),
         ] {
             if !range.valid() || range_lo(range) < 0.0 || range_hi(range) > most {
                 return Err(format!(

@@ -296,7 +296,8 @@ impl DatasetConfig {
             };
             if !(within(steps.per_minute, 60.0) && within(steps.step_deg, 180.0)) {
                 return fail(format!(
-                    "yaw_steps {steps:?} needs 0..=60 per minute and 0..=180 degrees"
+                    "yaw_steps: {} per minute of {} degrees; needs 0-60 per minute and 0-180 degrees",
+                    steps.per_minute, steps.step_deg
                 ));
             }
         }

@@ -312,3 +312,34 @@ fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
     let reason = Miner::new(random_model_for(&locator, 12)).unwrap_err();
     assert!(reason.contains("not a region model"), "{reason}");
 }
+
+#[test]
+fn yaw_step_augmentation_changes_the_flights_reproducibly_and_is_validated() {
+    use rotorfdi_sim::Range;
+    use rotorfdi_train::YawStepAugmentation;
+    let stepped = DatasetConfig {
+        yaw_steps: Some(YawStepAugmentation {
+            per_minute: Range::Fixed(10.0),
+            step_deg: Range::Fixed(90.0),
+        }),
+        ..common::tiny_config(11)
+    };
+    let plain = flights(&common::tiny_config(11));
+    let (a, b) = (flights(&stepped), flights(&stepped));
+    assert_eq!(a.flights, b.flights, "the steps reproduce from the seed");
+    assert_ne!(a.flights, plain.flights, "the steps changed no flight");
+    assert_eq!(
+        a.splits, plain.splits,
+        "the steps change flights, not the plan"
+    );
+
+    let too_big = DatasetConfig {
+        yaw_steps: Some(YawStepAugmentation {
+            per_minute: Range::Fixed(1.0),
+            step_deg: Range::Between([10.0, 270.0]),
+        }),
+        ..common::tiny_config(11)
+    };
+    let error = too_big.validate().expect_err("270 degrees accepted");
+    assert!(error.to_string().contains("yaw_steps"), "{error}");
+}
