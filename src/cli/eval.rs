@@ -56,6 +56,10 @@ pub struct EvalArgs {
     /// Size of those yaw-setpoint steps, degrees (drawn per step between the two values).
     #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
     pub yaw_step_deg: Option<Vec<f64>>,
+    /// Stress test: smooth every flight's path setpoint over this many seconds (drawn per
+    /// flight between the two values; 0 = the raw path), overriding the scenarios'.
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
+    pub trajectory_smoothing_s: Option<Vec<f64>>,
     /// Also store the figures and the target checks under `"evaluation"` in the weights'
     /// `model-card.json`.
     #[arg(long)]
@@ -65,26 +69,26 @@ pub struct EvalArgs {
 /// Dataset seed of the window tables: far from the small seeds training runs use.
 const WINDOW_DATASET_SEED: u64 = 0x0E7A_1000_0000;
 
-/// The yaw-step stress settings, if either flag asks for them.
-fn yaw_steps(args: &EvalArgs) -> Result<Option<YawStepAugmentation>> {
-    if args.yaw_steps_per_minute.is_none() && args.yaw_step_deg.is_none() {
-        return Ok(None);
+/// The stress settings the flags ask for, checked as a dataset's would be.
+fn stress_settings(args: &EvalArgs) -> Result<DatasetConfig> {
+    let mut config = DatasetConfig::default();
+    if args.yaw_steps_per_minute.is_some() || args.yaw_step_deg.is_some() {
+        let mut steps = YawStepAugmentation::default();
+        if let Some(&[lo, hi]) = args.yaw_steps_per_minute.as_deref() {
+            steps.per_minute = Range::Between([lo, hi]);
+        }
+        if let Some(&[lo, hi]) = args.yaw_step_deg.as_deref() {
+            steps.step_deg = Range::Between([lo, hi]);
+        }
+        config.yaw_steps = Some(steps);
     }
-    let mut steps = YawStepAugmentation::default();
-    if let Some(&[lo, hi]) = args.yaw_steps_per_minute.as_deref() {
-        steps.per_minute = Range::Between([lo, hi]);
+    if let Some(&[lo, hi]) = args.trajectory_smoothing_s.as_deref() {
+        config.trajectory_smoothing_s = Some(Range::Between([lo, hi]));
     }
-    if let Some(&[lo, hi]) = args.yaw_step_deg.as_deref() {
-        steps.step_deg = Range::Between([lo, hi]);
-    }
-    // The dataset check is the one place that knows the bounds.
-    DatasetConfig {
-        yaw_steps: Some(steps),
-        ..DatasetConfig::default()
-    }
-    .validate()
-    .context("--yaw-steps-per-minute / --yaw-step-deg")?;
-    Ok(Some(steps))
+    config
+        .validate()
+        .context("--yaw-steps-per-minute / --yaw-step-deg / --trajectory-smoothing-s")?;
+    Ok(config)
 }
 
 /// Runs the subcommand.
@@ -94,12 +98,9 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         .iter()
         .map(|p| Scenario::from_file(p))
         .collect::<Result<_, _>>()?;
-    let stress = yaw_steps(&args)?;
-    if let Some(steps) = stress {
-        for scenario in &mut scenarios {
-            scenario.randomization.yaw_setpoint_steps_per_minute = steps.per_minute;
-            scenario.randomization.yaw_setpoint_step_deg = steps.step_deg;
-        }
+    let stress = stress_settings(&args)?;
+    for scenario in &mut scenarios {
+        stress.override_randomization(&mut scenario.randomization);
     }
     let mut monitor = load_monitor(&args.weights, &airframe)?;
     if let Some(path) = &args.detector_config {
@@ -153,7 +154,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let detector_config = *monitor.detector().config();
     if args.write_card {
         let summary = serde_json::json!({
-            "plan": plan, "yaw_steps": stress, "detector_config": detector_config, "windows": tables,
+            "plan": plan, "yaw_steps": stress.yaw_steps,
+            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
             "command": std::env::args().collect::<Vec<_>>().join(" "),
@@ -162,7 +164,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     }
     if args.json {
         let report = serde_json::json!({
-            "plan": plan, "yaw_steps": stress, "detector_config": detector_config, "windows": tables,
+            "plan": plan, "yaw_steps": stress.yaw_steps,
+            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "flights": results,
             "wall_time_s": started.elapsed().as_secs_f64(),
@@ -181,7 +184,10 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             plan.seed,
             started.elapsed().as_secs_f64()
         );
-        if let Some(steps) = stress {
+        if let Some(smoothing) = stress.trajectory_smoothing_s {
+            println!("Stress test: every path setpoint smoothed over {smoothing} s\n");
+        }
+        if let Some(steps) = stress.yaw_steps {
             println!(
                 "Stress test: abrupt yaw-setpoint steps in every flight, {} per minute of {} \
                  degrees\n",

@@ -112,7 +112,8 @@ pub struct Randomization {
     /// Moving-average width of the position setpoint path, seconds: the trajectory
     /// generator's jerk limit (0.2-1.5 s is 1-7.5 m/s³ at the missions' 1.5 m/s², the span of
     /// PX4's and ArduPilot's defaults). 0 = the raw path, whose acceleration steps at every
-    /// ramp end and waypoint with no feed-forward of it.
+    /// ramp end and waypoint with no feed-forward of it (a companion computer sending bare
+    /// position setpoints). The default spans both kinds of autopilot, 0-1.5 s.
     pub trajectory_smoothing_s: Range,
 }
 
@@ -141,7 +142,7 @@ impl Default for Randomization {
             drop_probability: Between([0.0, 0.01]),
             yaw_setpoint_steps_per_minute: Fixed(0.0),
             yaw_setpoint_step_deg: Fixed(0.0),
-            trajectory_smoothing_s: Between([0.2, 1.5]),
+            trajectory_smoothing_s: Between([0.0, 1.5]),
         }
     }
 }

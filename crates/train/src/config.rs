@@ -2,7 +2,7 @@
 //! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
 
 use rotorfdi_residual::PipelineConfig;
-use rotorfdi_sim::Range;
+use rotorfdi_sim::{Randomization, Range};
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -200,6 +200,10 @@ pub struct DatasetConfig {
     /// windows). None: the scenarios' own.
     #[serde(default)]
     pub yaw_steps: Option<YawStepAugmentation>,
+    /// Path-setpoint smoothing (the trajectory generator's jerk limit, seconds) of every
+    /// flight, in place of the scenarios' `trajectory_smoothing_s`. None: the scenarios' own.
+    #[serde(default)]
+    pub trajectory_smoothing_s: Option<Range>,
     /// The residual pipeline's grid, exactly as the detector runs it.
     pub pipeline: PipelineConfig,
     /// Threads simulating flights. The result does not depend on it.
@@ -225,6 +229,7 @@ impl Default for DatasetConfig {
             hard_negative_model: None,
             augmentation: Augmentation::default(),
             yaw_steps: None,
+            trajectory_smoothing_s: None,
             pipeline: PipelineConfig::default(),
             threads: 2,
         }
@@ -244,6 +249,18 @@ impl DatasetConfig {
                 locator_per_motor: 60,
             },
             ..Self::default()
+        }
+    }
+
+    /// Puts this dataset's yaw steps and path smoothing, where set, into a scenario's
+    /// randomization (the evaluation applies its stress settings the same way).
+    pub fn override_randomization(&self, randomization: &mut Randomization) {
+        if let Some(steps) = self.yaw_steps {
+            randomization.yaw_setpoint_steps_per_minute = steps.per_minute;
+            randomization.yaw_setpoint_step_deg = steps.step_deg;
+        }
+        if let Some(smoothing) = self.trajectory_smoothing_s {
+            randomization.trajectory_smoothing_s = smoothing;
         }
     }
 
@@ -289,17 +306,24 @@ impl DatasetConfig {
                 self.hard_negative_fraction
             ));
         }
-        if let Some(steps) = self.yaw_steps {
-            let within = |range: Range, most: f64| match range {
-                Range::Fixed(v) => (0.0..=most).contains(&v),
-                Range::Between([lo, hi]) => 0.0 <= lo && lo <= hi && hi <= most,
-            };
-            if !(within(steps.per_minute, 60.0) && within(steps.step_deg, 180.0)) {
-                return fail(format!(
-                    "yaw_steps: {} per minute of {} degrees; needs 0-60 per minute and 0-180 degrees",
-                    steps.per_minute, steps.step_deg
-                ));
-            }
+        let within = |range: Range, most: f64| match range {
+            Range::Fixed(v) => (0.0..=most).contains(&v),
+            Range::Between([lo, hi]) => 0.0 <= lo && lo <= hi && hi <= most,
+        };
+        if let Some(steps) = self.yaw_steps
+            && !(within(steps.per_minute, 60.0) && within(steps.step_deg, 180.0))
+        {
+            return fail(format!(
+                "yaw_steps: {} per minute of {} degrees; needs 0-60 per minute, 0-180 degrees",
+                steps.per_minute, steps.step_deg
+            ));
+        }
+        if let Some(smoothing) = self.trajectory_smoothing_s
+            && !within(smoothing, 10.0)
+        {
+            return fail(format!(
+                "trajectory_smoothing_s: {smoothing} s; needs 0-10 s"
+            ));
         }
         let split = self.split;
         if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)

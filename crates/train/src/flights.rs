@@ -224,15 +224,13 @@ pub fn simulate_flight(
         seed: spec.seed,
         source,
     };
-    let mut stepped;
-    let scenario = match config.yaw_steps {
-        Some(steps) => {
-            stepped = scenario.clone();
-            stepped.randomization.yaw_setpoint_steps_per_minute = steps.per_minute;
-            stepped.randomization.yaw_setpoint_step_deg = steps.step_deg;
-            &stepped
-        }
-        None => scenario,
+    let mut overridden;
+    let scenario = if config.yaw_steps.is_some() || config.trajectory_smoothing_s.is_some() {
+        overridden = scenario.clone();
+        config.override_randomization(&mut overridden.randomization);
+        &overridden
+    } else {
+        scenario
     };
     let mut simulation = Simulation::new(
         airframe,

@@ -63,6 +63,11 @@ struct Args {
     /// Size of those yaw-setpoint steps, degrees (drawn per step between the two values).
     #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
     yaw_step_deg: Option<Vec<f64>>,
+    /// Smooth every flight's path setpoint over this many seconds (drawn per flight between
+    /// the two values; the trajectory generator's jerk limit, 0 = the raw path), overriding the
+    /// scenarios'.
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
+    trajectory_smoothing_s: Option<Vec<f64>>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -209,6 +214,9 @@ fn main() -> Result<()> {
             steps.step_deg = Range::Between([lo, hi]);
         }
         config.dataset.yaw_steps = Some(steps);
+    }
+    if let Some(&[lo, hi]) = args.trajectory_smoothing_s.as_deref() {
+        config.dataset.trajectory_smoothing_s = Some(Range::Between([lo, hi]));
     }
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;

@@ -314,7 +314,7 @@ fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
 }
 
 #[test]
-fn yaw_step_augmentation_changes_the_flights_reproducibly_and_is_validated() {
+fn yaw_steps_and_path_smoothing_change_the_flights_reproducibly_and_are_validated() {
     use rotorfdi_sim::Range;
     use rotorfdi_train::YawStepAugmentation;
     let stepped = DatasetConfig {
