@@ -11,8 +11,8 @@ use rotorfdi::eval::{
     EvalPlan, check_targets, evaluate, markdown, stage_latencies, summarize, targets_markdown,
     window_markdown, window_tables,
 };
-use rotorfdi_sim::{Airframe, Effectiveness, Range, Scenario};
-use rotorfdi_train::{DatasetConfig, YawStepAugmentation};
+use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
+use rotorfdi_train::DatasetConfig;
 
 use super::common::{load_monitor, scenario_files};
 use rotorfdi::DetectorConfig;
@@ -72,19 +72,11 @@ const WINDOW_DATASET_SEED: u64 = 0x0E7A_1000_0000;
 /// The stress settings the flags ask for, checked as a dataset's would be.
 fn stress_settings(args: &EvalArgs) -> Result<DatasetConfig> {
     let mut config = DatasetConfig::default();
-    if args.yaw_steps_per_minute.is_some() || args.yaw_step_deg.is_some() {
-        let mut steps = YawStepAugmentation::default();
-        if let Some(&[lo, hi]) = args.yaw_steps_per_minute.as_deref() {
-            steps.per_minute = Range::Between([lo, hi]);
-        }
-        if let Some(&[lo, hi]) = args.yaw_step_deg.as_deref() {
-            steps.step_deg = Range::Between([lo, hi]);
-        }
-        config.yaw_steps = Some(steps);
-    }
-    if let Some(&[lo, hi]) = args.trajectory_smoothing_s.as_deref() {
-        config.trajectory_smoothing_s = Some(Range::Between([lo, hi]));
-    }
+    config.set_flight_overrides(
+        args.yaw_steps_per_minute.as_deref(),
+        args.yaw_step_deg.as_deref(),
+        args.trajectory_smoothing_s.as_deref(),
+    );
     config
         .validate()
         .context("--yaw-steps-per-minute / --yaw-step-deg / --trajectory-smoothing-s")?;

@@ -50,8 +50,7 @@ pub fn draw_yaw_setpoint_steps(
     }
     let mut time_s = 0.0;
     loop {
-        let u: f64 = rng.random_range(1e-12..1.0);
-        time_s += -u.ln() / rate;
+        time_s = next_arrival(rng, time_s, rate);
         if time_s >= duration_s {
             return steps;
         }
@@ -59,6 +58,12 @@ pub fn draw_yaw_setpoint_steps(
         let delta_rad = if rng.random_bool(0.5) { size } else { -size };
         steps.push(YawSetpointStep { time_s, delta_rad });
     }
+}
+
+/// The next arrival of a Poisson process of `rate` per second after `time_s`.
+pub(crate) fn next_arrival(rng: &mut ChaCha8Rng, time_s: f64, rate: f64) -> f64 {
+    let u: f64 = rng.random_range(1e-12..1.0);
+    time_s + -u.ln() / rate
 }
 
 /// Draws vehicle, gains, sensors and wind for a flight of `duration_s`.

@@ -177,7 +177,9 @@ impl Randomization {
         }
     }
 
-    fn validate(&self) -> Result<(), String> {
+    /// Checks every range: non-negative where it must be, rates in bounds, gust and step
+    /// rates bounded (what a scenario file is checked against when it loads).
+    pub fn validate(&self) -> Result<(), String> {
         let fields = [
             ("mass_scale", self.mass_scale),
             ("inertia_scale", self.inertia_scale),

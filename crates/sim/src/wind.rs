@@ -10,6 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+use crate::randomize::next_arrival;
+
 /// Turbulence scale length, metres (Dryden low-altitude order of magnitude).
 const SCALE_LENGTH_M: f64 = 30.0;
 
@@ -96,8 +98,7 @@ pub fn draw_gusts(
     let rate = per_minute / 60.0;
     let mut t = 0.0;
     loop {
-        let u: f64 = rng.random_range(1e-12..1.0);
-        t += -u.ln() / rate;
+        t = next_arrival(rng, t, rate);
         if t >= duration_s {
             break;
         }

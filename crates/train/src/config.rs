@@ -264,6 +264,35 @@ impl DatasetConfig {
         }
     }
 
+    /// Sets the overrides from command-line values, as `rotorfdi-train` and `rotorfdi eval`
+    /// take them: a pair `[lo, hi]` is a range, a single value fixed (none: 0). Either yaw-step
+    /// value turns the steps on, the other keeping its [`YawStepAugmentation::default`].
+    pub fn set_flight_overrides(
+        &mut self,
+        yaw_steps_per_minute: Option<&[f64]>,
+        yaw_step_deg: Option<&[f64]>,
+        trajectory_smoothing_s: Option<&[f64]>,
+    ) {
+        let range = |values: &[f64]| match *values {
+            [lo, hi, ..] => Range::Between([lo, hi]),
+            [value] => Range::Fixed(value),
+            [] => Range::Fixed(0.0),
+        };
+        if yaw_steps_per_minute.is_some() || yaw_step_deg.is_some() {
+            let mut steps = YawStepAugmentation::default();
+            if let Some(values) = yaw_steps_per_minute {
+                steps.per_minute = range(values);
+            }
+            if let Some(values) = yaw_step_deg {
+                steps.step_deg = range(values);
+            }
+            self.yaw_steps = Some(steps);
+        }
+        if let Some(values) = trajectory_smoothing_s {
+            self.trajectory_smoothing_s = Some(range(values));
+        }
+    }
+
     /// Longest window any model reads, steps.
     pub fn longest_window(&self) -> usize {
         self.region_window.max(self.locator_window)
@@ -306,24 +335,12 @@ impl DatasetConfig {
                 self.hard_negative_fraction
             ));
         }
-        let within = |range: Range, most: f64| match range {
-            Range::Fixed(v) => (0.0..=most).contains(&v),
-            Range::Between([lo, hi]) => 0.0 <= lo && lo <= hi && hi <= most,
-        };
-        if let Some(steps) = self.yaw_steps
-            && !(within(steps.per_minute, 60.0) && within(steps.step_deg, 180.0))
-        {
-            return fail(format!(
-                "yaw_steps: {} per minute of {} degrees; needs 0-60 per minute, 0-180 degrees",
-                steps.per_minute, steps.step_deg
-            ));
-        }
-        if let Some(smoothing) = self.trajectory_smoothing_s
-            && !within(smoothing, 10.0)
-        {
-            return fail(format!(
-                "trajectory_smoothing_s: {smoothing} s; needs 0-10 s"
-            ));
+        // The overrides end up in a scenario's randomization: check them where scenario
+        // files are checked, so the bounds live in one place.
+        let mut overridden = Randomization::default();
+        self.override_randomization(&mut overridden);
+        if let Err(message) = overridden.validate() {
+            return fail(format!("yaw_steps / trajectory_smoothing_s: {message}"));
         }
         let split = self.split;
         if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)

@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use rotorfdi_sim::{Airframe, Range, Scenario};
-use rotorfdi_train::{
-    ModelCard, ModelSelection, Progress, RunConfig, YawStepAugmentation, train_models,
-};
+use rotorfdi_sim::{Airframe, Scenario};
+use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_models};
 
 /// Train the rotorfdi fault classifiers on simulated flights.
 #[derive(Debug, Parser)]
@@ -205,19 +203,11 @@ fn main() -> Result<()> {
     if let Some(steps) = args.locator_min_post_fault_steps {
         config.dataset.locator_labels.min_post_fault_steps = steps;
     }
-    if args.yaw_steps_per_minute.is_some() || args.yaw_step_deg.is_some() {
-        let mut steps = YawStepAugmentation::default();
-        if let Some(&[lo, hi]) = args.yaw_steps_per_minute.as_deref() {
-            steps.per_minute = Range::Between([lo, hi]);
-        }
-        if let Some(&[lo, hi]) = args.yaw_step_deg.as_deref() {
-            steps.step_deg = Range::Between([lo, hi]);
-        }
-        config.dataset.yaw_steps = Some(steps);
-    }
-    if let Some(&[lo, hi]) = args.trajectory_smoothing_s.as_deref() {
-        config.dataset.trajectory_smoothing_s = Some(Range::Between([lo, hi]));
-    }
+    config.dataset.set_flight_overrides(
+        args.yaw_steps_per_minute.as_deref(),
+        args.yaw_step_deg.as_deref(),
+        args.trajectory_smoothing_s.as_deref(),
+    );
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;
     }
