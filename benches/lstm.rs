@@ -1,8 +1,8 @@
 //! LSTM inference speed: the hand-written engine (`rotorfdi-lstm`) against candle on the same
 //! weights, at the shipped size (hidden 32) and the paper's (hidden 130 region / 150 locator).
 //!
-//! Two shapes, both taken from the shipped models' metadata: the region model (4 residual
-//! features, 130-step window, 5 classes) and a locator (6 features, 150 steps, 4 motors). For
+//! Two shapes, both taken from the shipped models' metadata: the region model (its input
+//! features, 130-step window, 5 classes) and a locator (its features, 150 steps, 4 motors). For
 //! each shape and hidden size 32, 64, 130 and 150 (random weights, fixed seed, PyTorch's init
 //! scale), and for the shipped `region.safetensors` and `locator-r1.safetensors` themselves:
 //!

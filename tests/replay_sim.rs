@@ -30,7 +30,13 @@ fn fly(seed: u64) -> Flight {
 }
 
 /// Events and steps the way the evaluation harness gets them: the in-memory flight's samples.
-fn in_memory(prototype: &Monitor, flight: &Flight) -> (Vec<ReplayEvent>, Vec<(f64, [f32; 6])>) {
+fn in_memory(
+    prototype: &Monitor,
+    flight: &Flight,
+) -> (
+    Vec<ReplayEvent>,
+    Vec<(f64, [f32; rotorfdi_residual::FEATURE_COUNT])>,
+) {
     let mut monitor = prototype.clone();
     monitor.reset();
     monitor.set_step_events(true);

@@ -2,7 +2,8 @@
 //! windows built by the training crate's own dataset code (same features, same labelling), from
 //! flights of a dataset seed the weights were not trained on.
 
-use rotorfdi_lstm::Model;
+use rotorfdi_lstm::{Model, ModelMeta};
+use rotorfdi_residual::Feature;
 use rotorfdi_sim::{Airframe, Scenario};
 use rotorfdi_train::{
     Augmentation, Dataset, DatasetConfig, Metrics, TaskDataset, TrainError, generate_flights,
@@ -32,12 +33,14 @@ fn all_windows(task: &TaskDataset) -> impl Iterator<Item = (&[f32], u32)> {
         })
 }
 
-fn score(task: &TaskDataset, model: &mut Model) -> Metrics {
+/// Scores `model` on every window. A window the model cannot take is an error, not a skip:
+/// skipping would report a table over no windows for a model whose inputs the windows miss.
+fn score(task: &TaskDataset, model: &mut Model) -> Result<Metrics, TrainError> {
     let (mut truth, mut predicted) = (Vec::new(), Vec::new());
     for (window, label) in all_windows(task) {
-        let Ok(probabilities) = model.classify_raw_window(window) else {
-            continue;
-        };
+        let probabilities = model.classify_raw_window(window).map_err(|e| {
+            TrainError::Config(format!("{:?} model on its windows: {e}", task.role))
+        })?;
         let best = probabilities
             .iter()
             .enumerate()
@@ -46,7 +49,24 @@ fn score(task: &TaskDataset, model: &mut Model) -> Metrics {
         truth.push(label);
         predicted.push(best as u32);
     }
-    Metrics::from_predictions(&task.classes, &truth, &predicted, 0.0)
+    Ok(Metrics::from_predictions(
+        &task.classes,
+        &truth,
+        &predicted,
+        0.0,
+    ))
+}
+
+/// The residual features a model reads, from its metadata.
+fn features_of(meta: &ModelMeta) -> Result<Vec<Feature>, TrainError> {
+    meta.features
+        .iter()
+        .map(|name| {
+            Feature::from_name(name).ok_or_else(|| {
+                TrainError::Config(format!("model input {name:?} is not a residual feature"))
+            })
+        })
+        .collect()
 }
 
 /// Builds fresh labelled windows from `flights_per_motor` failure flights per motor (and twice
@@ -58,8 +78,21 @@ pub fn window_tables(
     dataset_seed: u64,
     flights_per_motor: usize,
 ) -> Result<Vec<WindowTable>, TrainError> {
-    let config = DatasetConfig {
+    let region_meta = detector.region_model().meta();
+    let locator_window = detector
+        .partition()
+        .regions
+        .iter()
+        .filter_map(|r| detector.locator_model(r.number))
+        .map(|m| m.meta().window)
+        .max()
+        .unwrap_or(DatasetConfig::default().locator_window);
+    let mut config = DatasetConfig {
         seed: dataset_seed,
+        // Each model is scored on the inputs and window length it was trained on.
+        region_features: features_of(region_meta)?,
+        region_window: region_meta.window,
+        locator_window,
         faulty_flights_per_motor: flights_per_motor,
         fault_free_flights: 2 * flights_per_motor,
         augmentation: Augmentation {
@@ -86,18 +119,20 @@ pub fn window_tables(
             .iter()
             .map(|c| c.label.clone())
             .collect(),
-        metrics: score(&region_task, &mut region_model),
+        metrics: score(&region_task, &mut region_model)?,
     });
     for region in &set.partition.regions {
         let Some(model) = detector.locator_model(region.number) else {
             continue;
         };
+        config.locator_features = features_of(model.meta())?;
+        config.locator_window = model.meta().window;
         let task = locator_dataset(&set, region, &config);
         let mut model = model.clone();
         tables.push(WindowTable {
             model: format!("locator R{} ({})", region.number, region.name),
             labels: task.classes.iter().map(|c| c.label.clone()).collect(),
-            metrics: score(&task, &mut model),
+            metrics: score(&task, &mut model)?,
         });
     }
     Ok(tables)

@@ -17,7 +17,7 @@
 //!
 //! # Features
 //!
-//! Per grid step, six numbers in [`Feature::ALL`] order: roll, pitch and yaw
+//! Per grid step, nine numbers in [`Feature::ALL`] order: roll, pitch and yaw
 //! residuals `setpoint − measured`, each wrapped to (−π, π] (so a setpoint of
 //! 179° against a measured −179° is −2°, not 358°), and the three Euler-rate
 //! residuals `d/dt(setpoint angle) − measured Euler rate`. The measured Euler
@@ -26,6 +26,15 @@
 //! clamped to [`attitude::COS_PITCH_MIN`]). The setpoint has no rate signal,
 //! so its derivative is the backward difference of its resampled angles on
 //! the grid (difference wrapped, i.e. unwrapped across ±π).
+//!
+//! Three more columns carry the setpoint's own Euler rates (that same backward
+//! difference), not a residual. A residual alone cannot tell a vehicle that
+//! left its setpoint from a setpoint that left the vehicle: a failure tips the
+//! vehicle away, while a commanded step, a yaw-setpoint jump or the feed-forward
+//! tilt of a jerk-limited path moves the setpoint first and leaves the same
+//! residual behind. The setpoint rate says which of the two moved, so a model
+//! may read it beside the residuals; each model names the columns it reads in
+//! its metadata, so models trained on the six residuals alone keep working.
 //!
 //! **Fallback:** when a measured source carries no body rates (either of the
 //! two samples bracketing a grid point lacks them), the measured Euler rates
@@ -93,7 +102,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Number of features per [`ResidualStep`].
-pub const FEATURE_COUNT: usize = 6;
+pub const FEATURE_COUNT: usize = 9;
 
 /// One residual feature. The discriminant order is the column order of
 /// [`ResidualStep::features`].
@@ -106,11 +115,27 @@ pub enum Feature {
     RollRate,
     PitchRate,
     YawRate,
+    RollSetpointRate,
+    PitchSetpointRate,
+    YawSetpointRate,
 }
 
 impl Feature {
     /// All features in [`ResidualStep::features`] order.
     pub const ALL: [Feature; FEATURE_COUNT] = [
+        Feature::Roll,
+        Feature::Pitch,
+        Feature::Yaw,
+        Feature::RollRate,
+        Feature::PitchRate,
+        Feature::YawRate,
+        Feature::RollSetpointRate,
+        Feature::PitchSetpointRate,
+        Feature::YawSetpointRate,
+    ];
+
+    /// The six residuals `setpoint − measured` (angles, then Euler rates): the paper's inputs.
+    pub const RESIDUALS: [Feature; 6] = [
         Feature::Roll,
         Feature::Pitch,
         Feature::Yaw,
@@ -128,6 +153,9 @@ impl Feature {
             Feature::RollRate => "roll_rate",
             Feature::PitchRate => "pitch_rate",
             Feature::YawRate => "yaw_rate",
+            Feature::RollSetpointRate => "roll_setpoint_rate",
+            Feature::PitchSetpointRate => "pitch_setpoint_rate",
+            Feature::YawSetpointRate => "yaw_setpoint_rate",
         }
     }
 
@@ -153,7 +181,8 @@ impl fmt::Display for Feature {
 pub struct ResidualStep {
     /// Grid time `k / rate_hz`, seconds on the sample clock.
     pub time_s: f64,
-    /// Values in [`Feature::ALL`] order: radians, then rad/s.
+    /// Values in [`Feature::ALL`] order: radians, then rad/s (rate residuals, then the
+    /// setpoint's Euler rates).
     pub features: [f32; FEATURE_COUNT],
 }
 

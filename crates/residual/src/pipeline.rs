@@ -500,6 +500,7 @@ impl ResidualPipeline {
         for axis in 0..3 {
             features[axis] = wrap_angle(setpoint.angles[axis] - measured.angles[axis]) as f32;
             features[axis + 3] = (setpoint.rates[axis] - measured.rates[axis]) as f32;
+            features[axis + 6] = setpoint.rates[axis] as f32;
         }
         // The input bounds make this unreachable; it is the last line of
         // defence for the promise that every step is finite.

@@ -229,7 +229,7 @@ mod tests {
     fn step(time_s: f64, base: f32) -> ResidualStep {
         ResidualStep {
             time_s,
-            features: [0, 1, 2, 3, 4, 5].map(|i| base + i as f32 * 0.1),
+            features: std::array::from_fn(|i| base + i as f32 * 0.1),
         }
     }
 

@@ -28,8 +28,9 @@ fn constant_pair(measured_att: Attitude, setpoint_att: Attitude) -> Vec<Residual
     steps
 }
 
+/// Checks the six residual columns.
 fn assert_features(step: &ResidualStep, want: [f64; 6], tolerance: f64) {
-    for (feature, want) in Feature::ALL.into_iter().zip(want) {
+    for (feature, want) in Feature::RESIDUALS.into_iter().zip(want) {
         let got = step.get(feature) as f64;
         assert!(
             (got - want).abs() < tolerance,
@@ -114,6 +115,62 @@ fn constant_rate_rotation_followed_by_setpoint_has_zero_rate_residual() {
     for step in &steps[1..] {
         assert_features(step, [0.0; 6], 1e-5);
     }
+}
+
+#[test]
+fn setpoint_rate_columns_carry_the_setpoints_euler_rates_not_a_residual() {
+    // Vehicle and setpoint turn together: every rate residual is 0, yet the
+    // setpoint's own yaw rate is 0.8 rad/s (0 on the segment's first step, which
+    // has no predecessor), also across the ±π seam.
+    let steps = same_motion(0.1, 0.2, true);
+    assert_eq!(steps[0].get(Feature::YawSetpointRate), 0.0);
+    for step in &steps[1..] {
+        let got = [
+            Feature::RollSetpointRate,
+            Feature::PitchSetpointRate,
+            Feature::YawSetpointRate,
+        ]
+        .map(|f| step.get(f) as f64);
+        for (got, want) in got.into_iter().zip([0.0, 0.0, 0.8]) {
+            assert!(
+                (got - want).abs() < 1e-5,
+                "at {}: {got} vs {want}",
+                step.time_s
+            );
+        }
+    }
+    // A vehicle held level against that turning setpoint: the yaw-rate residual
+    // equals the setpoint rate, which only the setpoint column tells apart from
+    // a vehicle that turned the other way under a still setpoint.
+    let m: Vec<MeasuredSample> = times(0.0, 1.0, 250.0, 0.0)
+        .into_iter()
+        .map(|t| measured(t, euler(0.0, 0.0, 0.0), Some([0.0; 3])))
+        .collect();
+    let s: Vec<SetpointSample> = times(0.0, 1.0, 50.0, 0.0)
+        .into_iter()
+        .map(|t| setpoint(t, euler(0.0, 0.0, 0.5 * t)))
+        .collect();
+    let moved_setpoint = steps_of(&m, &s);
+    let m: Vec<MeasuredSample> = times(0.0, 1.0, 250.0, 0.0)
+        .into_iter()
+        .map(|t| measured(t, euler(0.0, 0.0, -0.5 * t), Some([0.0, 0.0, -0.5])))
+        .collect();
+    let s: Vec<SetpointSample> = times(0.0, 1.0, 50.0, 0.0)
+        .into_iter()
+        .map(|t| setpoint(t, euler(0.0, 0.0, 0.0)))
+        .collect();
+    let moved_vehicle = steps_of(&m, &s);
+    for (a, b) in moved_setpoint[1..].iter().zip(&moved_vehicle[1..]) {
+        assert!((a.get(Feature::YawRate) - b.get(Feature::YawRate)).abs() < 1e-5);
+        assert!((a.get(Feature::YawSetpointRate) - 0.5).abs() < 1e-5);
+        assert_eq!(b.get(Feature::YawSetpointRate), 0.0);
+    }
+}
+
+fn steps_of(m: &[MeasuredSample], s: &[SetpointSample]) -> Vec<ResidualStep> {
+    let events = residuals_of(m, s, PipelineConfig::default()).unwrap();
+    assert!(resets(&events).is_empty());
+    steps(&events)
 }
 
 #[test]

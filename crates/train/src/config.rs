@@ -1,7 +1,7 @@
 //! Dataset configuration: how many flights, how windows are cut and labelled, how classes are
 //! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
 
-use rotorfdi_residual::PipelineConfig;
+use rotorfdi_residual::{Feature, PipelineConfig};
 use rotorfdi_sim::{Randomization, Range};
 use std::path::PathBuf;
 
@@ -27,6 +27,14 @@ fn default_fault_warmup_s() -> f64 {
 /// With [`DatasetConfig::hard_negative_model`], the hard windows are the top 1 / this of a
 /// uniform sample this many times their number.
 pub const MINING_SAMPLE_FACTOR: usize = 20;
+
+fn default_region_features() -> Vec<Feature> {
+    crate::REGION_FEATURES.to_vec()
+}
+
+fn default_locator_features() -> Vec<Feature> {
+    Feature::RESIDUALS.to_vec()
+}
 
 fn default_hard_negative_fraction() -> f64 {
     0.5
@@ -171,6 +179,15 @@ pub struct DatasetConfig {
     /// failure flight has full fault-free windows before the failure.
     #[serde(default = "default_fault_warmup_s")]
     pub fault_warmup_s: f64,
+    /// Inputs of the region model, in column order. Default: the paper's roll and pitch
+    /// residuals and their rates ([`crate::REGION_FEATURES`]); a model names its inputs in its
+    /// metadata, so the detector reads whichever columns it was trained on.
+    #[serde(default = "default_region_features")]
+    pub region_features: Vec<Feature>,
+    /// Inputs of each locator, in column order. Default: the paper's six residuals
+    /// ([`Feature::RESIDUALS`]).
+    #[serde(default = "default_locator_features")]
+    pub locator_features: Vec<Feature>,
     /// Window labelling for the region model.
     pub labels: LabelRule,
     /// Window labelling for the locators. They are only consulted once the region model has
@@ -221,6 +238,8 @@ impl Default for DatasetConfig {
             stride: 2,
             warmup_s: 0.0,
             fault_warmup_s: default_fault_warmup_s(),
+            region_features: default_region_features(),
+            locator_features: default_locator_features(),
             labels: LabelRule::default(),
             locator_labels: LabelRule::locator(),
             split: SplitFractions::default(),
@@ -307,6 +326,19 @@ impl DatasetConfig {
         }
         if self.threads == 0 {
             return fail("threads must be at least 1".into());
+        }
+        for (what, features) in [
+            ("region_features", &self.region_features),
+            ("locator_features", &self.locator_features),
+        ] {
+            if features.is_empty() {
+                return fail(format!("{what} must name at least one feature"));
+            }
+            for (i, feature) in features.iter().enumerate() {
+                if features[..i].contains(feature) {
+                    return fail(format!("{what} names {feature} twice"));
+                }
+            }
         }
         if self.fault_free_flights + self.faulty_flights_per_motor == 0 {
             return fail("no flights requested".into());

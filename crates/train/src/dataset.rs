@@ -236,7 +236,8 @@ impl TaskDataset {
     }
 }
 
-/// Features of the region model (paper: roll and pitch residuals and their rates).
+/// The paper's region-model features (roll and pitch residuals and their rates), the default of
+/// [`DatasetConfig::region_features`].
 pub const REGION_FEATURES: [Feature; 4] = [
     Feature::Roll,
     Feature::Pitch,
@@ -251,8 +252,8 @@ pub fn region_dataset(set: &FlightSet, config: &DatasetConfig) -> TaskDataset {
     region_dataset_mined(set, config, None)
 }
 
-/// [`region_dataset`] with the hard no-fault windows chosen by `miner`, a region model over
-/// [`REGION_FEATURES`] (see [`DatasetConfig::hard_negative_model`]), when given.
+/// [`region_dataset`] with the hard no-fault windows chosen by `miner`, a region model (see
+/// [`DatasetConfig::hard_negative_model`]), when given.
 pub fn region_dataset_mined(
     set: &FlightSet,
     config: &DatasetConfig,
@@ -280,7 +281,7 @@ pub fn region_dataset_mined(
     let task = TaskShape {
         role: ModelRole::Region,
         task_id: 0,
-        features: REGION_FEATURES.to_vec(),
+        features: config.region_features.clone(),
         classes,
         targets,
         window: config.region_window,
@@ -309,7 +310,7 @@ pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig)
             region: region.number as u32,
         },
         task_id: region.number as u64,
-        features: Feature::ALL.to_vec(),
+        features: config.locator_features.clone(),
         classes,
         targets: vec![config.targets.locator_per_motor; region.motors.len()],
         window: config.locator_window,
@@ -500,8 +501,8 @@ pub struct Miner {
 }
 
 impl Miner {
-    /// Checks that `model` is a region model over [`REGION_FEATURES`] (in any order) with a
-    /// no-fault class; the message says what is wrong otherwise.
+    /// Checks that `model` is a region model over residual features (any of them, in any
+    /// order) with a no-fault class; the message says what is wrong otherwise.
     pub fn new(model: Model) -> Result<Miner, String> {
         let meta = model.meta();
         if meta.role != ModelRole::Region {
@@ -511,11 +512,9 @@ impl Miner {
             .features
             .iter()
             .map(|name| {
-                REGION_FEATURES
-                    .iter()
-                    .find(|f| f.name() == name)
-                    .map(|f| f.index())
-                    .ok_or_else(|| format!("has input {name:?}, not a region-model feature"))
+                Feature::from_name(name)
+                    .map(Feature::index)
+                    .ok_or_else(|| format!("has input {name:?}, not a residual feature"))
             })
             .collect::<Result<Vec<_>, _>>()?;
         let no_fault_class = meta

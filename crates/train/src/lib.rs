@@ -1,9 +1,12 @@
 //! Training for the rotorfdi classifiers: simulated flights in, safetensors models out.
 //!
-//! The detector runs two kinds of LSTM: a region classifier over 130-step windows of the roll
-//! and pitch residuals and their rates (`no_fault` or one class per region of the airframe's
-//! partition), and, per region, a locator over 150-step windows of all six residuals that names
-//! the stopped motor. This crate builds their datasets from the simulator, trains them with
+//! The detector runs two kinds of LSTM: a region classifier over 130-step windows (`no_fault`
+//! or one class per region of the airframe's partition), and, per region, a locator over
+//! 150-step windows that names the stopped motor. Their inputs are columns of the residual
+//! pipeline chosen per model ([`DatasetConfig::region_features`], `locator_features`): by
+//! default the paper's (roll and pitch residuals and their rates; all six residuals), and
+//! optionally the setpoint's own Euler rates, which tell a setpoint that moved from a vehicle
+//! that did. This crate builds their datasets from the simulator, trains them with
 //! candle on the CPU and writes files the `rotorfdi-lstm` engine loads.
 //!
 //! # Dataset design

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use rotorfdi_residual::Feature;
 use rotorfdi_sim::{Airframe, Scenario};
 use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_models};
 
@@ -66,6 +67,13 @@ struct Args {
     /// scenarios'.
     #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
     trajectory_smoothing_s: Option<Vec<f64>>,
+    /// Region-model inputs, comma-separated feature names (default: the paper's
+    /// `roll,pitch,roll_rate,pitch_rate`; add e.g. `roll_setpoint_rate,pitch_setpoint_rate`).
+    #[arg(long, value_delimiter = ',', value_parser = parse_feature)]
+    region_features: Option<Vec<Feature>>,
+    /// Locator inputs, comma-separated feature names (default: the six residuals).
+    #[arg(long, value_delimiter = ',', value_parser = parse_feature)]
+    locator_features: Option<Vec<Feature>>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -80,6 +88,13 @@ struct Args {
     /// Small datasets, narrow models, five epochs: checks the pipeline in well under a minute.
     #[arg(long)]
     quick: bool,
+}
+
+fn parse_feature(name: &str) -> Result<Feature, String> {
+    Feature::from_name(name).ok_or_else(|| {
+        let known: Vec<&str> = Feature::ALL.iter().map(|f| f.name()).collect();
+        format!("unknown feature {name:?}; known: {}", known.join(", "))
+    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -208,6 +223,12 @@ fn main() -> Result<()> {
         args.yaw_step_deg.as_deref(),
         args.trajectory_smoothing_s.as_deref(),
     );
+    if let Some(features) = &args.region_features {
+        config.dataset.region_features = features.clone();
+    }
+    if let Some(features) = &args.locator_features {
+        config.dataset.locator_features = features.clone();
+    }
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;
     }

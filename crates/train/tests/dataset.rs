@@ -343,3 +343,53 @@ fn yaw_steps_and_path_smoothing_change_the_flights_reproducibly_and_are_validate
     let error = too_big.validate().expect_err("270 degrees accepted");
     assert!(error.to_string().contains("yaw_steps"), "{error}");
 }
+
+#[test]
+fn region_features_choose_the_model_inputs_column_by_column() {
+    use rotorfdi_residual::Feature;
+    let paper = DatasetConfig {
+        hard_negative_fraction: 0.0,
+        ..common::tiny_config(13)
+    };
+    let with_setpoint_rate = DatasetConfig {
+        region_features: [
+            rotorfdi_train::REGION_FEATURES.as_slice(),
+            &[Feature::RollSetpointRate],
+        ]
+        .concat(),
+        ..paper.clone()
+    };
+    let set = flights(&paper);
+    let (a, b) = (
+        region_dataset(&set, &paper),
+        region_dataset(&set, &with_setpoint_rate),
+    );
+    assert_eq!(a.features, rotorfdi_train::REGION_FEATURES.to_vec());
+    assert_eq!(b.features, with_setpoint_rate.region_features);
+    // Same windows (validation: never augmented), one more column; the paper's columns equal.
+    assert_eq!(a.validation.len(), b.validation.len());
+    let mut setpoint_moved = false;
+    for i in 0..a.validation.len() {
+        let (wa, wb) = (
+            a.validation.window_data(i).unwrap(),
+            b.validation.window_data(i).unwrap(),
+        );
+        for (ra, rb) in wa.chunks(4).zip(wb.chunks(5)) {
+            assert_eq!(ra, &rb[..4]);
+            setpoint_moved |= rb[4] != 0.0;
+        }
+    }
+    assert!(setpoint_moved, "the roll setpoint never moved");
+    // The locators keep the paper's six residuals unless told otherwise.
+    let locator = locator_dataset(&set, &set.partition.regions[0], &paper);
+    assert_eq!(locator.features, Feature::RESIDUALS.to_vec());
+
+    let twice = DatasetConfig {
+        region_features: vec![Feature::Roll, Feature::Roll],
+        ..paper.clone()
+    };
+    let error = twice
+        .validate()
+        .expect_err("a feature named twice accepted");
+    assert!(error.to_string().contains("region_features"), "{error}");
+}
