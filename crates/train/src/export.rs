@@ -44,20 +44,86 @@ pub fn export_model(
     Ok(Model::from_file(path)?)
 }
 
-/// `git rev-parse HEAD` of the working directory, or `"unknown"` outside a repository.
+/// `git rev-parse HEAD` of the working directory, with `-dirty` appended when the code,
+/// airframes or scenarios that determine a dataset and a training run differ from that commit
+/// (a run from an uncommitted tree recorded the parent commit as its own before); `"unknown"`
+/// outside a repository. Output files (`weights/`) are not inputs and do not count.
 pub fn git_commit() -> String {
-    Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|out| out.status.success())
-        .and_then(|out| String::from_utf8(out.stdout).ok())
+    git_commit_in(Path::new("."))
+}
+
+fn git_commit_in(dir: &Path) -> String {
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .current_dir(dir)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|out| out.status.success())
+            .and_then(|out| String::from_utf8(out.stdout).ok())
+    };
+    let Some(head) = git(&["rev-parse", "HEAD"])
         .map(|s| s.trim().to_owned())
         .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "unknown".into())
+    else {
+        return "unknown".into();
+    };
+    let inputs = [":/crates", ":/src", ":/sim", ":/Cargo.toml", ":/Cargo.lock"];
+    let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+    status.extend(inputs);
+    match git(&status) {
+        Some(changes) if changes.trim().is_empty() => head,
+        Some(_) => format!("{head}-dirty"),
+        None => format!("{head}-unknown-state"),
+    }
 }
 
 /// Hex form of a dataset digest for JSON (u64 exceeds what JSON readers keep exact).
 pub fn digest_hex(digest: u64) -> String {
     format!("{digest:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_from_an_uncommitted_tree_is_recorded_as_dirty() {
+        let dir = std::env::temp_dir().join(format!("rotorfdi-git-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("crates")).unwrap();
+        std::fs::create_dir_all(dir.join("weights")).unwrap();
+        let git = |args: &[&str]| {
+            Command::new("git")
+                .current_dir(&dir)
+                .args([
+                    "-c",
+                    "user.name=t",
+                    "-c",
+                    "user.email=t@t",
+                    "-c",
+                    "commit.gpgsign=false",
+                ])
+                .args(args)
+                .status()
+                .is_ok_and(|s| s.success())
+        };
+        if !git(&["init", "-q"]) {
+            eprintln!("skipping: git is not available");
+            return;
+        }
+        std::fs::write(dir.join("crates/code.rs"), "a").unwrap();
+        std::fs::write(dir.join("weights/model.bin"), "a").unwrap();
+        assert!(git(&["add", "."]) && git(&["commit", "-q", "-m", "first"]));
+        let clean = git_commit_in(&dir);
+        assert_eq!(clean.len(), 40, "{clean}");
+
+        // New weights are what a run writes, not what it ran.
+        std::fs::write(dir.join("weights/model.bin"), "b").unwrap();
+        assert_eq!(git_commit_in(&dir), clean);
+        // Changed code is.
+        std::fs::write(dir.join("crates/code.rs"), "b").unwrap();
+        assert_eq!(git_commit_in(&dir), format!("{clean}-dirty"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
