@@ -72,8 +72,8 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
         .map(|r| (r.scenario.as_str(), r.seed, r.decision_time_s))
         .collect();
     assert!(
-        false_alarms.len() <= MAX_FALSE_ALARMS,
-        "false alarms: {false_alarms:?}"
+        false_alarms.is_empty(),
+        "false alarms (the shipped weights have none on this set): {false_alarms:?}"
     );
     let latency = cascade.latency.expect("correct detections have latencies");
     assert!(
@@ -83,13 +83,12 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
     );
 }
 
-// Levels set from the shipped models on this set (30 of 32 failures located, 1 false alarm on
-// a fault-free flight in 0.26 h, p50 0.38 s with the staggered region streams and region
-// confidence 0.99), with room for about one more flight. The product's target is zero false
-// flags; the evaluation reports how far from it the weights are.
-/// The shipped weights: 0.9375.
-const MIN_MOTOR_ACCURACY: f64 = 0.85;
-/// The shipped weights: 1.
-const MAX_FALSE_ALARMS: usize = 1;
-/// The shipped weights: 0.38 s.
-const MAX_P50_LATENCY_S: f64 = 0.5;
+// Levels set from the shipped models on this set (31 of 32 failures located, the other one
+// flagged as the other rotor of its arm; no false alarm on 23 fault-free flights in 0.26 h;
+// p50 0.30 s), with room for about two more wrong flights. The previous models (30 and 29 of
+// 32, one false alarm) would fail the false-alarm level: zero is the product's target, and
+// this set is now clean.
+/// The shipped weights: 0.96875.
+const MIN_MOTOR_ACCURACY: f64 = 0.9;
+/// The shipped weights: 0.30 s.
+const MAX_P50_LATENCY_S: f64 = 0.4;
