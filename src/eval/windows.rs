@@ -61,11 +61,7 @@ fn score(task: &TaskDataset, model: &mut Model) -> Result<Metrics, TrainError> {
 fn features_of(meta: &ModelMeta) -> Result<Vec<Feature>, TrainError> {
     meta.features
         .iter()
-        .map(|name| {
-            Feature::from_name(name).ok_or_else(|| {
-                TrainError::Config(format!("model input {name:?} is not a residual feature"))
-            })
-        })
+        .map(|name| Feature::parse(name).map_err(|e| TrainError::Config(e.to_string())))
         .collect()
 }
 

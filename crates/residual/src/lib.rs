@@ -134,15 +134,9 @@ impl Feature {
         Feature::YawSetpointRate,
     ];
 
-    /// The six residuals `setpoint − measured` (angles, then Euler rates): the paper's inputs.
-    pub const RESIDUALS: [Feature; 6] = [
-        Feature::Roll,
-        Feature::Pitch,
-        Feature::Yaw,
-        Feature::RollRate,
-        Feature::PitchRate,
-        Feature::YawRate,
-    ];
+    /// The six residuals `setpoint − measured` (angles, then Euler rates): the paper's inputs,
+    /// the first six of [`Feature::ALL`].
+    pub const RESIDUALS: [Feature; 6] = *Feature::ALL.first_chunk::<6>().unwrap();
 
     /// The name used in model metadata and logs.
     pub const fn name(self) -> &'static str {
@@ -162,6 +156,17 @@ impl Feature {
     /// Inverse of [`Feature::name`].
     pub fn from_name(name: &str) -> Option<Feature> {
         Feature::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// [`Feature::from_name`] for names read from metadata or a command line: an unknown name
+    /// is an error that lists the known ones.
+    pub fn parse(name: &str) -> Result<Feature, SpecError> {
+        Feature::from_name(name).ok_or_else(|| SpecError::UnknownFeature(name.to_owned()))
+    }
+
+    /// Every feature name, comma-separated, in [`Feature::ALL`] order.
+    pub fn known_names() -> String {
+        Feature::ALL.map(Feature::name).join(", ")
     }
 
     /// Column of this feature in [`ResidualStep::features`].

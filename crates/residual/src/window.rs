@@ -26,9 +26,7 @@ pub struct WindowSpec {
 /// A window specification that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SpecError {
-    #[error(
-        "unknown feature name {0:?} (known: roll, pitch, yaw, roll_rate, pitch_rate, yaw_rate)"
-    )]
+    #[error("unknown feature name {0:?} (known: {known})", known = Feature::known_names())]
     UnknownFeature(String),
     #[error("window length must be > 0")]
     ZeroLength,
@@ -58,9 +56,7 @@ impl WindowSpec {
     ) -> Result<Self, SpecError> {
         let features = names
             .iter()
-            .map(|name| {
-                Feature::from_name(name).ok_or_else(|| SpecError::UnknownFeature(name.clone()))
-            })
+            .map(|name| Feature::parse(name))
             .collect::<Result<Vec<_>, _>>()?;
         let spec = Self {
             length,

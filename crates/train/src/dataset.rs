@@ -512,9 +512,9 @@ impl Miner {
             .features
             .iter()
             .map(|name| {
-                Feature::from_name(name)
+                Feature::parse(name)
                     .map(Feature::index)
-                    .ok_or_else(|| format!("has input {name:?}, not a residual feature"))
+                    .map_err(|e| format!("has an input of another kind: {e}"))
             })
             .collect::<Result<Vec<_>, _>>()?;
         let no_fault_class = meta

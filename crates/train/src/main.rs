@@ -69,10 +69,10 @@ struct Args {
     trajectory_smoothing_s: Option<Vec<f64>>,
     /// Region-model inputs, comma-separated feature names (default: the paper's
     /// `roll,pitch,roll_rate,pitch_rate`; add e.g. `roll_setpoint_rate,pitch_setpoint_rate`).
-    #[arg(long, value_delimiter = ',', value_parser = parse_feature)]
+    #[arg(long, value_delimiter = ',', value_parser = Feature::parse)]
     region_features: Option<Vec<Feature>>,
     /// Locator inputs, comma-separated feature names (default: the six residuals).
-    #[arg(long, value_delimiter = ',', value_parser = parse_feature)]
+    #[arg(long, value_delimiter = ',', value_parser = Feature::parse)]
     locator_features: Option<Vec<Feature>>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
@@ -88,13 +88,6 @@ struct Args {
     /// Small datasets, narrow models, five epochs: checks the pipeline in well under a minute.
     #[arg(long)]
     quick: bool,
-}
-
-fn parse_feature(name: &str) -> Result<Feature, String> {
-    Feature::from_name(name).ok_or_else(|| {
-        let known: Vec<&str> = Feature::ALL.iter().map(|f| f.name()).collect();
-        format!("unknown feature {name:?}; known: {}", known.join(", "))
-    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
