@@ -52,8 +52,8 @@ pub struct ModelMeta {
     pub rate_hz: f64,
     /// Class labels, in output order.
     pub labels: Vec<String>,
-    /// Per class: region number (region model, `None` = no fault) or 1-based motor number
-    /// (locator).
+    /// Per class: region number (region model) or 1-based motor number (locator); `None` =
+    /// no fault (every region model has one, a locator may).
     pub class_targets: Vec<Option<u32>>,
     /// Free-form provenance: dataset seed, git commit, training time, ...
     #[serde(default)]
@@ -155,6 +155,8 @@ impl ModelMeta {
         if let ModelRole::Locator { region } = self.role {
             for (label, target) in self.labels.iter().zip(&self.class_targets) {
                 match *target {
+                    // A no-fault class (at most one: duplicates are refused above).
+                    None => {}
                     Some(motor) if motor >= 1 && (motor as usize) <= self.rotor_count => {}
                     other => {
                         return fail(format!(

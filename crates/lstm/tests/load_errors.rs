@@ -226,8 +226,12 @@ fn self_inconsistent_metadata_is_reported() {
             "must be a motor number in 1..=16",
         ),
         (
-            json!({ "role": { "kind": "locator", "region": 2 }, "class_targets": [null, 2, 3, 4, 5] }),
-            "targets None",
+            json!({ "role": { "kind": "locator", "region": 2 }, "class_targets": [0, 2, 3, 4, 5] }),
+            "targets Some(0)",
+        ),
+        (
+            json!({ "role": { "kind": "locator", "region": 2 }, "class_targets": [null, null, 3, 4, 5] }),
+            "class target None is listed twice",
         ),
     ];
     for (patch, needle) in cases {
@@ -322,8 +326,11 @@ fn inconsistent_in_memory_weights_are_rejected() {
         LoadError::MissingTensor { .. }
     ));
 
+    // A locator may have one no-fault class, but every other class must be a rotor.
     let mut locator = meta;
     locator.role = ModelRole::Locator { region: 1 };
+    assert!(Model::from_weights(locator.clone(), &good).is_ok());
+    locator.class_targets[1] = Some(17);
     assert!(matches!(
         Model::from_weights(locator, &good).unwrap_err(),
         LoadError::Metadata { .. }

@@ -18,6 +18,19 @@ pub struct LabelRule {
     /// ... and at most this long before its last step, seconds. Later windows are left out: by
     /// then the detector has fired and the vehicle is in a different regime.
     pub max_post_fault_s: f64,
+    /// Share of each faulty class's windows drawn from those ending at most `early_s` after the
+    /// failure; the rest stay uniform over the whole band (default 0: all uniform). Uniformly,
+    /// the first few tenths of a second, where the detector has to decide, are a tenth of the
+    /// band; this is how a model is shown more of them.
+    #[serde(default)]
+    pub early_fraction: f64,
+    /// Where the early part of the band ends, seconds after the failure (default 0.5).
+    #[serde(default = "default_early_s")]
+    pub early_s: f64,
+}
+
+fn default_early_s() -> f64 {
+    0.5
 }
 
 fn default_fault_warmup_s() -> f64 {
@@ -56,6 +69,8 @@ impl Default for LabelRule {
         Self {
             min_post_fault_steps: 5,
             max_post_fault_s: 3.0,
+            early_fraction: 0.0,
+            early_s: default_early_s(),
         }
     }
 }
@@ -94,6 +109,13 @@ pub struct BalanceTargets {
     pub region_per_region: usize,
     /// Locator models, each motor class (paper: 600).
     pub locator_per_motor: usize,
+    /// Locator models, a `no_fault` class (default 0: none, the paper's locators, which only
+    /// ever see faulty windows). With one, a locator asked about a manoeuvre the region model
+    /// took for a failure can say so, and the detector flags nothing; its no-fault windows are
+    /// drawn like the region model's (`hard_negative_fraction` of them from the largest
+    /// roll/pitch residuals).
+    #[serde(default)]
+    pub locator_no_fault: usize,
 }
 
 impl Default for BalanceTargets {
@@ -102,6 +124,7 @@ impl Default for BalanceTargets {
             region_no_fault: 2100,
             region_per_region: 2000,
             locator_per_motor: 600,
+            locator_no_fault: 0,
         }
     }
 }
@@ -266,6 +289,7 @@ impl DatasetConfig {
                 region_no_fault: 210,
                 region_per_region: 200,
                 locator_per_motor: 60,
+                locator_no_fault: 0,
             },
             ..Self::default()
         }
@@ -358,6 +382,22 @@ impl DatasetConfig {
                 return fail(format!(
                     "max_post_fault_s {} must exceed min_post_fault_steps ({min_post_s} s)",
                     rule.max_post_fault_s
+                ));
+            }
+            if !(0.0..=1.0).contains(&rule.early_fraction) {
+                return fail(format!(
+                    "early_fraction {} must be in [0, 1]",
+                    rule.early_fraction
+                ));
+            }
+            if rule.early_fraction > 0.0
+                && !(rule.early_s.is_finite()
+                    && rule.early_s >= min_post_s
+                    && rule.early_s <= rule.max_post_fault_s)
+            {
+                return fail(format!(
+                    "early_s {} must lie between min_post_fault_steps ({min_post_s} s) and max_post_fault_s ({} s)",
+                    rule.early_s, rule.max_post_fault_s
                 ));
             }
         }

@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use crate::config::{DatasetConfig, LabelRule, MINING_SAMPLE_FACTOR};
 use crate::flights::FlightSet;
+use crate::sampling;
 use crate::seeds::{self, tag};
 use crate::windows::{WindowLabel, WindowRef, candidate_windows};
 
@@ -272,7 +273,7 @@ pub fn region_dataset_mined(
     targets.extend(regions.iter().map(|_| config.targets.region_per_region));
     let class_of = |label: WindowLabel| match label {
         WindowLabel::NoFault => Some(0),
-        WindowLabel::Faulty { motor } => regions
+        WindowLabel::Faulty { motor, .. } => regions
             .iter()
             .position(|r| r.motors.contains(&motor))
             .map(|i| i + 1),
@@ -291,19 +292,40 @@ pub fn region_dataset_mined(
     build(set, config, task, class_of, miner)
 }
 
-/// The locator dataset of `region`: one class per motor of the region, post-fault windows only.
+/// The locator dataset of `region`: one class per motor of the region from its post-fault
+/// windows, after a `no_fault` class when
+/// [`BalanceTargets::locator_no_fault`](crate::BalanceTargets::locator_no_fault) asks for one.
 pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig) -> TaskDataset {
-    let classes = region
-        .motors
-        .iter()
-        .map(|&m| ClassSpec {
-            label: format!("M{m}"),
-            target: Some(m as u32),
-        })
-        .collect();
+    // With a no-fault class it comes first, as in the region model.
+    let no_fault = config.targets.locator_no_fault > 0;
+    let offset = usize::from(no_fault);
+    let mut classes = Vec::new();
+    let mut targets = Vec::new();
+    if no_fault {
+        classes.push(ClassSpec {
+            label: "no_fault".into(),
+            target: None,
+        });
+        targets.push(config.targets.locator_no_fault);
+    }
+    classes.extend(region.motors.iter().map(|&m| ClassSpec {
+        label: format!("M{m}"),
+        target: Some(m as u32),
+    }));
+    targets.extend(
+        region
+            .motors
+            .iter()
+            .map(|_| config.targets.locator_per_motor),
+    );
     let class_of = |label: WindowLabel| match label {
-        WindowLabel::Faulty { motor } => region.motors.iter().position(|&m| m == motor),
-        WindowLabel::NoFault | WindowLabel::Excluded => None,
+        WindowLabel::Faulty { motor, .. } => region
+            .motors
+            .iter()
+            .position(|&m| m == motor)
+            .map(|i| i + offset),
+        WindowLabel::NoFault => no_fault.then_some(0),
+        WindowLabel::Excluded => None,
     };
     let task = TaskShape {
         role: ModelRole::Locator {
@@ -312,10 +334,14 @@ pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig)
         task_id: region.number as u64,
         features: config.locator_features.clone(),
         classes,
-        targets: vec![config.targets.locator_per_motor; region.motors.len()],
+        targets,
         window: config.locator_window,
         labels: config.locator_labels,
-        hard_negative_fraction: 0.0,
+        hard_negative_fraction: if no_fault {
+            config.hard_negative_fraction
+        } else {
+            0.0
+        },
     };
     build(set, config, task, class_of, None)
 }
@@ -342,6 +368,9 @@ fn build(
     let num_classes = task.classes.len();
     let mut pools: [Vec<Vec<WindowRef>>; 3] =
         std::array::from_fn(|_| vec![Vec::new(); num_classes]);
+    // Per split and class, the indices into its pool of the windows ending early after the
+    // failure (see `LabelRule::early_fraction`).
+    let mut early: [Vec<Vec<usize>>; 3] = std::array::from_fn(|_| vec![Vec::new(); num_classes]);
     for (index, flight) in set.flights.iter().enumerate() {
         let split = set.splits.get(index).copied().unwrap_or(Split::Train);
         let windows = candidate_windows(
@@ -354,7 +383,11 @@ fn build(
         );
         for (window, label) in windows {
             if let Some(class) = class_of(label).filter(|&c| c < num_classes) {
-                pools[split.slot()][class].push(window);
+                let pool = &mut pools[split.slot()][class];
+                if matches!(label, WindowLabel::Faulty { early: true, .. }) {
+                    early[split.slot()][class].push(pool.len());
+                }
+                pool.push(window);
             }
         }
     }
@@ -382,8 +415,17 @@ fn build(
                 class as u64,
             ];
             let mut rng = seeds::rng(config.seed, &parts);
+            let early = &early[split.slot()][class];
             let chosen = if class == 0 && task.hard_negative_fraction > 0.0 {
                 choose_with_hard_negatives(set, pool, &task, want, miner, &mut rng)
+            } else if task.labels.early_fraction > 0.0 && !early.is_empty() {
+                sampling::choose_with_early(
+                    pool.len(),
+                    early,
+                    want,
+                    task.labels.early_fraction,
+                    &mut rng,
+                )
             } else {
                 seeds::choose(pool.len(), want, &mut rng)
             };
@@ -443,7 +485,7 @@ fn choose_with_hard_negatives(
                     .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
                     .sum()
             };
-            let ranked = rank_descending(pool.iter().map(energy).zip(0..).collect());
+            let ranked = sampling::rank_descending(pool.iter().map(energy).zip(0..).collect());
             let quarter = &ranked[..pool.len().div_ceil(4)];
             seeds::choose(quarter.len(), hard_want, rng)
                 .into_iter()
@@ -474,20 +516,13 @@ fn choose_with_hard_negatives(
                 })
                 .collect();
             // A pool smaller than the hard windows wanted repeats them, hardest first.
-            let ranked = rank_descending(scored);
+            let ranked = sampling::rank_descending(scored);
             ranked.iter().copied().cycle().take(hard_want).collect()
         }
     };
     chosen.extend(hard);
     chosen.sort_unstable();
     chosen
-}
-
-/// Indices ordered by descending score; ties broken by index, so the order (and the dataset)
-/// never depends on the sort.
-fn rank_descending(mut scored: Vec<(f64, usize)>) -> Vec<usize> {
-    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    scored.into_iter().map(|(_, i)| i).collect()
 }
 
 /// A region model used to mine hard no-fault windows, with where its inputs and its no-fault

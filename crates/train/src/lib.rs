@@ -114,6 +114,7 @@ mod metrics;
 mod model;
 mod progress;
 mod run;
+mod sampling;
 mod schedule;
 mod seeds;
 mod train;

@@ -45,6 +45,11 @@ struct Args {
     /// Locator windows per motor over all splits (paper: 600).
     #[arg(long)]
     locator_windows: Option<usize>,
+    /// Give each locator a `no_fault` class with this many windows over all splits (default:
+    /// none, the paper's locators). The detector then flags nothing while the locator says
+    /// "no fault" about a region the region model confirmed.
+    #[arg(long)]
+    locator_no_fault_windows: Option<usize>,
     /// Locator window length, 50 Hz steps (paper: 150). The detector reads each model's window
     /// from its metadata, so any length deploys as is.
     #[arg(long)]
@@ -54,6 +59,18 @@ struct Args {
     /// `locator_lead_votes` asks sooner).
     #[arg(long)]
     locator_min_post_fault_steps: Option<usize>,
+    /// Region-model windows count as faulty from this many 50 Hz steps after the failure
+    /// (default 5).
+    #[arg(long)]
+    region_min_post_fault_steps: Option<usize>,
+    /// Draw this share of each region's windows from those ending at most SECONDS after the
+    /// failure, the rest uniformly from 0.1-3 s (default: all uniform). Shows the model more of
+    /// the onset, where the detector has to decide.
+    #[arg(long, value_names = ["FRACTION", "SECONDS"], num_args = 2)]
+    region_early_windows: Option<Vec<f64>>,
+    /// The same for each locator's motor classes.
+    #[arg(long, value_names = ["FRACTION", "SECONDS"], num_args = 2)]
+    locator_early_windows: Option<Vec<f64>>,
     /// Put abrupt yaw-setpoint steps into every flight at this many per minute (drawn per
     /// flight between the two values), overriding the scenarios'. Either yaw-step flag turns
     /// them on; the other keeps its default (0.5-3 per minute, 10-180 degrees).
@@ -202,6 +219,9 @@ fn main() -> Result<()> {
     if let Some(per_motor) = args.locator_windows {
         config.dataset.targets.locator_per_motor = per_motor;
     }
+    if let Some(windows) = args.locator_no_fault_windows {
+        config.dataset.targets.locator_no_fault = windows;
+    }
     if let Some(path) = &args.hard_negative_model {
         config.dataset.hard_negative_model = Some(path.clone());
     }
@@ -210,6 +230,17 @@ fn main() -> Result<()> {
     }
     if let Some(steps) = args.locator_min_post_fault_steps {
         config.dataset.locator_labels.min_post_fault_steps = steps;
+    }
+    if let Some(steps) = args.region_min_post_fault_steps {
+        config.dataset.labels.min_post_fault_steps = steps;
+    }
+    if let Some(&[fraction, seconds]) = args.region_early_windows.as_deref() {
+        config.dataset.labels.early_fraction = fraction;
+        config.dataset.labels.early_s = seconds;
+    }
+    if let Some(&[fraction, seconds]) = args.locator_early_windows.as_deref() {
+        config.dataset.locator_labels.early_fraction = fraction;
+        config.dataset.locator_labels.early_s = seconds;
     }
     config.dataset.set_flight_overrides(
         args.yaw_steps_per_minute.as_deref(),

@@ -12,6 +12,8 @@ pub enum WindowLabel {
     Faulty {
         /// 1-based motor.
         motor: usize,
+        /// Ends at most the rule's `early_s` after the failure.
+        early: bool,
     },
     /// Ends too soon after the fault to be sure, or too long after it to be useful: left out.
     Excluded,
@@ -35,7 +37,10 @@ impl LabelRule {
         {
             WindowLabel::Excluded
         } else {
-            WindowLabel::Faulty { motor: fault.motor }
+            WindowLabel::Faulty {
+                motor: fault.motor,
+                early: after_s <= self.early_s,
+            }
         }
     }
 }
@@ -106,6 +111,7 @@ mod tests {
         let rule = LabelRule {
             min_post_fault_steps: 5,
             max_post_fault_s: 3.0,
+            ..LabelRule::default()
         };
         let fault = fault_at(20.013);
         let label = |end_s: f64| rule.label(Some(&fault), end_s, RATE);
@@ -116,8 +122,11 @@ mod tests {
             "one step after: ambiguous"
         );
         assert_eq!(label(20.1), WindowLabel::Excluded, "4.35 steps after");
-        assert_eq!(label(20.12), WindowLabel::Faulty { motor: 7 });
-        assert_eq!(label(23.0), WindowLabel::Faulty { motor: 7 });
+        let faulty = |early| WindowLabel::Faulty { motor: 7, early };
+        assert_eq!(label(20.12), faulty(true));
+        assert_eq!(label(20.5), faulty(true), "0.487 s after: early");
+        assert_eq!(label(20.52), faulty(false), "0.507 s after: past early_s");
+        assert_eq!(label(23.0), faulty(false));
         assert_eq!(label(23.02), WindowLabel::Excluded, "past max_post_fault_s");
         assert_eq!(rule.label(None, 25.0, RATE), WindowLabel::NoFault);
     }
@@ -127,11 +136,15 @@ mod tests {
         let rule = LabelRule {
             min_post_fault_steps: 5,
             max_post_fault_s: 3.0,
+            ..LabelRule::default()
         };
         let fault = fault_at(10.0);
         assert_eq!(
             rule.label(Some(&fault), 10.0 + 5.0 / RATE, RATE),
-            WindowLabel::Faulty { motor: 7 }
+            WindowLabel::Faulty {
+                motor: 7,
+                early: true
+            }
         );
     }
 

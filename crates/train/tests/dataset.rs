@@ -393,3 +393,123 @@ fn region_features_choose_the_model_inputs_column_by_column() {
         .expect_err("a feature named twice accepted");
     assert!(error.to_string().contains("region_features"), "{error}");
 }
+
+/// Distinct windows of each faulty class in a split without augmentation.
+fn distinct_faulty_windows(dataset: &rotorfdi_train::Dataset, classes: usize) -> Vec<usize> {
+    (1..classes)
+        .map(|class| {
+            let windows: BTreeSet<Vec<u32>> = (0..dataset.len())
+                .filter(|&i| dataset.labels[i] as usize == class)
+                .filter_map(|i| dataset.window_data(i))
+                .map(|w| w.iter().map(|v| v.to_bits()).collect())
+                .collect();
+            windows.len()
+        })
+        .collect()
+}
+
+#[test]
+fn an_early_share_draws_the_faulty_windows_from_the_onset() {
+    use rotorfdi_train::LabelRule;
+    // Window ends every 4 steps (0.08 s); from 0.1 to 0.18 s after the failure at most two per
+    // flight, against ~36 over the whole 0.1-3 s band.
+    let onset = DatasetConfig {
+        labels: LabelRule {
+            early_fraction: 1.0,
+            early_s: 0.18,
+            ..LabelRule::default()
+        },
+        ..common::tiny_config(5)
+    };
+    let uniform = common::tiny_config(5);
+    let set = flights(&uniform);
+    let (early, spread) = (region_dataset(&set, &onset), region_dataset(&set, &uniform));
+    let classes = early.classes.len();
+    for split in [Split::Validation, Split::Test] {
+        let faulty_flights = early.split(split).flights().len();
+        let early_distinct = distinct_faulty_windows(early.split(split), classes);
+        let spread_distinct = distinct_faulty_windows(spread.split(split), classes);
+        assert!(
+            early_distinct.iter().sum::<usize>() <= 2 * faulty_flights,
+            "{}: {early_distinct:?} distinct onset windows from {faulty_flights} flights",
+            split.name()
+        );
+        assert!(
+            spread_distinct.iter().sum::<usize>() > early_distinct.iter().sum::<usize>() * 2,
+            "{}: uniform {spread_distinct:?} vs onset {early_distinct:?}",
+            split.name()
+        );
+    }
+    assert_eq!(
+        early.split(Split::Validation).class_counts(classes),
+        spread.split(Split::Validation).class_counts(classes),
+        "the share changes which windows, not how many"
+    );
+
+    let bad = DatasetConfig {
+        labels: LabelRule {
+            early_fraction: 0.5,
+            early_s: 5.0,
+            ..LabelRule::default()
+        },
+        ..common::tiny_config(5)
+    };
+    let error = bad
+        .validate()
+        .expect_err("early_s past max_post_fault_s accepted");
+    assert!(error.to_string().contains("early_s"), "{error}");
+}
+
+#[test]
+fn a_locator_no_fault_class_comes_first_and_holds_the_quiet_windows() {
+    let base = DatasetConfig {
+        augmentation: rotorfdi_train::Augmentation {
+            enabled: false,
+            ..Default::default()
+        },
+        hard_negative_fraction: 0.0,
+        ..common::tiny_config(5)
+    };
+    let config = DatasetConfig {
+        targets: rotorfdi_train::BalanceTargets {
+            locator_no_fault: 40,
+            ..base.targets
+        },
+        ..base.clone()
+    };
+    let set = flights(&config);
+    for region in &set.partition.regions {
+        let with = locator_dataset(&set, region, &config);
+        let without = locator_dataset(&set, region, &base);
+        assert_eq!(with.classes[0].label, "no_fault");
+        assert_eq!(with.classes[0].target, None);
+        assert_eq!(with.classes[1..], without.classes[..], "then the motors");
+        let counts = with.validation.class_counts(with.classes.len());
+        assert_eq!(counts[0], (40.0 * 0.15f64).round() as usize);
+        assert_eq!(
+            counts[1..],
+            without.validation.class_counts(without.classes.len())[..]
+        );
+        // The no-fault windows are quiet: their last roll/pitch residual is far below the
+        // faulty ones'.
+        let f = with.features.len();
+        let end = |class: u32| {
+            let d = &with.validation;
+            let ends: Vec<f32> = (0..d.len())
+                .filter(|&i| d.labels[i] == class)
+                .map(|i| {
+                    let last = &d.window_data(i).unwrap()[(with.window - 1) * f..];
+                    last[0].abs().max(last[1].abs())
+                })
+                .collect();
+            ends.iter().sum::<f32>() / ends.len() as f32
+        };
+        for class in 1..with.classes.len() as u32 {
+            assert!(
+                end(class) > 3.0 * end(0),
+                "R{} class {class}",
+                region.number
+            );
+        }
+    }
+}

@@ -41,6 +41,7 @@ pub fn tiny_config(seed: u64) -> DatasetConfig {
             region_no_fault: 60,
             region_per_region: 60,
             locator_per_motor: 30,
+            locator_no_fault: 0,
         },
         ..DatasetConfig::default()
     }
