@@ -195,7 +195,8 @@ fn step_events_come_first_and_see_the_state_after_their_step() {
                     assert_eq!(Some(d.decision_time_s), last_step_time);
                     assert_eq!(d.motor, motor);
                 }
-                MonitorEvent::RegionConfirmed { time_s, .. } => {
+                MonitorEvent::RegionConfirmed { time_s, .. }
+                | MonitorEvent::RegionReleased { time_s, .. } => {
                     assert_eq!(Some(time_s), last_step_time);
                 }
                 MonitorEvent::SegmentReset { .. } => panic!("no gaps in this flight"),

@@ -108,6 +108,7 @@ struct Seen {
     resets: usize,
     ready: usize,
     confirmations: usize,
+    releases: usize,
     decisions: usize,
 }
 
@@ -121,6 +122,7 @@ fn drive(monitor: &mut Monitor, samples: &[(MeasuredSample, SetpointSample)], se
                 MonitorEvent::SegmentReset { .. } => seen.resets += 1,
                 MonitorEvent::Ready { .. } => seen.ready += 1,
                 MonitorEvent::RegionConfirmed { .. } => seen.confirmations += 1,
+                MonitorEvent::RegionReleased { .. } => seen.releases += 1,
                 MonitorEvent::FaultDetected(_) => seen.decisions += 1,
             }
         }

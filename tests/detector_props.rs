@@ -241,6 +241,15 @@ fn check_event(
             prop_assert!(first_evidence_time_s <= time_s);
             tracker.confirmations += 1;
         }
+        MonitorEvent::RegionReleased { time_s, .. } => {
+            prop_assert!(tracker.ready_at.is_some(), "released without full windows");
+            prop_assert!(
+                tracker.confirmations > 0,
+                "released before any confirmation"
+            );
+            prop_assert!(time_s.is_finite());
+            prop_assert!(!monitor.detector().flags().any(), "a release flags nothing");
+        }
         MonitorEvent::FaultDetected(decision) => {
             let ready = tracker.ready_at;
             prop_assert!(ready.is_some(), "decided without full windows");
@@ -390,7 +399,8 @@ proptest! {
             for out in detector.update(&event) {
                 match out {
                     DetectorEvent::Ready { .. } => ready = true,
-                    DetectorEvent::RegionConfirmed { .. } => prop_assert!(ready),
+                    DetectorEvent::RegionConfirmed { .. }
+                    | DetectorEvent::RegionReleased { .. } => prop_assert!(ready),
                     DetectorEvent::FaultDetected(d) => {
                         prop_assert!(ready && !was_latched);
                         prop_assert!(d.region_probabilities.iter().all(|p| p.is_finite()));

@@ -180,6 +180,17 @@ pub fn run(args: DemoArgs) -> Result<ExitCode> {
                     since(*vehicle_time_s),
                 ));
             }
+            ReplayEvent::RegionReleased {
+                region,
+                vehicle_time_s,
+            } => timeline.push((
+                *vehicle_time_s,
+                format!(
+                    "region {region} ({}) released, no motor named",
+                    region_name(*region)
+                ),
+                since(*vehicle_time_s),
+            )),
             ReplayEvent::FaultDetected {
                 motor,
                 decision_time_s,

@@ -252,6 +252,9 @@ fn print_events(name: &str, done: &FileReplay, json: bool) {
                 "region {region} confirmed (first evidence at {:.3} s)",
                 first_evidence_time_s - origin
             ),
+            ReplayEvent::RegionReleased { region, .. } => {
+                format!("region {region} released: its locator named no motor, nothing flagged")
+            }
             ReplayEvent::FaultDetected {
                 motor,
                 region,

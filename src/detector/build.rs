@@ -357,26 +357,30 @@ fn region_classes(
     Ok(class_regions)
 }
 
-/// Per class, the 1-based motor; the targets must be exactly the region's motors.
+/// Per class, the 1-based motor (`None` for a `no_fault` class); the motor targets must be
+/// exactly the region's motors, with at most one `no_fault` class beside them.
 fn locator_classes(
     meta: &ModelMeta,
     label: &str,
     region: usize,
     motors: &[usize],
-) -> Result<Vec<usize>, DetectorError> {
+) -> Result<Vec<Option<usize>>, DetectorError> {
     let mismatch = || DetectorError::LocatorMotorsMismatch {
         model: label.to_string(),
         region,
         expected: motors.to_vec(),
         found: meta.class_targets.clone(),
     };
-    let class_motors = meta
+    let class_motors: Vec<Option<usize>> = meta
         .class_targets
         .iter()
-        .map(|target| target.and_then(|m| usize::try_from(m).ok()))
-        .collect::<Option<Vec<usize>>>()
-        .ok_or_else(mismatch)?;
-    let mut found = class_motors.clone();
+        .map(|target| target.map(|m| usize::try_from(m).map_err(|_| mismatch())))
+        .map(Option::transpose)
+        .collect::<Result<_, _>>()?;
+    if class_motors.iter().filter(|c| c.is_none()).count() > 1 {
+        return Err(mismatch());
+    }
+    let mut found: Vec<usize> = class_motors.iter().flatten().copied().collect();
     found.sort_unstable();
     let mut expected = motors.to_vec();
     expected.sort_unstable();

@@ -4,7 +4,7 @@ use rotorfdi_lstm::Model;
 use rotorfdi_residual::{PipelineEvent, ResidualStep};
 use rotorfdi_sim::Partition;
 
-use super::config::DetectorConfig;
+use super::config::{DetectorConfig, LocatorUndecided};
 use super::error::DetectorError;
 use super::events::{
     DecisionBasis, DetectorCounters, DetectorEvent, DetectorEvents, DetectorStatus, FaultDecision,
@@ -471,7 +471,9 @@ impl Detector {
             *sum += p;
         }
         evidence.runs = evidence.runs.saturating_add(1);
-        let vote = (p >= self.config.locator_confidence).then_some(class);
+        // A locator's "no fault" is no vote for any motor: it breaks the streak.
+        let names_motor = stage.class_motors.get(class).is_some_and(Option::is_some);
+        let vote = (names_motor && p >= self.config.locator_confidence).then_some(class);
         evidence.streak = Run::after(evidence.streak, vote, time_s);
     }
 
@@ -490,8 +492,26 @@ impl Detector {
                 Some((streak.target, DecisionBasis::ConsecutiveVotes))
             }
             _ if evidence.runs >= self.config.locator_max_wait_steps => {
-                top_class(&self.locator_sums[..classes])
-                    .map(|(class, _)| (class, DecisionBasis::MeanProbability))
+                match self.config.locator_undecided {
+                    LocatorUndecided::MeanProbability => self
+                        .top_motor_class(evidence.region, classes)
+                        .map(|class| (class, DecisionBasis::MeanProbability)),
+                    LocatorUndecided::Release => {
+                        // Back to fresh region votes; the windows stay full.
+                        self.counters.regions_released += 1;
+                        if let Some(region) = self.partition.regions.get(evidence.region) {
+                            events.push(DetectorEvent::RegionReleased {
+                                region: region.number,
+                                time_s,
+                            });
+                        }
+                        return Phase::Watching {
+                            since_ready: 0,
+                            run: None,
+                            lead: None,
+                        };
+                    }
+                }
             }
             _ => None,
         };
@@ -507,6 +527,23 @@ impl Detector {
         }
     }
 
+    /// The motor class of `region`'s locator with the largest probability sum over its first
+    /// `classes` outputs; a `no_fault` class is never the guess. `None` if a sum is not finite.
+    fn top_motor_class(&self, region: usize, classes: usize) -> Option<usize> {
+        let class_motors = &self.locators.get(region)?.class_motors;
+        let sums = self.locator_sums.get(..classes)?;
+        if sums.iter().any(|s| !s.is_finite()) {
+            return None;
+        }
+        let mut best: Option<(usize, f32)> = None;
+        for ((class, &sum), motor) in sums.iter().enumerate().zip(class_motors) {
+            if motor.is_some() && best.is_none_or(|(_, top)| sum > top) {
+                best = Some((class, sum));
+            }
+        }
+        best.map(|(class, _)| class)
+    }
+
     /// Sets the flag and builds the decision (the only allocation of the hot path).
     fn decide(
         &mut self,
@@ -516,11 +553,11 @@ impl Detector {
         time_s: f64,
     ) -> Option<FaultDecision> {
         let region = self.partition.regions.get(locating.evidence.region)?;
-        let motor = *self
+        let motor = (*self
             .locators
             .get(locating.evidence.region)?
             .class_motors
-            .get(class)?;
+            .get(class)?)?;
         // Cannot fail: construction checked every locator motor against the rotor count.
         self.flags.set_failed(motor).ok()?;
         let locator_probabilities = match basis {

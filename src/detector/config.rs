@@ -42,9 +42,26 @@ pub struct DetectorConfig {
     /// Consecutive votes for the same motor that decide it (default 3).
     pub locator_consecutive: u32,
     /// If no motor has been decided after this many locator runs following the region
-    /// confirmation, decide the motor with the highest mean probability over those runs
-    /// (default 25, half a second at 50 Hz).
+    /// confirmation, do what `locator_undecided` says (default 25, half a second at 50 Hz).
     pub locator_max_wait_steps: u32,
+    /// What a locator that stayed unconfident for `locator_max_wait_steps` runs leads to
+    /// (default: decide by mean probability).
+    pub locator_undecided: LocatorUndecided,
+}
+
+/// What the cascade does when a confirmed region's locator never named a motor with
+/// `locator_confidence` for `locator_consecutive` runs in `locator_max_wait_steps` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LocatorUndecided {
+    /// Decide the motor with the highest mean probability over those runs: a region the
+    /// region model was sure of always ends in a flag.
+    #[default]
+    MeanProbability,
+    /// Release the region and watch again from fresh votes, flagging nothing: a locator that
+    /// cannot name a motor is taken as evidence against the fault. A real failure is confirmed
+    /// again and located later; a false confirmation costs a delay instead of a flag.
+    Release,
 }
 
 impl Default for DetectorConfig {
@@ -58,6 +75,7 @@ impl Default for DetectorConfig {
             locator_confidence: 0.6,
             locator_consecutive: 3,
             locator_max_wait_steps: 25,
+            locator_undecided: LocatorUndecided::MeanProbability,
         }
     }
 }

@@ -102,7 +102,7 @@ pub enum DetectorError {
         /// The region number it targets.
         region: u32,
     },
-    /// A locator's classes are not exactly its region's motors.
+    /// A locator's classes are not exactly its region's motors (and at most one `no_fault`).
     #[error(
         "{model}: classes target motors {found:?}, but region {region} holds motors {expected:?}"
     )]

@@ -76,6 +76,15 @@ pub enum DetectorEvent {
         /// Time of the confirming vote.
         time_s: f64,
     },
+    /// The confirmed region's locator named no motor in `locator_max_wait_steps` runs and,
+    /// with [`super::LocatorUndecided::Release`], the region was let go: nothing flagged,
+    /// region votes start afresh from the next step.
+    RegionReleased {
+        /// The region number.
+        region: usize,
+        /// Time of the locator run that gave up.
+        time_s: f64,
+    },
     /// The motor was decided and the detector latched.
     FaultDetected(FaultDecision),
 }
@@ -162,6 +171,10 @@ pub struct DetectorCounters {
     pub nonfinite_outputs: u64,
     /// Faults decided.
     pub decisions: u64,
+    /// Confirmed regions released because their locator named no motor in time
+    /// ([`super::LocatorUndecided::Release`]).
+    #[serde(default)]
+    pub regions_released: u64,
     /// LSTM time steps computed by all models together: the detector's inference cost (a
     /// window run costs its length, a staggered-stream update its live stream count).
     #[serde(default)]

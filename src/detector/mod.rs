@@ -21,10 +21,16 @@
 //! 2. From the confirming step on, that region's locator runs on its own window (150 steps)
 //!    every step. A run whose top motor has probability at least `locator_confidence` votes for
 //!    it; `locator_consecutive` consecutive votes decide the motor. If no motor is decided within
-//!    `locator_max_wait_steps` runs, the motor with the highest mean probability over those runs
-//!    is taken: once a region is confirmed a fault is believed, and a flight controller that is
+//!    `locator_max_wait_steps` runs, `locator_undecided` says what follows
+//!    ([`LocatorUndecided`]): by default the motor with the highest mean probability over those
+//!    runs is taken (once a region is confirmed a fault is believed, and a flight controller
 //!    told "a rotor in the front-right failed, not sure which" cannot reallocate, so the best
-//!    available answer beats none.
+//!    available answer beats none); with `release` the region is let go without a flag
+//!    ([`DetectorEvent::RegionReleased`]) and region votes start afresh. A locator that cannot
+//!    name a motor is then evidence against the fault: a false confirmation costs nothing, and
+//!    a real failure is confirmed again and located a little later, on windows that hold more
+//!    of it (on `rotorfdi eval` this turned wrong guesses into right answers and removed a
+//!    false flag, see the README).
 //!
 //!    With `locator_lead_votes` n > 0 the locator of the region being voted for starts n region
 //!    runs before the run that would confirm it, and its votes (and probability sums) from those
@@ -39,7 +45,7 @@
 //! on and three times: the first vote of the confirming run (*first evidence*), the region
 //! confirmation, and the decision. Evaluation reads model latency from the first, voting and
 //! location latency from the others. Once confirmed, the region model no longer runs: the
-//! locator stage is committed until it decides or the windows restart.
+//! locator stage is committed until it decides, releases the region or the windows restart.
 //!
 //! # Why votes
 //!
@@ -116,7 +122,7 @@ mod stages;
 
 pub use build::{REGION_FILE, locator_file_name};
 pub use cascade::Detector;
-pub use config::DetectorConfig;
+pub use config::{DetectorConfig, LocatorUndecided};
 pub use error::DetectorError;
 pub use events::{
     DecisionBasis, DetectorCounters, DetectorEvent, DetectorEvents, DetectorStatus, FaultDecision,

@@ -45,6 +45,14 @@ pub enum MonitorEvent {
         /// Time of the confirming vote.
         time_s: f64,
     },
+    /// A confirmed region was let go without a flag: its locator named no motor in time
+    /// ([`super::LocatorUndecided::Release`]).
+    RegionReleased {
+        /// The region number.
+        region: usize,
+        /// Time of the locator run that gave up.
+        time_s: f64,
+    },
     /// A fault was decided; the detector is latched.
     FaultDetected(FaultDecision),
 }
@@ -62,6 +70,9 @@ impl From<DetectorEvent> for MonitorEvent {
                 first_evidence_time_s,
                 time_s,
             },
+            DetectorEvent::RegionReleased { region, time_s } => {
+                MonitorEvent::RegionReleased { region, time_s }
+            }
             DetectorEvent::FaultDetected(decision) => MonitorEvent::FaultDetected(decision),
         }
     }

@@ -85,12 +85,13 @@ impl RegionStage {
     }
 }
 
-/// One region's locator with its window. `class_motors[c]` is the 1-based motor of class `c`.
+/// One region's locator with its window. `class_motors[c]` is the 1-based motor of class `c`,
+/// `None` for a `no_fault` class.
 #[derive(Debug, Clone)]
 pub(super) struct LocatorStage {
     pub(super) model: Model,
     pub(super) window: Window,
-    pub(super) class_motors: Vec<usize>,
+    pub(super) class_motors: Vec<Option<usize>>,
 }
 
 /// The latest output of one model, in a buffer sized at construction.

@@ -283,7 +283,9 @@ fn fly_one(
         MonitorEvent::FaultDetected(d) => {
             cascade_decision.get_or_insert(d);
         }
-        MonitorEvent::Ready { .. } | MonitorEvent::RegionConfirmed { .. } => {}
+        MonitorEvent::Ready { .. }
+        | MonitorEvent::RegionConfirmed { .. }
+        | MonitorEvent::RegionReleased { .. } => {}
     });
     let judge =
         |decision: Option<(usize, f64)>| judge(fault.map(|f| f.motor), fault_time, decision);

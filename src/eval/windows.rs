@@ -123,6 +123,13 @@ pub fn window_tables(
         };
         config.locator_features = features_of(model.meta())?;
         config.locator_window = model.meta().window;
+        // A locator with a no-fault class is scored on no-fault windows too, as many as per
+        // motor.
+        config.targets.locator_no_fault = if model.meta().class_targets.contains(&None) {
+            config.targets.locator_per_motor
+        } else {
+            0
+        };
         let task = locator_dataset(&set, region, &config);
         let mut model = model.clone();
         tables.push(WindowTable {

@@ -149,6 +149,15 @@ pub enum DaemonEvent {
         /// Vehicle time of the confirming vote.
         vehicle_time_s: f64,
     },
+    /// A confirmed region was let go without a flag: its locator named no motor in time.
+    RegionReleased {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Region number.
+        region: usize,
+        /// Vehicle time of the locator run that gave up.
+        vehicle_time_s: f64,
+    },
     /// A motor was decided failed (once; the detector then latches).
     FaultDetected {
         /// Wall clock.

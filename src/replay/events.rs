@@ -26,6 +26,13 @@ pub enum ReplayEvent {
         /// Vehicle time of the confirming vote.
         vehicle_time_s: f64,
     },
+    /// A confirmed region was let go without a flag: its locator named no motor in time.
+    RegionReleased {
+        /// Region number.
+        region: usize,
+        /// Vehicle time of the locator run that gave up.
+        vehicle_time_s: f64,
+    },
     /// A motor was decided failed (once; the detector then latches).
     FaultDetected {
         /// Region number.
@@ -83,6 +90,10 @@ impl ReplayEvent {
                 first_evidence_time_s: *first_evidence_time_s,
                 vehicle_time_s: *time_s,
             },
+            MonitorEvent::RegionReleased { region, time_s } => ReplayEvent::RegionReleased {
+                region: *region,
+                vehicle_time_s: *time_s,
+            },
             MonitorEvent::FaultDetected(d) => ReplayEvent::FaultDetected {
                 region: d.region,
                 region_name: d.region_name.clone(),
@@ -103,6 +114,7 @@ impl ReplayEvent {
         match self {
             ReplayEvent::Ready { vehicle_time_s }
             | ReplayEvent::RegionConfirmed { vehicle_time_s, .. }
+            | ReplayEvent::RegionReleased { vehicle_time_s, .. }
             | ReplayEvent::Reset { vehicle_time_s, .. } => *vehicle_time_s,
             ReplayEvent::FaultDetected {
                 decision_time_s, ..
@@ -115,6 +127,7 @@ impl ReplayEvent {
         match self {
             ReplayEvent::Ready { .. } => "ready",
             ReplayEvent::RegionConfirmed { .. } => "region_confirmed",
+            ReplayEvent::RegionReleased { .. } => "region_released",
             ReplayEvent::FaultDetected { .. } => "fault_detected",
             ReplayEvent::Reset { .. } => "reset",
         }

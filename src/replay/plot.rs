@@ -103,6 +103,14 @@ fn vertical_lines(replay: &Replay, markers: &[MarkerSummary], origin_s: f64) -> 
                 colour: CONFIRMED,
                 label: format!("region {region} confirmed"),
             }),
+            ReplayEvent::RegionReleased {
+                region,
+                vehicle_time_s,
+            } => lines.push(Marker {
+                time: vehicle_time_s - origin_s,
+                colour: CONFIRMED,
+                label: format!("region {region} released"),
+            }),
             ReplayEvent::FaultDetected {
                 motor,
                 decision_time_s,

@@ -205,7 +205,9 @@ impl FileSummary {
                         region_confirmed_time_s: *region_confirmed_time_s,
                         decision_time_s: *decision_time_s,
                     }),
-                    ReplayEvent::Ready { .. } | ReplayEvent::RegionConfirmed { .. } => {}
+                    ReplayEvent::Ready { .. }
+                    | ReplayEvent::RegionConfirmed { .. }
+                    | ReplayEvent::RegionReleased { .. } => {}
                 }
             }
         }

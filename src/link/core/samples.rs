@@ -235,6 +235,11 @@ impl DaemonCore {
                 first_evidence_time_s,
                 vehicle_time_s: time_s,
             },
+            MonitorEvent::RegionReleased { region, time_s } => DaemonEvent::RegionReleased {
+                wall_time_s,
+                region,
+                vehicle_time_s: time_s,
+            },
             MonitorEvent::FaultDetected(decision) => {
                 self.send(&protocol::statustext_fault(decision.motor, decision.region));
                 DaemonEvent::FaultDetected {
