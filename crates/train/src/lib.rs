@@ -105,6 +105,7 @@
 //! whole job and also writes `model-card.json` with the same information for every model.
 #![forbid(unsafe_code)]
 
+mod augment;
 mod config;
 mod dataset;
 mod error;
@@ -120,13 +121,14 @@ mod seeds;
 mod train;
 mod windows;
 
+pub use augment::feature_stats;
 pub use config::{
     Augmentation, BalanceTargets, DatasetConfig, LabelRule, MINING_SAMPLE_FACTOR, SplitFractions,
     YawStepAugmentation,
 };
 pub use dataset::{
-    ClassSpec, Dataset, Miner, REGION_FEATURES, Split, SplitSummary, TaskDataset, feature_stats,
-    locator_dataset, region_dataset, region_dataset_mined,
+    ClassSpec, Dataset, Miner, REGION_FEATURES, Split, SplitSummary, TaskDataset, locator_dataset,
+    region_dataset, region_dataset_mined,
 };
 pub use error::TrainError;
 pub use export::{digest_hex, export_model, git_commit, model_meta};
