@@ -83,12 +83,11 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
     );
 }
 
-// Levels set from the shipped models on this set (31 of 32 failures located, the other one
-// flagged as the other rotor of its arm; no false alarm on 23 fault-free flights in 0.26 h;
-// p50 0.30 s), with room for about two more wrong flights. The previous models (30 and 29 of
-// 32, one false alarm) would fail the false-alarm level: zero is the product's target, and
-// this set is now clean.
-/// The shipped weights: 0.96875.
-const MIN_MOTOR_ACCURACY: f64 = 0.9;
-/// The shipped weights: 0.30 s.
-const MAX_P50_LATENCY_S: f64 = 0.4;
+// Levels set from the shipped models on this set (all 32 failures located, no false alarm on
+// 23 fault-free flights in 0.26 h, p50 0.17 s), with room for one wrong flight and some
+// latency. The previous models (31 of 32, p50 0.30 s) would fail the latency level, the ones
+// before them (30 and 29 of 32, one false alarm) the false-alarm level as well.
+/// The shipped weights: 1.0.
+const MIN_MOTOR_ACCURACY: f64 = 0.95;
+/// The shipped weights: 0.17 s.
+const MAX_P50_LATENCY_S: f64 = 0.25;
