@@ -358,7 +358,8 @@ fn region_classes(
 }
 
 /// Per class, the 1-based motor (`None` for a `no_fault` class); the motor targets must be
-/// exactly the region's motors, with at most one `no_fault` class beside them.
+/// exactly the region's motors (the metadata already refuses a second `no_fault` class as a
+/// duplicate target).
 fn locator_classes(
     meta: &ModelMeta,
     label: &str,
@@ -377,9 +378,6 @@ fn locator_classes(
         .map(|target| target.map(|m| usize::try_from(m).map_err(|_| mismatch())))
         .map(Option::transpose)
         .collect::<Result<_, _>>()?;
-    if class_motors.iter().filter(|c| c.is_none()).count() > 1 {
-        return Err(mismatch());
-    }
     let mut found: Vec<usize> = class_motors.iter().flatten().copied().collect();
     found.sort_unstable();
     let mut expected = motors.to_vec();

@@ -108,12 +108,20 @@ pub struct Detector {
 /// Index and value of the largest probability (first one on ties), or `None` when any is not
 /// finite: such an output carries no evidence.
 fn top_class(probabilities: &[f32]) -> Option<(usize, f32)> {
+    top_class_among(probabilities, |_| true)
+}
+
+/// [`top_class`] over the classes `eligible` keeps; still `None` when any output is not finite.
+fn top_class_among(
+    probabilities: &[f32],
+    eligible: impl Fn(usize) -> bool,
+) -> Option<(usize, f32)> {
     let mut best: Option<(usize, f32)> = None;
     for (index, &p) in probabilities.iter().enumerate() {
         if !p.is_finite() {
             return None;
         }
-        if best.is_none_or(|(_, top)| p > top) {
+        if eligible(index) && best.is_none_or(|(_, top)| p > top) {
             best = Some((index, p));
         }
     }
@@ -532,16 +540,8 @@ impl Detector {
     fn top_motor_class(&self, region: usize, classes: usize) -> Option<usize> {
         let class_motors = &self.locators.get(region)?.class_motors;
         let sums = self.locator_sums.get(..classes)?;
-        if sums.iter().any(|s| !s.is_finite()) {
-            return None;
-        }
-        let mut best: Option<(usize, f32)> = None;
-        for ((class, &sum), motor) in sums.iter().enumerate().zip(class_motors) {
-            if motor.is_some() && best.is_none_or(|(_, top)| sum > top) {
-                best = Some((class, sum));
-            }
-        }
-        best.map(|(class, _)| class)
+        top_class_among(sums, |c| class_motors.get(c).is_some_and(Option::is_some))
+            .map(|(class, _)| class)
     }
 
     /// Sets the flag and builds the decision (the only allocation of the hot path).

@@ -93,35 +93,40 @@ fn vertical_lines(replay: &Replay, markers: &[MarkerSummary], origin_s: f64) -> 
         })
         .collect();
     for event in &replay.events {
-        match event {
+        let (time_s, colour, label) = match event {
             ReplayEvent::RegionConfirmed {
                 region,
                 vehicle_time_s,
                 ..
-            } => lines.push(Marker {
-                time: vehicle_time_s - origin_s,
-                colour: CONFIRMED,
-                label: format!("region {region} confirmed"),
-            }),
+            } => (
+                vehicle_time_s,
+                CONFIRMED,
+                format!("region {region} confirmed"),
+            ),
             ReplayEvent::RegionReleased {
                 region,
                 vehicle_time_s,
-            } => lines.push(Marker {
-                time: vehicle_time_s - origin_s,
-                colour: CONFIRMED,
-                label: format!("region {region} released"),
-            }),
+            } => (
+                vehicle_time_s,
+                CONFIRMED,
+                format!("region {region} released"),
+            ),
             ReplayEvent::FaultDetected {
                 motor,
                 decision_time_s,
                 ..
-            } => lines.push(Marker {
-                time: decision_time_s - origin_s,
-                colour: DECISION,
-                label: format!("decision: motor {motor}"),
-            }),
-            ReplayEvent::Ready { .. } | ReplayEvent::Reset { .. } => {}
-        }
+            } => (
+                decision_time_s,
+                DECISION,
+                format!("decision: motor {motor}"),
+            ),
+            ReplayEvent::Ready { .. } | ReplayEvent::Reset { .. } => continue,
+        };
+        lines.push(Marker {
+            time: time_s - origin_s,
+            colour,
+            label,
+        });
     }
     lines
 }

@@ -418,7 +418,7 @@ fn build(
             let chosen = if class == 0 && task.hard_negative_fraction > 0.0 {
                 choose_with_hard_negatives(set, pool, &task, want, miner, &mut rng)
             } else if task.labels.early_fraction > 0.0 && !early.is_empty() {
-                sampling::choose_with_early(
+                sampling::choose_with_share(
                     pool.len(),
                     early,
                     want,
@@ -473,53 +473,51 @@ fn choose_with_hard_negatives(
 ) -> Vec<usize> {
     let rows_of =
         |w: &WindowRef| &set.flights[w.flight].segments[w.segment].steps[w.start..][..task.window];
+    let Some(miner) = miner else {
+        let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
+        let energy = |w: &WindowRef| -> f64 {
+            rows_of(w)
+                .iter()
+                .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
+                .sum()
+        };
+        let ranked = sampling::rank_descending(pool.iter().map(energy).zip(0..).collect());
+        let quarter = &ranked[..pool.len().div_ceil(4)];
+        return sampling::choose_with_share(
+            pool.len(),
+            quarter,
+            want,
+            task.hard_negative_fraction,
+            rng,
+        );
+    };
     let hard_want = (want as f64 * task.hard_negative_fraction).round() as usize;
     let mut chosen = seeds::choose(pool.len(), want.saturating_sub(hard_want), rng);
-    let hard: Vec<usize> = match miner {
-        None => {
-            let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
-            let energy = |w: &WindowRef| -> f64 {
-                rows_of(w)
-                    .iter()
-                    .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
-                    .sum()
-            };
-            let ranked = sampling::rank_descending(pool.iter().map(energy).zip(0..).collect());
-            let quarter = &ranked[..pool.len().div_ceil(4)];
-            seeds::choose(quarter.len(), hard_want, rng)
-                .into_iter()
-                .map(|i| quarter[i])
-                .collect()
-        }
-        Some(miner) => {
-            // Distinct candidates; a pool too small for the factor is scored whole.
-            let sample_size = hard_want
-                .saturating_mul(MINING_SAMPLE_FACTOR)
-                .min(pool.len());
-            let sample = seeds::choose(pool.len(), sample_size, rng);
-            let mut model = miner.model.clone();
-            let mut buffer = Vec::with_capacity(task.window * miner.columns.len());
-            let scored = sample
-                .iter()
-                .map(|&i| {
-                    buffer.clear();
-                    for row in rows_of(&pool[i]) {
-                        buffer.extend(miner.columns.iter().map(|&c| row[c]));
-                    }
-                    let fault = model
-                        .classify_raw_window(&buffer)
-                        .ok()
-                        .and_then(|p| p.get(miner.no_fault_class).map(|q| 1.0 - f64::from(*q)))
-                        .unwrap_or(0.0);
-                    (fault, i)
-                })
-                .collect();
-            // A pool smaller than the hard windows wanted repeats them, hardest first.
-            let ranked = sampling::rank_descending(scored);
-            ranked.iter().copied().cycle().take(hard_want).collect()
-        }
-    };
-    chosen.extend(hard);
+    // Distinct candidates; a pool too small for the factor is scored whole.
+    let sample_size = hard_want
+        .saturating_mul(MINING_SAMPLE_FACTOR)
+        .min(pool.len());
+    let sample = seeds::choose(pool.len(), sample_size, rng);
+    let mut model = miner.model.clone();
+    let mut buffer = Vec::with_capacity(task.window * miner.columns.len());
+    let scored = sample
+        .iter()
+        .map(|&i| {
+            buffer.clear();
+            for row in rows_of(&pool[i]) {
+                buffer.extend(miner.columns.iter().map(|&c| row[c]));
+            }
+            let fault = model
+                .classify_raw_window(&buffer)
+                .ok()
+                .and_then(|p| p.get(miner.no_fault_class).map(|q| 1.0 - f64::from(*q)))
+                .unwrap_or(0.0);
+            (fault, i)
+        })
+        .collect();
+    // A pool smaller than the hard windows wanted repeats them, hardest first.
+    let ranked = sampling::rank_descending(scored);
+    chosen.extend(ranked.iter().copied().cycle().take(hard_want));
     chosen.sort_unstable();
     chosen
 }

@@ -1,25 +1,27 @@
-//! Which candidate windows a class keeps: uniform, with an early-onset share, ranked.
+//! Which candidate windows a class keeps: uniform, with a share from a subset (the onset
+//! windows, the hardest negatives), ranked.
 //!
 //! Every choice draws from the seeded generator it is given and sorts what it returns, so a
 //! dataset never depends on the order candidates were found in.
 
 use crate::seeds;
 
-/// `want` of `pool_len` candidates: `fraction` of them from `early` (indices of the windows
-/// ending soon after the failure), the rest uniformly from all.
-pub(crate) fn choose_with_early(
+/// `want` of `pool_len` candidates: `fraction` of them from `subset` (indices into the pool:
+/// the windows ending soon after the failure, the hardest negatives), the rest uniformly
+/// from all. The uniform part is drawn first.
+pub(crate) fn choose_with_share(
     pool_len: usize,
-    early: &[usize],
+    subset: &[usize],
     want: usize,
     fraction: f64,
     rng: &mut rand_chacha::ChaCha8Rng,
 ) -> Vec<usize> {
-    let early_want = (want as f64 * fraction).round() as usize;
-    let mut chosen = seeds::choose(pool_len, want.saturating_sub(early_want), rng);
+    let share = (want as f64 * fraction).round() as usize;
+    let mut chosen = seeds::choose(pool_len, want.saturating_sub(share), rng);
     chosen.extend(
-        seeds::choose(early.len(), early_want, rng)
+        seeds::choose(subset.len(), share, rng)
             .into_iter()
-            .map(|i| early[i]),
+            .map(|i| subset[i]),
     );
     chosen.sort_unstable();
     chosen
@@ -42,7 +44,7 @@ mod tests {
         // be early; with half drawn from them, at least half is.
         let early: Vec<usize> = (0..50).collect();
         let mut rng = seeds::rng(3, &[]);
-        let chosen = choose_with_early(1000, &early, 200, 0.5, &mut rng);
+        let chosen = choose_with_share(1000, &early, 200, 0.5, &mut rng);
         assert_eq!(chosen.len(), 200);
         let early_chosen = chosen.iter().filter(|&&i| i < 50).count();
         assert!(early_chosen >= 100, "{early_chosen} early of 200");
@@ -58,7 +60,7 @@ mod tests {
     fn no_early_share_is_the_uniform_choice() {
         let early = [1, 2, 3];
         let uniform = seeds::choose(100, 30, &mut seeds::rng(5, &[]));
-        let chosen = choose_with_early(100, &early, 30, 0.0, &mut seeds::rng(5, &[]));
+        let chosen = choose_with_share(100, &early, 30, 0.0, &mut seeds::rng(5, &[]));
         assert_eq!(chosen, uniform);
     }
 

@@ -155,35 +155,15 @@ fn classes_are_balanced_to_their_targets() {
 
 #[test]
 fn faulty_windows_show_the_fault_and_no_fault_windows_do_not() {
-    let config = DatasetConfig {
-        augmentation: rotorfdi_train::Augmentation {
-            enabled: false,
-            ..Default::default()
-        },
-        // Uniform no-fault windows: this is about the labels, not the hard-negative share.
-        hard_negative_fraction: 0.0,
-        ..common::tiny_config(5)
-    };
+    // Uniform no-fault windows: this is about the labels, not the hard-negative share.
+    let config = uniform_negatives_config();
     let set = flights(&config);
     let region = region_dataset(&set, &config);
     // A stopped rotor tips the vehicle: the roll/pitch residual at the end of a faulty window
     // is far larger than in fault-free windows.
-    let window = region.window;
-    let f = region.features.len();
-    let end_magnitude = |d: &rotorfdi_train::Dataset, class: u32| {
-        let values: Vec<f32> = (0..d.len())
-            .filter(|&i| d.labels[i] == class)
-            .map(|i| {
-                let w = d.window_data(i).unwrap();
-                let last = &w[(window - 1) * f..];
-                last[0].abs().max(last[1].abs())
-            })
-            .collect();
-        values.iter().sum::<f32>() / values.len() as f32
-    };
-    let no_fault = end_magnitude(&region.validation, 0);
+    let no_fault = mean_end_magnitude(&region, &region.validation, 0);
     for class in 1..region.classes.len() as u32 {
-        let faulty = end_magnitude(&region.validation, class);
+        let faulty = mean_end_magnitude(&region, &region.validation, class);
         assert!(
             faulty > 3.0 * no_fault,
             "class {class}: {faulty} vs {no_fault}"
@@ -232,6 +212,20 @@ fn uniform_negatives_config() -> DatasetConfig {
         hard_negative_fraction: 0.0,
         ..common::tiny_config(5)
     }
+}
+
+/// Mean over the windows of `class` in `d` (a split of `task`) of the last step's larger
+/// roll/pitch residual, the first two features.
+fn mean_end_magnitude(task: &TaskDataset, d: &rotorfdi_train::Dataset, class: u32) -> f32 {
+    let f = task.features.len();
+    let ends: Vec<f32> = (0..d.len())
+        .filter(|&i| d.labels[i] == class)
+        .map(|i| {
+            let last = &d.window_data(i).unwrap()[(task.window - 1) * f..];
+            last[0].abs().max(last[1].abs())
+        })
+        .collect();
+    ends.iter().sum::<f32>() / ends.len() as f32
 }
 
 /// Number of no-fault training windows of `task` and the mean of `score` over them.
@@ -462,14 +456,7 @@ fn an_early_share_draws_the_faulty_windows_from_the_onset() {
 
 #[test]
 fn a_locator_no_fault_class_comes_first_and_holds_the_quiet_windows() {
-    let base = DatasetConfig {
-        augmentation: rotorfdi_train::Augmentation {
-            enabled: false,
-            ..Default::default()
-        },
-        hard_negative_fraction: 0.0,
-        ..common::tiny_config(5)
-    };
+    let base = uniform_negatives_config();
     let config = DatasetConfig {
         targets: rotorfdi_train::BalanceTargets {
             locator_no_fault: 40,
@@ -492,18 +479,7 @@ fn a_locator_no_fault_class_comes_first_and_holds_the_quiet_windows() {
         );
         // The no-fault windows are quiet: their last roll/pitch residual is far below the
         // faulty ones'.
-        let f = with.features.len();
-        let end = |class: u32| {
-            let d = &with.validation;
-            let ends: Vec<f32> = (0..d.len())
-                .filter(|&i| d.labels[i] == class)
-                .map(|i| {
-                    let last = &d.window_data(i).unwrap()[(with.window - 1) * f..];
-                    last[0].abs().max(last[1].abs())
-                })
-                .collect();
-            ends.iter().sum::<f32>() / ends.len() as f32
-        };
+        let end = |class: u32| mean_end_magnitude(&with, &with.validation, class);
         for class in 1..with.classes.len() as u32 {
             assert!(
                 end(class) > 3.0 * end(0),
