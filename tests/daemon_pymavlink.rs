@@ -46,6 +46,7 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
     }
     let rig = Rig::hexadecarotor();
     let dir = temp_dir("pymavlink");
+    let dir = dir.path();
     let weights = dir.join("weights");
     write_weights(&rig, &weights);
     let record = dir.join("live.mcap");
@@ -162,5 +163,4 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
         .collect();
     assert_eq!(decisions.len(), 1);
     assert_eq!(decisions[0].2["motor"], motor);
-    let _ = std::fs::remove_dir_all(&dir);
 }

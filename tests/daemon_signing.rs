@@ -212,6 +212,7 @@ fn the_binary_with_a_signing_key_file_refuses_unsigned_frames_and_says_so() {
 
     let rig = models::Rig::hexadecarotor();
     let dir = temp_dir("hostile-signing");
+    let dir = dir.path();
     write_weights(&rig, &dir);
     let key_file = dir.join("signing.key");
     std::fs::write(&key_file, KEY.map(|b| format!("{b:02x}")).concat()).unwrap();
@@ -278,5 +279,4 @@ fn the_binary_with_a_signing_key_file_refuses_unsigned_frames_and_says_so() {
     // The unsigned heartbeats arrived before the signed one, on one socket, in order.
     assert_eq!(stopped["counters"]["signing"]["unsigned"], 5);
     assert_eq!(stopped["counters"]["signing"]["accepted"], 1);
-    let _ = std::fs::remove_dir_all(&dir);
 }

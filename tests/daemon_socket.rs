@@ -95,6 +95,7 @@ fn root() -> PathBuf {
 fn hostile_traffic_gives_status_events_but_never_a_flag() {
     let rig = Rig::hexadecarotor();
     let dir = temp_dir("socket");
+    let dir = dir.path();
     write_weights(&rig, &dir);
     let mut daemon = Daemon::spawn(&[
         "--connect".into(),
@@ -192,7 +193,6 @@ fn hostile_traffic_gives_status_events_but_never_a_flag() {
             .count(),
         0
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -209,6 +209,7 @@ fn unusable_configuration_exits_non_zero_with_a_message() {
         String::from_utf8_lossy(&bad_address.stderr)
     );
     let dir = temp_dir("no-weights");
+    let dir = dir.path();
     let no_weights = Command::new(bin)
         .args(["run", "--connect", "udpin:127.0.0.1:0", "--weights"])
         .arg(&dir)
@@ -220,5 +221,4 @@ fn unusable_configuration_exits_non_zero_with_a_message() {
     let stderr = String::from_utf8_lossy(&no_weights.stderr);
     assert!(stderr.contains("loading the detector"), "{stderr}");
     assert!(no_weights.stdout.is_empty(), "nothing started");
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -6,7 +6,7 @@
 #[path = "detector_support.rs"]
 pub mod models;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use mavlink::dialects::common::{
     ATTITUDE_DATA, ATTITUDE_TARGET_DATA, AttitudeTargetTypemask, COMMAND_LONG_DATA, HEARTBEAT_DATA,
@@ -224,12 +224,13 @@ pub fn write_weights(rig: &Rig, dir: &Path) {
     }
 }
 
-/// A fresh folder under the system temp dir, unique to this process and `name`.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rotorfdi-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder under the system temp dir, unique per call, removed when the returned guard
+/// drops.
+pub fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rotorfdi-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// A command to the daemon (system 1, component 191) from `system_id`.

@@ -67,6 +67,8 @@ fn log_without_attitude(path: &Path) {
 }
 
 struct Fixture {
+    /// Removes the folder when the test ends.
+    _guard: tempfile::TempDir,
     dir: PathBuf,
     weights: PathBuf,
     sim: PathBuf,
@@ -75,7 +77,8 @@ struct Fixture {
 }
 
 fn fixture(tag: &str) -> Fixture {
-    let dir = temp_dir(tag);
+    let guard = temp_dir(tag);
+    let dir = guard.path().to_path_buf();
     let weights = weights(&dir);
     let sim = dir.join("flight.mcap");
     sim_log(&sim, 11);
@@ -84,6 +87,7 @@ fn fixture(tag: &str) -> Fixture {
     let junk = dir.join("notes.txt");
     std::fs::write(&junk, "these are not the logs you are looking for\n").unwrap();
     Fixture {
+        _guard: guard,
         dir,
         weights,
         sim,
@@ -283,6 +287,7 @@ fn check_demo_outputs(out: &Output, out_dir: &Path) {
 #[test]
 fn demo_runs_end_to_end_with_throwaway_models() {
     let dir = temp_dir("demo-throwaway");
+    let dir = dir.path();
     let weights = weights(&dir);
     let out_dir = dir.join("out");
     let out = run_demo(&weights, &out_dir);
@@ -295,6 +300,7 @@ fn demo_runs_end_to_end_with_the_shipped_weights() {
         return;
     };
     let out_dir = temp_dir("demo-shipped");
+    let out_dir = out_dir.path();
     let out = run_demo(&weights, &out_dir);
     check_demo_outputs(&out, &out_dir);
     let stdout = text(&out.stdout);

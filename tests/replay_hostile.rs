@@ -110,6 +110,7 @@ fn rows(stdout: &str) -> Vec<&str> {
 #[test]
 fn hostile_files_in_one_batch_get_clear_errors_and_the_good_ones_are_still_replayed() {
     let dir = temp_dir("hostile-batch");
+    let dir = dir.path();
     let weights = weights(&dir);
     let sim = sim_mcap();
     let records = mcap_records(&sim);
@@ -283,6 +284,7 @@ fn truncations(
 #[test]
 fn every_truncation_of_an_mcap_a_tlog_and_a_ulog_is_reported_without_a_panic() {
     let dir = temp_dir("hostile-cuts");
+    let dir = dir.path();
     let weights = weights(&dir);
     let sim = sim_mcap();
     let tlog = corpus_file("tlog", "px4-mavlink2.tlog");

@@ -7,7 +7,6 @@
 mod support;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rotorfdi::Monitor;
 use rotorfdi::detector::{DetectorConfig, REGION_FILE, locator_file_name};
@@ -48,17 +47,14 @@ pub fn reference_airframe() -> PathBuf {
     airframe_path("hexadecarotor")
 }
 
-/// A fresh, empty folder under the system temp dir, unique per test and call.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    static NEXT: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "rotorfdi-replay-{tag}-{}-{}",
-        std::process::id(),
-        NEXT.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty folder under the system temp dir, unique per test and call, removed when
+/// the returned guard drops (a leak of megabytes per run otherwise: the demo writes flight logs
+/// and figures there).
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rotorfdi-replay-{tag}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// Region class targets with "no fault" first, then the regions in number order, so that class
