@@ -11,54 +11,7 @@ use super::events::{
 };
 use super::flags::FaultFlags;
 use super::stages::{LocatorStage, Probabilities, RegionStage};
-
-/// A run of consecutive votes for one class (region index or locator class).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Run {
-    target: usize,
-    votes: u32,
-    first_time_s: f64,
-}
-
-impl Run {
-    /// The run after one more classification: extended by a vote for the same target, restarted
-    /// by a vote for another, ended by no vote.
-    fn after(run: Option<Run>, vote: Option<usize>, time_s: f64) -> Option<Run> {
-        match (run, vote) {
-            (Some(run), Some(target)) if run.target == target => Some(Run {
-                votes: run.votes.saturating_add(1),
-                ..run
-            }),
-            (_, Some(target)) => Some(Run {
-                target,
-                votes: 1,
-                first_time_s: time_s,
-            }),
-            (_, None) => None,
-        }
-    }
-}
-
-/// What one region's locator has said so far (its probability sums live in
-/// `Detector::locator_sums`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct LocatorEvidence {
-    /// Index into `partition.regions` (and `locators`).
-    region: usize,
-    /// Locator runs with finite output so far.
-    runs: u32,
-    streak: Option<Run>,
-}
-
-impl LocatorEvidence {
-    fn none(region: usize) -> Self {
-        Self {
-            region,
-            runs: 0,
-            streak: None,
-        }
-    }
-}
+use super::votes::{LocatorEvidence, Run, top_class, top_class_among};
 
 /// Locating the motor inside a confirmed region.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,29 +56,6 @@ pub struct Detector {
     pub(super) counters: DetectorCounters,
     pub(super) decision: Option<FaultDecision>,
     phase: Phase,
-}
-
-/// Index and value of the largest probability (first one on ties), or `None` when any is not
-/// finite: such an output carries no evidence.
-fn top_class(probabilities: &[f32]) -> Option<(usize, f32)> {
-    top_class_among(probabilities, |_| true)
-}
-
-/// [`top_class`] over the classes `eligible` keeps; still `None` when any output is not finite.
-fn top_class_among(
-    probabilities: &[f32],
-    eligible: impl Fn(usize) -> bool,
-) -> Option<(usize, f32)> {
-    let mut best: Option<(usize, f32)> = None;
-    for (index, &p) in probabilities.iter().enumerate() {
-        if !p.is_finite() {
-            return None;
-        }
-        if eligible(index) && best.is_none_or(|(_, top)| p > top) {
-            best = Some((index, p));
-        }
-    }
-    best
 }
 
 impl Detector {
@@ -505,19 +435,7 @@ impl Detector {
                         .top_motor_class(evidence.region, classes)
                         .map(|class| (class, DecisionBasis::MeanProbability)),
                     LocatorUndecided::Release => {
-                        // Back to fresh region votes; the windows stay full.
-                        self.counters.regions_released += 1;
-                        if let Some(region) = self.partition.regions.get(evidence.region) {
-                            events.push(DetectorEvent::RegionReleased {
-                                region: region.number,
-                                time_s,
-                            });
-                        }
-                        return Phase::Watching {
-                            since_ready: 0,
-                            run: None,
-                            lead: None,
-                        };
+                        return self.release(evidence.region, time_s, events);
                     }
                 }
             }
@@ -532,6 +450,23 @@ impl Detector {
                 None => Phase::Locating(locating),
             },
             None => Phase::Locating(locating),
+        }
+    }
+
+    /// Lets the region at `region` (an index) go without a flag: back to fresh region votes,
+    /// the windows stay full.
+    fn release(&mut self, region: usize, time_s: f64, events: &mut DetectorEvents) -> Phase {
+        self.counters.regions_released += 1;
+        if let Some(region) = self.partition.regions.get(region) {
+            events.push(DetectorEvent::RegionReleased {
+                region: region.number,
+                time_s,
+            });
+        }
+        Phase::Watching {
+            since_ready: 0,
+            run: None,
+            lead: None,
         }
     }
 

@@ -119,6 +119,7 @@ mod flags;
 mod monitor;
 mod shipped;
 mod stages;
+mod votes;
 
 pub use build::{REGION_FILE, locator_file_name};
 pub use cascade::Detector;
