@@ -41,8 +41,11 @@ pub struct EvalArgs {
     /// Print JSON instead of Markdown.
     #[arg(long)]
     pub json: bool,
-    /// Failure flights per motor for the window-level tables (0 skips them).
-    #[arg(long, default_value_t = 6)]
+    /// Failure flights per motor for the window-level tables (0 skips them). Each class's
+    /// 600 locator windows come from these flights only, so with few of them one hard flight
+    /// moves a class by several points (6 gave class recalls 5-10 points apart from one seed
+    /// to the next); 32 costs ~7 s.
+    #[arg(long, default_value_t = 32)]
     pub window_flights: usize,
     /// Detector thresholds (JSON, as `detector.json`) instead of the ones shipped with the
     /// weights: for tuning them on a seed of their own before the report run.
