@@ -213,13 +213,13 @@ fn the_binary_with_a_signing_key_file_refuses_unsigned_frames_and_says_so() {
     let rig = models::Rig::hexadecarotor();
     let dir = temp_dir("hostile-signing");
     let dir = dir.path();
-    write_weights(&rig, &dir);
+    write_weights(&rig, dir);
     let key_file = dir.join("signing.key");
     std::fs::write(&key_file, KEY.map(|b| format!("{b:02x}")).concat()).unwrap();
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut child = Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
         .args(["run", "--connect", "udpin:127.0.0.1:0", "--weights"])
-        .arg(&dir)
+        .arg(dir)
         .arg("--airframe")
         .arg(root.join("sim/airframes/hexadecarotor.toml"))
         .arg("--signing-key")

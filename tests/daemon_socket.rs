@@ -96,7 +96,7 @@ fn hostile_traffic_gives_status_events_but_never_a_flag() {
     let rig = Rig::hexadecarotor();
     let dir = temp_dir("socket");
     let dir = dir.path();
-    write_weights(&rig, &dir);
+    write_weights(&rig, dir);
     let mut daemon = Daemon::spawn(&[
         "--connect".into(),
         "udpin:127.0.0.1:0".into(),
@@ -212,7 +212,7 @@ fn unusable_configuration_exits_non_zero_with_a_message() {
     let dir = dir.path();
     let no_weights = Command::new(bin)
         .args(["run", "--connect", "udpin:127.0.0.1:0", "--weights"])
-        .arg(&dir)
+        .arg(dir)
         .arg("--airframe")
         .arg(root().join("sim/airframes/hexadecarotor.toml"))
         .output()

@@ -288,7 +288,7 @@ fn check_demo_outputs(out: &Output, out_dir: &Path) {
 fn demo_runs_end_to_end_with_throwaway_models() {
     let dir = temp_dir("demo-throwaway");
     let dir = dir.path();
-    let weights = weights(&dir);
+    let weights = weights(dir);
     let out_dir = dir.join("out");
     let out = run_demo(&weights, &out_dir);
     check_demo_outputs(&out, &out_dir);
@@ -301,8 +301,8 @@ fn demo_runs_end_to_end_with_the_shipped_weights() {
     };
     let out_dir = temp_dir("demo-shipped");
     let out_dir = out_dir.path();
-    let out = run_demo(&weights, &out_dir);
-    check_demo_outputs(&out, &out_dir);
+    let out = run_demo(&weights, out_dir);
+    check_demo_outputs(&out, out_dir);
     let stdout = text(&out.stdout);
     assert!(stdout.contains("motor 8 located (correct)"), "{stdout}");
 }

@@ -111,7 +111,7 @@ fn rows(stdout: &str) -> Vec<&str> {
 fn hostile_files_in_one_batch_get_clear_errors_and_the_good_ones_are_still_replayed() {
     let dir = temp_dir("hostile-batch");
     let dir = dir.path();
-    let weights = weights(&dir);
+    let weights = weights(dir);
     let sim = sim_mcap();
     let records = mcap_records(&sim);
 
@@ -161,16 +161,16 @@ fn hostile_files_in_one_batch_get_clear_errors_and_the_good_ones_are_still_repla
     broken_format[format_at + 7] = b' ';
 
     let files = [
-        write(&dir, "good-sim.mcap", &sim),
-        write(&dir, "empty.mcap", &[]),
-        write(&dir, "wrong-magic.mcap", &wrong_magic),
-        write(&dir, "random.bin", &random),
-        write(&dir, "huge-chunk.mcap", &huge_chunk),
-        write(&dir, "huge-uncompressed.mcap", &huge_uncompressed),
-        write(&dir, "repeated-channels.mcap", &repeated),
-        write(&dir, "conflicting-channel.mcap", &conflicting),
-        write(&dir, "broken-format.ulg", &broken_format),
-        write(&dir, "good.tlog", &corpus_file("tlog", "px4-mavlink2.tlog")),
+        write(dir, "good-sim.mcap", &sim),
+        write(dir, "empty.mcap", &[]),
+        write(dir, "wrong-magic.mcap", &wrong_magic),
+        write(dir, "random.bin", &random),
+        write(dir, "huge-chunk.mcap", &huge_chunk),
+        write(dir, "huge-uncompressed.mcap", &huge_uncompressed),
+        write(dir, "repeated-channels.mcap", &repeated),
+        write(dir, "conflicting-channel.mcap", &conflicting),
+        write(dir, "broken-format.ulg", &broken_format),
+        write(dir, "good.tlog", &corpus_file("tlog", "px4-mavlink2.tlog")),
     ];
     let out = replay(&weights, &["--summary"], &files);
     let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
@@ -285,15 +285,15 @@ fn truncations(
 fn every_truncation_of_an_mcap_a_tlog_and_a_ulog_is_reported_without_a_panic() {
     let dir = temp_dir("hostile-cuts");
     let dir = dir.path();
-    let weights = weights(&dir);
+    let weights = weights(dir);
     let sim = sim_mcap();
     let tlog = corpus_file("tlog", "px4-mavlink2.tlog");
     let ulog = corpus_file("ulog", "modern.ulg");
-    let mcap_cuts = truncations(&dir, "mcap", Framing::Mcap, &sim);
-    let tlog_cuts = truncations(&dir, "tlog", Framing::Tlog, &tlog);
-    let ulog_cuts = truncations(&dir, "ulog", Framing::Ulog, &ulog);
+    let mcap_cuts = truncations(dir, "mcap", Framing::Mcap, &sim);
+    let tlog_cuts = truncations(dir, "tlog", Framing::Tlog, &tlog);
+    let ulog_cuts = truncations(dir, "ulog", Framing::Ulog, &ulog);
     assert!(mcap_cuts.len() > 10 && tlog_cuts.len() > 10 && ulog_cuts.len() > 10);
-    let good = write(&dir, "zz-good.mcap", &sim);
+    let good = write(dir, "zz-good.mcap", &sim);
     let mut files: Vec<PathBuf> = [&mcap_cuts, &tlog_cuts, &ulog_cuts]
         .into_iter()
         .flatten()
