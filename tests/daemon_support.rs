@@ -224,14 +224,9 @@ pub fn write_weights(rig: &Rig, dir: &Path) {
     }
 }
 
-/// A fresh folder under the system temp dir, unique per call, removed when the returned guard
-/// drops.
-pub fn temp_dir(name: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("rotorfdi-{name}-"))
-        .tempdir()
-        .unwrap()
-}
+// Not every test file that includes this module uses it.
+#[allow(unused_imports)]
+pub use models::temp_dir;
 
 /// A command to the daemon (system 1, component 191) from `system_id`.
 pub fn command_to_daemon(system_id: u8) -> Vec<u8> {

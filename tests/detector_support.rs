@@ -373,3 +373,13 @@ pub fn argmax(values: &[f32]) -> usize {
         })
         .0
 }
+
+/// A fresh, empty folder under the system temp dir, unique per call, removed when the returned
+/// guard drops, pass or fail (the replay and daemon tests write logs, weights and figures
+/// there; left behind, they piled up by megabytes per run).
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rotorfdi-{tag}-"))
+        .tempdir()
+        .unwrap()
+}

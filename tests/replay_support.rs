@@ -47,15 +47,9 @@ pub fn reference_airframe() -> PathBuf {
     airframe_path("hexadecarotor")
 }
 
-/// A fresh, empty folder under the system temp dir, unique per test and call, removed when
-/// the returned guard drops (a leak of megabytes per run otherwise: the demo writes flight logs
-/// and figures there).
-pub fn temp_dir(tag: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("rotorfdi-replay-{tag}-"))
-        .tempdir()
-        .unwrap()
-}
+// Not every test file that includes this module uses it.
+#[allow(unused_imports)]
+pub use support::temp_dir;
 
 /// Region class targets with "no fault" first, then the regions in number order, so that class
 /// index = region number (the figure's class axis then reads directly).
