@@ -12,7 +12,7 @@ mod support;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use rotorfdi::detector::{DetectorConfig, Monitor, MonitorEvent};
+use rotorfdi::detector::{Detector, DetectorConfig, Monitor, MonitorEvent};
 use rotorfdi_residual::{Attitude, MeasuredSample, PipelineConfig, SetpointSample};
 use support::*;
 
@@ -152,17 +152,38 @@ fn the_hot_path_never_allocates() {
             locator_lead_votes,
             ..DetectorConfig::default()
         };
-        hot_path_never_allocates_with(&rig, config, quiet, (roll, pitch));
+        hot_path_never_allocates_with(rig.detector(config), quiet, (roll, pitch));
     }
+    // A locator ensemble (every region's locator twice, the second normalising its own way)
+    // averages into a buffer sized at construction.
+    let groups = rig
+        .locators
+        .iter()
+        .map(|model| {
+            let mut meta = model.meta().clone();
+            meta.mean[0] += 0.01;
+            vec![model.clone(), locator_model_with(meta)]
+        })
+        .collect();
+    let config = DetectorConfig {
+        locator_confidence: 1.0,
+        locator_max_wait_steps: u32::MAX,
+        ..DetectorConfig::default()
+    };
+    let ensemble = Detector::with_locator_ensembles(
+        rig.region.clone(),
+        groups,
+        &rig.partition,
+        &rig.airframe,
+        config,
+    )
+    .unwrap();
+    hot_path_never_allocates_with(ensemble, quiet, (roll, pitch));
 }
 
-fn hot_path_never_allocates_with(
-    rig: &Rig,
-    config: DetectorConfig,
-    quiet: f32,
-    (roll, pitch): (f32, f32),
-) {
-    let mut monitor = Monitor::new(rig.detector(config), PipelineConfig::default()).unwrap();
+fn hot_path_never_allocates_with(detector: Detector, quiet: f32, (roll, pitch): (f32, f32)) {
+    let config = *detector.config();
+    let mut monitor = Monitor::new(detector, PipelineConfig::default()).unwrap();
     monitor.set_step_events(true);
     let samples = flight(&[
         (60, quiet, 0.0, 0.0),

@@ -1,6 +1,6 @@
 //! Construction: checking that a model set fits the vehicle, and loading one from a directory.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use rotorfdi_lstm::{Model, ModelMeta, ModelRole};
@@ -11,7 +11,7 @@ use super::cascade::Detector;
 use super::config::DetectorConfig;
 use super::error::DetectorError;
 use super::flags::FaultFlags;
-use super::stages::{LocatorStage, RegionStage};
+use super::stages::{LocatorMember, LocatorStage, RegionStage};
 
 /// File name of the region model in a model directory.
 pub const REGION_FILE: &str = "region.safetensors";
@@ -21,15 +21,30 @@ pub fn locator_file_name(number: usize) -> String {
     format!("locator-r{number}.safetensors")
 }
 
-/// The region number in a locator file name, if `name` is one.
-fn locator_number_of(name: &str) -> Option<usize> {
-    let digits = name
+/// File name of member `member` (2, 3, …) of region `number`'s locator ensemble:
+/// `locator-r{number}-{member}.safetensors`; [`locator_file_name`] is member 1.
+pub fn locator_member_file_name(number: usize, member: usize) -> String {
+    if member <= 1 {
+        return locator_file_name(number);
+    }
+    format!("locator-r{number}-{member}.safetensors")
+}
+
+/// The region number and member (1 for the plain locator file) in a locator file name, if
+/// `name` is one. `Some((region, 0 or 1))` for a `-0` / `-1` suffix, which no file may carry.
+fn locator_file_of(name: &str) -> Option<(usize, usize)> {
+    let stem = name
         .strip_prefix("locator-r")?
         .strip_suffix(".safetensors")?;
-    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
+    let number = |digits: &str| {
+        (!digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| digits.parse().ok())
+            .flatten()
+    };
+    match stem.split_once('-') {
+        None => Some((number(stem)?, 1)),
+        Some((region, member)) => Some((number(region)?, number(member)?)),
     }
-    digits.parse().ok()
 }
 
 /// Where a model came from, for error messages.
@@ -82,7 +97,7 @@ impl Detector {
         let locators = locators
             .into_iter()
             .enumerate()
-            .map(|(index, model)| (model, Origin::Given(index)))
+            .map(|(index, model)| vec![(model, Origin::Given(index))])
             .collect();
         build(
             (region, Origin::Given(0)),
@@ -94,9 +109,12 @@ impl Detector {
     }
 
     /// Loads [`REGION_FILE`] and, for every partition region `N`, `locator-rN.safetensors`
-    /// ([`locator_file_name`]) from `dir`, then validates like [`Detector::new`]. Errors name the
-    /// file: a missing or unreadable one, a locator file whose metadata claims another region,
-    /// or a locator file for a region the partition does not have. Other files are ignored.
+    /// ([`locator_file_name`]) from `dir`, with any further members of an ensemble for that
+    /// region, `locator-rN-2.safetensors`, `-3`, … ([`locator_member_file_name`], see
+    /// [`Detector::with_locator_ensembles`]), then validates like [`Detector::new`]. Errors name
+    /// the file: a missing or unreadable one, a locator file whose metadata claims another
+    /// region, a locator file for a region the partition does not have, or a member numbered 0
+    /// or 1. Other files are ignored.
     pub fn load_dir(
         dir: &Path,
         partition: &Partition,
@@ -105,6 +123,7 @@ impl Detector {
     ) -> Result<Detector, DetectorError> {
         let region_path = dir.join(REGION_FILE);
         let region = Model::from_file(&region_path)?;
+        let members = member_files(dir, partition)?;
         let mut locators = Vec::with_capacity(partition.regions.len());
         for part in &partition.regions {
             let path = dir.join(locator_file_name(part.number));
@@ -115,38 +134,11 @@ impl Detector {
                     path,
                 });
             }
-            let model = Model::from_file(&path)?;
-            let expected = ModelRole::Locator {
-                region: u32::try_from(part.number).unwrap_or(u32::MAX),
-            };
-            if model.meta().role != expected {
-                return Err(DetectorError::WrongRole {
-                    model: Origin::File(path).locator_label(None),
-                    expected: format!("{expected:?}"),
-                    found: model.meta().role.clone(),
-                });
+            let mut group = vec![load_locator(path, part.number)?];
+            for path in members.get(&part.number).into_iter().flatten() {
+                group.push(load_locator(path.clone(), part.number)?);
             }
-            locators.push((model, Origin::File(path)));
-        }
-        let entries = std::fs::read_dir(dir).map_err(|source| DetectorError::ReadDir {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        for entry in entries {
-            let entry = entry.map_err(|source| DetectorError::ReadDir {
-                path: dir.to_path_buf(),
-                source,
-            })?;
-            let name = entry.file_name();
-            let Some(number) = name.to_str().and_then(locator_number_of) else {
-                continue;
-            };
-            if !partition.regions.iter().any(|r| r.number == number) {
-                return Err(DetectorError::UnexpectedFile {
-                    path: entry.path(),
-                    region: number,
-                });
-            }
+            locators.push(group);
         }
         build(
             (region, Origin::File(region_path)),
@@ -156,11 +148,106 @@ impl Detector {
             config,
         )
     }
+
+    /// Like [`Detector::new`], but each inner list is one region's locator: a single model, or
+    /// an ensemble whose members (same region, classes, features and window length, trained
+    /// apart) the detector runs side by side and averages.
+    pub fn with_locator_ensembles(
+        region: Model,
+        locators: Vec<Vec<Model>>,
+        partition: &Partition,
+        airframe_name: &str,
+        config: DetectorConfig,
+    ) -> Result<Detector, DetectorError> {
+        let mut index = 0;
+        let groups = locators
+            .into_iter()
+            .map(|group| {
+                group
+                    .into_iter()
+                    .map(|model| {
+                        index += 1;
+                        (model, Origin::Given(index - 1))
+                    })
+                    .collect()
+            })
+            .collect();
+        build(
+            (region, Origin::Given(0)),
+            groups,
+            partition,
+            airframe_name,
+            config,
+        )
+    }
+}
+
+/// Loads a locator file and checks that its metadata claims the region its name says.
+fn load_locator(path: PathBuf, number: usize) -> Result<(Model, Origin), DetectorError> {
+    let model = Model::from_file(&path)?;
+    let expected = ModelRole::Locator {
+        region: u32::try_from(number).unwrap_or(u32::MAX),
+    };
+    if model.meta().role != expected {
+        return Err(DetectorError::WrongRole {
+            model: Origin::File(path).locator_label(None),
+            expected: format!("{expected:?}"),
+            found: model.meta().role.clone(),
+        });
+    }
+    Ok((model, Origin::File(path)))
+}
+
+/// The ensemble member files (`locator-rN-K.safetensors`, K ≥ 2) in `dir` per region, in
+/// member order. Refuses a locator file for a region the partition does not have and a member
+/// numbered 0 or 1; other files are ignored.
+fn member_files(
+    dir: &Path,
+    partition: &Partition,
+) -> Result<BTreeMap<usize, Vec<PathBuf>>, DetectorError> {
+    let read_dir = |source| DetectorError::ReadDir {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut found: BTreeMap<usize, Vec<(usize, PathBuf)>> = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).map_err(read_dir)? {
+        let entry = entry.map_err(read_dir)?;
+        let name = entry.file_name();
+        let Some((number, member)) = name.to_str().and_then(locator_file_of) else {
+            continue;
+        };
+        if !partition.regions.iter().any(|r| r.number == number) {
+            return Err(DetectorError::UnexpectedFile {
+                path: entry.path(),
+                region: number,
+            });
+        }
+        // `locator-rN-0` / `-1` would shadow or duplicate the plain file.
+        let numbered = name
+            .to_str()
+            .and_then(|n| n.strip_prefix("locator-r"))
+            .is_some_and(|rest| rest.contains('-'));
+        match member {
+            0 | 1 if numbered => return Err(DetectorError::MemberNumber { path: entry.path() }),
+            0 | 1 => {}
+            _ => found
+                .entry(number)
+                .or_default()
+                .push((member, entry.path())),
+        }
+    }
+    Ok(found
+        .into_iter()
+        .map(|(number, mut members)| {
+            members.sort();
+            (number, members.into_iter().map(|(_, path)| path).collect())
+        })
+        .collect())
 }
 
 fn build(
     (region_model, region_origin): (Model, Origin),
-    locators: Vec<(Model, Origin)>,
+    locators: Vec<Vec<(Model, Origin)>>,
     partition: &Partition,
     airframe_name: &str,
     config: DetectorConfig,
@@ -185,47 +272,10 @@ fn build(
     region.configure(&config);
 
     let mut slots: Vec<Option<LocatorStage>> = partition.regions.iter().map(|_| None).collect();
-    for (model, origin) in locators {
-        let meta = model.meta();
-        let ModelRole::Locator { region: claimed } = meta.role else {
-            return Err(DetectorError::WrongRole {
-                model: origin.locator_label(None),
-                expected: "Locator { region: .. }".to_string(),
-                found: meta.role.clone(),
-            });
-        };
-        let label = origin.locator_label(Some(claimed));
-        let Some(index) = partition
-            .regions
-            .iter()
-            .position(|r| u32::try_from(r.number).is_ok_and(|n| n == claimed))
+    for group in locators {
+        let Some((index, stage)) = locator_stage(group, partition, airframe_name, rate_hz, &slots)?
         else {
-            return Err(DetectorError::UnexpectedLocator {
-                model: label,
-                region: claimed,
-            });
-        };
-        if slots.get(index).is_some_and(Option::is_some) {
-            return Err(DetectorError::DuplicateLocator {
-                model: label,
-                region: claimed,
-            });
-        }
-        check_vehicle(meta, &label, partition, airframe_name)?;
-        if !rates_match(meta.rate_hz, rate_hz) {
-            return Err(DetectorError::RateMismatch {
-                model: label,
-                found_hz: meta.rate_hz,
-                reference: "the region model".to_string(),
-                expected_hz: rate_hz,
-            });
-        }
-        let part = &partition.regions[index];
-        let class_motors = locator_classes(meta, &label, part.number, &part.motors)?;
-        let stage = LocatorStage {
-            window: window_for(meta, &label)?,
-            class_motors,
-            model,
+            continue;
         };
         if let Some(slot) = slots.get_mut(index) {
             *slot = Some(stage);
@@ -249,6 +299,90 @@ fn build(
         stages,
         flags,
     ))
+}
+
+/// Checks one region's locator (a single model or an ensemble's members, first member first)
+/// and builds its stage: the index of its region in the partition and the stage, `None` for
+/// an empty group. `slots` rejects a second locator for a region already filled.
+fn locator_stage(
+    group: Vec<(Model, Origin)>,
+    partition: &Partition,
+    airframe_name: &str,
+    rate_hz: f64,
+    slots: &[Option<LocatorStage>],
+) -> Result<Option<(usize, LocatorStage)>, DetectorError> {
+    let mut members = Vec::with_capacity(group.len());
+    let mut first: Option<(u32, usize, Vec<Option<usize>>)> = None;
+    for (model, origin) in group {
+        let meta = model.meta();
+        let ModelRole::Locator { region: claimed } = meta.role else {
+            return Err(DetectorError::WrongRole {
+                model: origin.locator_label(None),
+                expected: "Locator { region: .. }".to_string(),
+                found: meta.role.clone(),
+            });
+        };
+        let label = origin.locator_label(Some(claimed));
+        check_vehicle(meta, &label, partition, airframe_name)?;
+        if !rates_match(meta.rate_hz, rate_hz) {
+            return Err(DetectorError::RateMismatch {
+                model: label,
+                found_hz: meta.rate_hz,
+                reference: "the region model".to_string(),
+                expected_hz: rate_hz,
+            });
+        }
+        let window = window_for(meta, &label)?;
+        match &first {
+            None => {
+                let Some(index) = partition
+                    .regions
+                    .iter()
+                    .position(|r| u32::try_from(r.number).is_ok_and(|n| n == claimed))
+                else {
+                    return Err(DetectorError::UnexpectedLocator {
+                        model: label,
+                        region: claimed,
+                    });
+                };
+                if slots.get(index).is_some_and(Option::is_some) {
+                    return Err(DetectorError::DuplicateLocator {
+                        model: label,
+                        region: claimed,
+                    });
+                }
+                let part = &partition.regions[index];
+                let class_motors = locator_classes(meta, &label, part.number, &part.motors)?;
+                first = Some((claimed, index, class_motors));
+            }
+            Some((region, _, _)) => {
+                // `first` is set together with pushing the first member.
+                let Some(lead) = members.first().map(|m: &LocatorMember| m.model.meta()) else {
+                    continue;
+                };
+                let differs = if claimed != *region {
+                    Some(format!("region ({claimed})"))
+                } else if meta.class_targets != lead.class_targets {
+                    Some(format!("classes ({:?})", meta.class_targets))
+                } else if meta.features != lead.features {
+                    Some(format!("features ({:?})", meta.features))
+                } else if meta.window != lead.window {
+                    Some(format!("window length ({})", meta.window))
+                } else {
+                    None
+                };
+                if let Some(what) = differs {
+                    return Err(DetectorError::EnsembleMismatch {
+                        model: label,
+                        region: *region,
+                        what,
+                    });
+                }
+            }
+        }
+        members.push(LocatorMember { model, window });
+    }
+    Ok(first.map(|(_, index, class_motors)| (index, LocatorStage::new(members, class_motors))))
 }
 
 /// A partition must number its regions uniquely and place every rotor in exactly one region.
@@ -410,12 +544,20 @@ mod tests {
     #[test]
     fn locator_file_names_round_trip() {
         assert_eq!(locator_file_name(3), "locator-r3.safetensors");
-        assert_eq!(locator_number_of("locator-r3.safetensors"), Some(3));
-        assert_eq!(locator_number_of("locator-r12.safetensors"), Some(12));
-        assert_eq!(locator_number_of("locator-r.safetensors"), None);
-        assert_eq!(locator_number_of("locator-r+1.safetensors"), None);
-        assert_eq!(locator_number_of("locator-r3.safetensors.bak"), None);
-        assert_eq!(locator_number_of(REGION_FILE), None);
+        assert_eq!(locator_member_file_name(3, 1), "locator-r3.safetensors");
+        assert_eq!(locator_member_file_name(3, 2), "locator-r3-2.safetensors");
+        assert_eq!(locator_file_of("locator-r3.safetensors"), Some((3, 1)));
+        assert_eq!(locator_file_of("locator-r12.safetensors"), Some((12, 1)));
+        assert_eq!(locator_file_of("locator-r3-2.safetensors"), Some((3, 2)));
+        assert_eq!(locator_file_of("locator-r3-10.safetensors"), Some((3, 10)));
+        assert_eq!(locator_file_of("locator-r3-1.safetensors"), Some((3, 1)));
+        assert_eq!(locator_file_of("locator-r3-0.safetensors"), Some((3, 0)));
+        assert_eq!(locator_file_of("locator-r.safetensors"), None);
+        assert_eq!(locator_file_of("locator-r3-.safetensors"), None);
+        assert_eq!(locator_file_of("locator-r3-2-2.safetensors"), None);
+        assert_eq!(locator_file_of("locator-r+1.safetensors"), None);
+        assert_eq!(locator_file_of("locator-r3.safetensors.bak"), None);
+        assert_eq!(locator_file_of(REGION_FILE), None);
     }
 
     #[test]

@@ -73,7 +73,7 @@ impl Detector {
         let region_probabilities = Probabilities::with_capacity(region.model.num_classes());
         let widest = locators
             .iter()
-            .map(|l| l.model.num_classes())
+            .map(|l| l.class_motors.len())
             .max()
             .unwrap_or(0);
         Detector {
@@ -205,16 +205,28 @@ impl Detector {
     }
 
     /// The locator of region `number`, if the partition has that region.
+    ///
+    /// For an ensemble this is its first member, which speaks for the others' classes and
+    /// window (construction checked that they agree); [`Detector::locator_models`] lists all.
     pub fn locator_model(&self, number: usize) -> Option<&Model> {
         let index = self.region_index(number)?;
-        self.locators.get(index).map(|l| &l.model)
+        self.locators.get(index).map(LocatorStage::model)
+    }
+
+    /// Every model of region `number`'s locator: one, or the members of an ensemble whose
+    /// outputs the detector averages. Empty if the partition has no such region.
+    pub fn locator_models(&self, number: usize) -> impl Iterator<Item = &Model> {
+        self.region_index(number)
+            .and_then(|index| self.locators.get(index))
+            .into_iter()
+            .flat_map(|stage| stage.members.iter().map(|m| &m.model))
     }
 
     /// Steps after a (segment) reset until every window is full and classification starts.
     pub fn steps_to_ready(&self) -> usize {
         self.locators
             .iter()
-            .map(|l| l.window.spec().length)
+            .map(LocatorStage::length)
             .fold(self.region.window.spec().length, usize::max)
     }
 
@@ -233,7 +245,7 @@ impl Detector {
     fn restart(&mut self) {
         self.region.restart();
         for locator in &mut self.locators {
-            locator.window.reset();
+            locator.reset();
         }
         self.region_probabilities.clear();
         self.locator_probabilities.clear();
@@ -242,7 +254,7 @@ impl Detector {
     }
 
     fn windows_full(&self) -> bool {
-        self.region.window.is_full() && self.locators.iter().all(|l| l.window.is_full())
+        self.region.window.is_full() && self.locators.iter().all(LocatorStage::is_full)
     }
 
     fn on_step(&mut self, step: &ResidualStep, events: &mut DetectorEvents) {
@@ -261,7 +273,7 @@ impl Detector {
         let time_s = step.time_s;
         self.counters.lstm_steps += self.region.push(step, time_s);
         for locator in &mut self.locators {
-            locator.window.push(step);
+            locator.push(step);
         }
         if self.phase == Phase::Filling {
             if !self.windows_full() {
@@ -390,14 +402,11 @@ impl Detector {
             return;
         };
         // Always full once ready (all windows fill and reset together); wait if not.
-        let Some(window) = stage.window.as_contiguous() else {
-            return;
-        };
-        let Ok(probabilities) = stage.model.classify_window(window) else {
+        let Some((probabilities, cost)) = stage.classify() else {
             return;
         };
         self.counters.locator_runs += 1;
-        self.counters.lstm_steps += stage.window.spec().length as u64;
+        self.counters.lstm_steps += cost;
         self.locator_probabilities.store(probabilities, time_s);
         let Some((class, p)) = top_class(probabilities) else {
             // No evidence: neither a run towards the wait limit nor part of a streak.

@@ -142,6 +142,18 @@ pub enum DetectorError {
         /// The region number.
         region: u32,
     },
+    /// A member of a locator ensemble does not match the ensemble's first model.
+    #[error(
+        "{model}: differs from the first model of region {region}'s locator ensemble in {what}"
+    )]
+    EnsembleMismatch {
+        /// The member (or file) that differs.
+        model: String,
+        /// The region of the ensemble.
+        region: u32,
+        /// What differs, with the member's value.
+        what: String,
+    },
     /// A model's feature names or normalisation cannot make a window.
     #[error("{model}: {source}")]
     WindowSpec {
@@ -185,6 +197,13 @@ pub enum DetectorError {
         path: PathBuf,
         /// The region number in its name.
         region: usize,
+    },
+    /// A locator ensemble member file numbered 0 or 1 (members are numbered from 2; the plain
+    /// `locator-rN.safetensors` is the first).
+    #[error("{}: ensemble members are numbered from 2 (locator-rN-2.safetensors); the first is locator-rN.safetensors", path.display())]
+    MemberNumber {
+        /// The file.
+        path: PathBuf,
     },
     /// A model directory could not be listed.
     #[error("cannot list model directory {}: {source}", path.display())]

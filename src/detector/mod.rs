@@ -32,6 +32,15 @@
 //!    of it (on `rotorfdi eval` this turned wrong guesses into right answers and removed a
 //!    false flag, see the README).
 //!
+//!    A region's locator may be an *ensemble*: several models trained apart (other flights,
+//!    other seeds) on the same classes and window, each with its own window buffer (each
+//!    normalises with its own statistics). Every run classifies with all of them and votes on
+//!    the mean of their probabilities. Models trained on different flights make different
+//!    mistakes on the top/bottom rotor pairs the locators confuse, and the mean is steadier
+//!    from step to step than either, so it can be trusted with fewer consecutive votes (see
+//!    the README for the measured effect). Members load from `locator-rN-2.safetensors`,
+//!    `-3`, … beside `locator-rN.safetensors` ([`Detector::load_dir`]).
+//!
 //!    With `locator_lead_votes` n > 0 the locator of the region being voted for starts n region
 //!    runs before the run that would confirm it, and its votes (and probability sums) from those
 //!    runs count once the region is confirmed, so the motor can be decided on the confirming
@@ -121,7 +130,7 @@ mod shipped;
 mod stages;
 mod votes;
 
-pub use build::{REGION_FILE, locator_file_name};
+pub use build::{REGION_FILE, locator_file_name, locator_member_file_name};
 pub use cascade::Detector;
 pub use config::{DetectorConfig, LocatorUndecided};
 pub use error::DetectorError;

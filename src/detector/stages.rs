@@ -85,13 +85,87 @@ impl RegionStage {
     }
 }
 
-/// One region's locator with its window. `class_motors[c]` is the 1-based motor of class `c`,
-/// `None` for a `no_fault` class.
+/// One region's locator: one model, or an ensemble of models trained apart whose outputs are
+/// averaged. `class_motors[c]` is the 1-based motor of class `c`, `None` for a `no_fault`
+/// class; construction checked that every member has the same classes in the same order and
+/// reads the same features over the same length (each keeps its own window because each
+/// normalises with its own training statistics).
 #[derive(Debug, Clone)]
 pub(super) struct LocatorStage {
+    pub(super) members: Vec<LocatorMember>,
+    pub(super) class_motors: Vec<Option<usize>>,
+    /// The members' mean output of the latest run, sized at construction.
+    mean: Vec<f32>,
+}
+
+/// One model of a locator stage with its window.
+#[derive(Debug, Clone)]
+pub(super) struct LocatorMember {
     pub(super) model: Model,
     pub(super) window: Window,
-    pub(super) class_motors: Vec<Option<usize>>,
+}
+
+impl LocatorStage {
+    /// `members` is not empty and agrees on classes and windows (checked by the builder).
+    pub(super) fn new(members: Vec<LocatorMember>, class_motors: Vec<Option<usize>>) -> Self {
+        let mean = vec![0.0; class_motors.len()];
+        LocatorStage {
+            members,
+            class_motors,
+            mean,
+        }
+    }
+
+    /// The first member, whose metadata speaks for the stage (classes, window, features).
+    pub(super) fn model(&self) -> &Model {
+        &self.members[0].model
+    }
+
+    pub(super) fn push(&mut self, step: &ResidualStep) {
+        for member in &mut self.members {
+            member.window.push(step);
+        }
+    }
+
+    pub(super) fn reset(&mut self) {
+        for member in &mut self.members {
+            member.window.reset();
+        }
+    }
+
+    pub(super) fn is_full(&self) -> bool {
+        self.members.iter().all(|m| m.window.is_full())
+    }
+
+    /// Steps until every member's window is full.
+    pub(super) fn length(&self) -> usize {
+        self.members
+            .iter()
+            .map(|m| m.window.spec().length)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Runs every member on its window and returns the mean of their probabilities with the
+    /// LSTM steps that took; `None` while a window is not full or when a member refuses its
+    /// input. Never allocates.
+    pub(super) fn classify(&mut self) -> Option<(&[f32], u64)> {
+        self.mean.fill(0.0);
+        let mut cost = 0;
+        for member in &mut self.members {
+            let window = member.window.as_contiguous()?;
+            let probabilities = member.model.classify_window(window).ok()?;
+            for (sum, &p) in self.mean.iter_mut().zip(probabilities) {
+                *sum += p;
+            }
+            cost += member.window.spec().length as u64;
+        }
+        let count = self.members.len() as f32;
+        for value in &mut self.mean {
+            *value /= count;
+        }
+        Some((&self.mean, cost))
+    }
 }
 
 /// The latest output of one model, in a buffer sized at construction.

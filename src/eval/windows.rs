@@ -35,12 +35,25 @@ fn all_windows(task: &TaskDataset) -> impl Iterator<Item = (&[f32], u32)> {
 
 /// Scores `model` on every window. A window the model cannot take is an error, not a skip:
 /// skipping would report a table over no windows for a model whose inputs the windows miss.
-fn score(task: &TaskDataset, model: &mut Model) -> Result<Metrics, TrainError> {
+/// Scores `models` on the task's windows: one model, or an ensemble whose mean output is its
+/// prediction, as the detector runs it.
+fn score(task: &TaskDataset, models: &mut [Model]) -> Result<Metrics, TrainError> {
     let (mut truth, mut predicted) = (Vec::new(), Vec::new());
+    let mut probabilities = Vec::new();
     for (window, label) in all_windows(task) {
-        let probabilities = model.classify_raw_window(window).map_err(|e| {
-            TrainError::Config(format!("{:?} model on its windows: {e}", task.role))
-        })?;
+        probabilities.clear();
+        for model in models.iter_mut() {
+            let output = model.classify_raw_window(window).map_err(|e| {
+                TrainError::Config(format!("{:?} model on its windows: {e}", task.role))
+            })?;
+            if probabilities.is_empty() {
+                probabilities.extend_from_slice(output);
+            } else {
+                for (sum, p) in probabilities.iter_mut().zip(output) {
+                    *sum += p;
+                }
+            }
+        }
         let best = probabilities
             .iter()
             .enumerate()
@@ -115,7 +128,7 @@ pub fn window_tables(
             .iter()
             .map(|c| c.label.clone())
             .collect(),
-        metrics: score(&region_task, &mut region_model)?,
+        metrics: score(&region_task, std::slice::from_mut(&mut region_model))?,
     });
     for region in &set.partition.regions {
         let Some(model) = detector.locator_model(region.number) else {
@@ -131,11 +144,15 @@ pub fn window_tables(
             0
         };
         let task = locator_dataset(&set, region, &config);
-        let mut model = model.clone();
+        let mut members: Vec<Model> = detector.locator_models(region.number).cloned().collect();
+        let ensemble = match members.len() {
+            1 => String::new(),
+            n => format!(", mean of {n} models"),
+        };
         tables.push(WindowTable {
-            model: format!("locator R{} ({})", region.number, region.name),
+            model: format!("locator R{} ({}{ensemble})", region.number, region.name),
             labels: task.classes.iter().map(|c| c.label.clone()).collect(),
-            metrics: score(&task, &mut model)?,
+            metrics: score(&task, &mut members)?,
         });
     }
     Ok(tables)

@@ -1,0 +1,287 @@
+//! A region's locator may be an ensemble of models trained apart: the detector runs every
+//! member on its own window (each normalises with its own statistics) and votes on the mean of
+//! their probabilities. Members must agree on region, classes, features and window length;
+//! `load_dir` reads them from `locator-rN-2.safetensors`, `-3`, … next to `locator-rN`.
+
+#[path = "detector_support.rs"]
+mod support;
+
+use rotorfdi::detector::{
+    Detector, DetectorConfig, DetectorError, DetectorEvent, locator_file_name,
+    locator_member_file_name,
+};
+use rotorfdi_lstm::{Model, ModelMeta, ModelRole, save_model};
+use support::*;
+
+/// A change to a model's metadata.
+type MetaEdit = Box<dyn FnOnce(&mut ModelMeta)>;
+
+/// A second member for `locator`: the same code model, normalising with its mean moved by
+/// `shift` (raw units), so the same raw input gives it another output.
+fn member_like(locator: &Model, shift: f32, edit: impl FnOnce(&mut ModelMeta)) -> Model {
+    let mut meta = locator.meta().clone();
+    meta.mean[0] += shift;
+    edit(&mut meta);
+    locator_model_with(meta)
+}
+
+/// The rig's locators as one-member groups, with `extra` added to the group of `region`.
+fn groups_with(rig: &Rig, region: usize, extra: Model) -> Vec<Vec<Model>> {
+    let mut groups: Vec<Vec<Model>> = rig.locators.iter().map(|m| vec![m.clone()]).collect();
+    let index = rig
+        .locators
+        .iter()
+        .position(|m| {
+            m.meta().role
+                == ModelRole::Locator {
+                    region: region as u32,
+                }
+        })
+        .unwrap();
+    groups[index].push(extra);
+    groups
+}
+
+fn build(
+    rig: &Rig,
+    groups: Vec<Vec<Model>>,
+    config: DetectorConfig,
+) -> Result<Detector, DetectorError> {
+    Detector::with_locator_ensembles(
+        rig.region.clone(),
+        groups,
+        &rig.partition,
+        &rig.airframe,
+        config,
+    )
+}
+
+/// What `model` outputs on a window of the raw pitch residual `pitch`, normalised its own way.
+fn output_of(model: &Model, pitch: f32) -> Vec<f32> {
+    let meta = model.meta();
+    let x = (pitch - meta.mean[0]) / meta.std[0];
+    let mut model = model.clone();
+    model
+        .classify_window(&[x; LOCATOR_WINDOW])
+        .unwrap()
+        .to_vec()
+}
+
+#[test]
+fn the_locator_votes_on_the_mean_of_its_members() {
+    let rig = Rig::hexadecarotor();
+    let motor = 11;
+    let region = rig.region_of(motor);
+    let (roll, pitch) = rig.failure_of(motor);
+    let lead = rig.locator_of_motor(motor).clone();
+    // Shifted far enough that the second member is confident about another motor.
+    let second = member_like(&lead, 0.4 * LOCATOR_STD, |_| {});
+    let (a, b) = (output_of(&lead, pitch), output_of(&second, pitch));
+    assert_ne!(
+        argmax(&a),
+        argmax(&b),
+        "the members must disagree: {a:?} {b:?}"
+    );
+    let mean: Vec<f32> = a.iter().zip(&b).map(|(x, y)| (x + y) / 2.0).collect();
+
+    let config = DetectorConfig {
+        locator_confidence: 1.0,
+        locator_max_wait_steps: u32::MAX,
+        ..DetectorConfig::default()
+    };
+    let mut detector = build(&rig, groups_with(&rig, region, second), config).unwrap();
+    assert_eq!(detector.locator_models(region).count(), 2);
+    assert_eq!(detector.locator_model(region).unwrap().meta(), lead.meta());
+    let events = feed_range(&mut detector, 0..READY_STEP + 20, roll, pitch);
+    let confirmed: Vec<usize> = confirmations(&events).iter().map(|c| c.1).collect();
+    assert_eq!(confirmed, [region]);
+    let seen = detector.locator_probabilities();
+    assert_eq!(seen.len(), mean.len());
+    for (got, want) in seen.iter().zip(&mean) {
+        assert!(
+            (got - want).abs() < 1e-6,
+            "{seen:?} against the mean {mean:?}"
+        );
+    }
+    assert!(
+        decision_of(&events).is_empty(),
+        "no mean reaches probability 1"
+    );
+    assert!(detector.counters().locator_runs > 10);
+}
+
+#[test]
+fn an_ensemble_of_agreeing_members_decides_like_one_model() {
+    let rig = Rig::hexadecarotor();
+    let motor = 6;
+    let region = rig.region_of(motor);
+    let (roll, pitch) = rig.failure_of(motor);
+    let twin = member_like(rig.locator_of_motor(motor), 0.0, |_| {});
+    let mut single = rig.detector(DetectorConfig::default());
+    let mut ensemble = build(
+        &rig,
+        groups_with(&rig, region, twin),
+        DetectorConfig::default(),
+    )
+    .unwrap();
+    let one = feed_range(&mut single, 0..READY_STEP + 20, roll, pitch);
+    let two = feed_range(&mut ensemble, 0..READY_STEP + 20, roll, pitch);
+    let decided = |events: &[(usize, DetectorEvent)]| {
+        decision_of(events)
+            .into_iter()
+            .map(|(k, d)| (k, d.motor, d.locator_probabilities))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(decided(&one), decided(&two));
+    assert_eq!(decided(&one).len(), 1);
+    assert_eq!(decided(&one)[0].1, motor);
+    // The twin doubles the locator's LSTM steps and nothing else.
+    let (c1, c2) = (single.counters(), ensemble.counters());
+    assert_eq!(c1.locator_runs, c2.locator_runs);
+    assert_eq!(
+        c2.lstm_steps - c1.lstm_steps,
+        c1.locator_runs * LOCATOR_WINDOW as u64
+    );
+}
+
+#[test]
+fn members_that_disagree_with_the_first_are_refused() {
+    let rig = Rig::hexadecarotor();
+    let region = rig.partition.regions[1].number;
+    let lead = rig
+        .locators
+        .iter()
+        .find(|m| {
+            m.meta().role
+                == ModelRole::Locator {
+                    region: region as u32,
+                }
+        })
+        .unwrap()
+        .clone();
+    let other_region = rig.partition.regions[2].number as u32;
+    let cases: Vec<(&str, MetaEdit)> = vec![
+        (
+            "classes",
+            Box::new(|m: &mut ModelMeta| m.class_targets.reverse()),
+        ),
+        (
+            "features",
+            Box::new(|m: &mut ModelMeta| m.features = vec!["roll".into()]),
+        ),
+        ("window length", Box::new(|m: &mut ModelMeta| m.window += 1)),
+        (
+            "region",
+            Box::new(move |m: &mut ModelMeta| {
+                m.role = ModelRole::Locator {
+                    region: other_region,
+                }
+            }),
+        ),
+    ];
+    for (what, edit) in cases {
+        let member = member_like(&lead, 0.0, edit);
+        let err = build(
+            &rig,
+            groups_with(&rig, region, member),
+            DetectorConfig::default(),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&err, DetectorError::EnsembleMismatch { what: w, region: r, .. }
+                if w.starts_with(what) && *r == region as u32),
+            "{what}: {err:?}"
+        );
+        assert!(err.to_string().contains(what), "{err}");
+    }
+    // Member checks still apply to every member, not only the first.
+    let foreign = member_like(&lead, 0.0, |m| m.airframe = "octax".into());
+    let err = build(
+        &rig,
+        groups_with(&rig, region, foreign),
+        DetectorConfig::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, DetectorError::AirframeMismatch { .. }),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn load_dir_reads_numbered_members_and_refuses_misnumbered_ones() {
+    let rig = Rig::hexadecarotor();
+    let dir = temp_dir("ensemble");
+    let save = |file: &str, model: &Model| {
+        save_model(&dir.path().join(file), model.meta(), &model.weights()).unwrap();
+    };
+    save(rotorfdi::detector::REGION_FILE, &rig.region);
+    for locator in &rig.locators {
+        let ModelRole::Locator { region } = locator.meta().role else {
+            unreachable!()
+        };
+        save(&locator_file_name(region as usize), locator);
+    }
+    let region = rig.partition.regions[0].number;
+    let lead = rig
+        .locator_of_motor(rig.partition.regions[0].motors[0])
+        .clone();
+    save(
+        &locator_member_file_name(region, 3),
+        &member_like(&lead, 0.3, |_| {}),
+    );
+    save(
+        &locator_member_file_name(region, 2),
+        &member_like(&lead, 0.1, |_| {}),
+    );
+    assert_eq!(
+        locator_member_file_name(region, 1),
+        locator_file_name(region)
+    );
+    let load = || {
+        Detector::load_dir(
+            dir.path(),
+            &rig.partition,
+            &rig.airframe,
+            DetectorConfig::default(),
+        )
+    };
+    let detector = load().unwrap();
+    // Members in their number order after the plain file.
+    let means: Vec<f32> = detector
+        .locator_models(region)
+        .map(|m| m.meta().mean[0])
+        .collect();
+    let base = lead.meta().mean[0];
+    assert_eq!(means, [base, base + 0.1, base + 0.3]);
+    for other in &rig.partition.regions[1..] {
+        assert_eq!(detector.locator_models(other.number).count(), 1);
+    }
+    assert_eq!(detector.locator_models(99).count(), 0);
+
+    let misnumbered = dir.path().join(format!("locator-r{region}-1.safetensors"));
+    save(&format!("locator-r{region}-1.safetensors"), &lead);
+    let err = load().unwrap_err();
+    assert!(
+        matches!(&err, DetectorError::MemberNumber { path } if *path == misnumbered),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("-1.safetensors"), "{err}");
+    std::fs::remove_file(&misnumbered).unwrap();
+
+    save("locator-r9-2.safetensors", &lead);
+    let err = load().unwrap_err();
+    assert!(
+        matches!(err, DetectorError::UnexpectedFile { region: 9, .. }),
+        "{err:?}"
+    );
+    std::fs::remove_file(dir.path().join("locator-r9-2.safetensors")).unwrap();
+
+    // A member whose metadata claims another region is named by its file.
+    let wrong = rig
+        .locator_of_motor(rig.partition.regions[1].motors[0])
+        .clone();
+    save(&locator_member_file_name(region, 2), &wrong);
+    let err = load().unwrap_err().to_string();
+    assert!(err.contains(&locator_member_file_name(region, 2)), "{err}");
+}
