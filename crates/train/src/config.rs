@@ -234,6 +234,12 @@ pub struct DatasetConfig {
     /// alarms are then exactly what the next one is shown more of.
     #[serde(default)]
     pub hard_negative_model: Option<PathBuf>,
+    /// Mine each locator's hard no-fault windows (with a `no_fault` class, see
+    /// [`BalanceTargets::locator_no_fault`]) with this region model: of a uniform sample, those
+    /// it gives the highest probability of the locator's region. These are the moments the
+    /// cascade would confirm that region on a healthy vehicle and ask its locator for a motor.
+    #[serde(default)]
+    pub locator_hard_negative_model: Option<PathBuf>,
     /// Training-split augmentation.
     pub augmentation: Augmentation,
     /// Yaw-setpoint steps in every flight (all splits: they change the flights, not the
@@ -269,6 +275,7 @@ impl Default for DatasetConfig {
             targets: BalanceTargets::default(),
             hard_negative_fraction: default_hard_negative_fraction(),
             hard_negative_model: None,
+            locator_hard_negative_model: None,
             augmentation: Augmentation::default(),
             yaw_steps: None,
             trajectory_smoothing_s: None,
@@ -406,6 +413,13 @@ impl DatasetConfig {
                 "hard_negative_fraction {} must be in [0, 1]",
                 self.hard_negative_fraction
             ));
+        }
+        if self.locator_hard_negative_model.is_some() && self.targets.locator_no_fault == 0 {
+            return fail(
+                "locator_hard_negative_model mines the locators' no_fault class, but \
+                 targets.locator_no_fault is 0 (no such class)"
+                    .to_string(),
+            );
         }
         // The overrides end up in a scenario's randomization: check them where scenario
         // files are checked, so the bounds live in one place.

@@ -2,14 +2,16 @@
 
 use std::collections::BTreeSet;
 
-use rotorfdi_lstm::{Model, ModelRole};
+use rotorfdi_lstm::ModelRole;
 use rotorfdi_residual::Feature;
 use rotorfdi_sim::Region;
 use serde::Serialize;
 
 use crate::augment::{augment, feature_stats};
-use crate::config::{DatasetConfig, LabelRule, MINING_SAMPLE_FACTOR};
+use crate::config::{DatasetConfig, LabelRule};
 use crate::flights::FlightSet;
+pub use crate::mining::Miner;
+use crate::mining::{HardShare, Suspicion, choose_with_hard_negatives};
 use crate::sampling;
 use crate::seeds::{self, tag};
 use crate::windows::{WindowLabel, WindowRef, candidate_windows};
@@ -287,6 +289,7 @@ pub fn region_dataset_mined(
         window: config.region_window,
         labels: config.labels,
         hard_negative_fraction: config.hard_negative_fraction,
+        suspicion: Suspicion::AnyFault,
     };
     build(set, config, task, class_of, miner)
 }
@@ -295,6 +298,18 @@ pub fn region_dataset_mined(
 /// windows, after a `no_fault` class when
 /// [`BalanceTargets::locator_no_fault`](crate::BalanceTargets::locator_no_fault) asks for one.
 pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig) -> TaskDataset {
+    locator_dataset_mined(set, region, config, None)
+}
+
+/// [`locator_dataset`] with the hard windows of its `no_fault` class chosen by `miner`, a
+/// region model (see [`DatasetConfig::locator_hard_negative_model`]): those it most believes
+/// to be a failure in `region`.
+pub fn locator_dataset_mined(
+    set: &FlightSet,
+    region: &Region,
+    config: &DatasetConfig,
+    miner: Option<&Miner>,
+) -> TaskDataset {
     // With a no-fault class it comes first, as in the region model.
     let no_fault = config.targets.locator_no_fault > 0;
     let offset = usize::from(no_fault);
@@ -341,8 +356,9 @@ pub fn locator_dataset(set: &FlightSet, region: &Region, config: &DatasetConfig)
         } else {
             0.0
         },
+        suspicion: Suspicion::Region(region.number as u32),
     };
-    build(set, config, task, class_of, None)
+    build(set, config, task, class_of, miner)
 }
 
 struct TaskShape {
@@ -355,6 +371,8 @@ struct TaskShape {
     labels: LabelRule,
     /// Share of class 0 (no fault) drawn from its hardest candidates, see [`DatasetConfig`].
     hard_negative_fraction: f64,
+    /// What a miner ranks the hard no-fault windows by.
+    suspicion: Suspicion,
 }
 
 fn build(
@@ -416,7 +434,14 @@ fn build(
             let mut rng = seeds::rng(config.seed, &parts);
             let early = &early[split.slot()][class];
             let chosen = if class == 0 && task.hard_negative_fraction > 0.0 {
-                choose_with_hard_negatives(set, pool, &task, want, miner, &mut rng)
+                let share = HardShare {
+                    set,
+                    pool,
+                    window: task.window,
+                    fraction: task.hard_negative_fraction,
+                    suspicion: task.suspicion,
+                };
+                choose_with_hard_negatives(&share, want, miner, &mut rng)
             } else if task.labels.early_fraction > 0.0 && !early.is_empty() {
                 sampling::choose_with_share(
                     pool.len(),
@@ -457,107 +482,5 @@ fn build(
         mean,
         std,
         summary,
-    }
-}
-
-/// `want` candidates of `pool`: `hard_negative_fraction` of them hard, the rest uniformly from
-/// all. Hard means, without a miner, uniformly from the quarter with the largest roll/pitch
-/// residual energy; with one, the windows it scores most faulty in a uniform sample.
-fn choose_with_hard_negatives(
-    set: &FlightSet,
-    pool: &[WindowRef],
-    task: &TaskShape,
-    want: usize,
-    miner: Option<&Miner>,
-    rng: &mut rand_chacha::ChaCha8Rng,
-) -> Vec<usize> {
-    let rows_of =
-        |w: &WindowRef| &set.flights[w.flight].segments[w.segment].steps[w.start..][..task.window];
-    let Some(miner) = miner else {
-        let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
-        let energy = |w: &WindowRef| -> f64 {
-            rows_of(w)
-                .iter()
-                .map(|r| f64::from(r[roll]).powi(2) + f64::from(r[pitch]).powi(2))
-                .sum()
-        };
-        let ranked = sampling::rank_descending(pool.iter().map(energy).zip(0..).collect());
-        let quarter = &ranked[..pool.len().div_ceil(4)];
-        return sampling::choose_with_share(
-            pool.len(),
-            quarter,
-            want,
-            task.hard_negative_fraction,
-            rng,
-        );
-    };
-    let hard_want = (want as f64 * task.hard_negative_fraction).round() as usize;
-    let mut chosen = seeds::choose(pool.len(), want.saturating_sub(hard_want), rng);
-    // Distinct candidates; a pool too small for the factor is scored whole.
-    let sample_size = hard_want
-        .saturating_mul(MINING_SAMPLE_FACTOR)
-        .min(pool.len());
-    let sample = seeds::choose(pool.len(), sample_size, rng);
-    let mut model = miner.model.clone();
-    let mut buffer = Vec::with_capacity(task.window * miner.columns.len());
-    let scored = sample
-        .iter()
-        .map(|&i| {
-            buffer.clear();
-            for row in rows_of(&pool[i]) {
-                buffer.extend(miner.columns.iter().map(|&c| row[c]));
-            }
-            let fault = model
-                .classify_raw_window(&buffer)
-                .ok()
-                .and_then(|p| p.get(miner.no_fault_class).map(|q| 1.0 - f64::from(*q)))
-                .unwrap_or(0.0);
-            (fault, i)
-        })
-        .collect();
-    // A pool smaller than the hard windows wanted repeats them, hardest first.
-    let ranked = sampling::rank_descending(scored);
-    chosen.extend(ranked.iter().copied().cycle().take(hard_want));
-    chosen.sort_unstable();
-    chosen
-}
-
-/// A region model used to mine hard no-fault windows, with where its inputs and its no-fault
-/// output are.
-#[derive(Debug, Clone)]
-pub struct Miner {
-    model: Model,
-    /// Step-row column of each model input, in the model's feature order.
-    columns: Vec<usize>,
-    no_fault_class: usize,
-}
-
-impl Miner {
-    /// Checks that `model` is a region model over residual features (any of them, in any
-    /// order) with a no-fault class; the message says what is wrong otherwise.
-    pub fn new(model: Model) -> Result<Miner, String> {
-        let meta = model.meta();
-        if meta.role != ModelRole::Region {
-            return Err(format!("is a {:?} model, not a region model", meta.role));
-        }
-        let columns = meta
-            .features
-            .iter()
-            .map(|name| {
-                Feature::parse(name)
-                    .map(Feature::index)
-                    .map_err(|e| format!("has an input of another kind: {e}"))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let no_fault_class = meta
-            .class_targets
-            .iter()
-            .position(Option::is_none)
-            .ok_or("has no no-fault class")?;
-        Ok(Miner {
-            model,
-            columns,
-            no_fault_class,
-        })
     }
 }

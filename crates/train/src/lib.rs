@@ -112,6 +112,7 @@ mod error;
 mod export;
 mod flights;
 mod metrics;
+mod mining;
 mod model;
 mod progress;
 mod run;
@@ -128,7 +129,7 @@ pub use config::{
 };
 pub use dataset::{
     ClassSpec, Dataset, Miner, REGION_FEATURES, Split, SplitSummary, TaskDataset, locator_dataset,
-    region_dataset, region_dataset_mined,
+    locator_dataset_mined, region_dataset, region_dataset_mined,
 };
 pub use error::TrainError;
 pub use export::{digest_hex, export_model, git_commit, model_meta};

@@ -102,6 +102,11 @@ struct Args {
     /// `weights/region.safetensors`) instead of by residual energy.
     #[arg(long)]
     hard_negative_model: Option<PathBuf>,
+    /// Mine each locator's hard no-fault windows (needs `--locator-no-fault-windows`) with this
+    /// region model: the healthy windows it most takes for a failure in the locator's region,
+    /// where the detector would ask that locator for a motor.
+    #[arg(long)]
+    locator_hard_negative_model: Option<PathBuf>,
     /// Small datasets, narrow models, five epochs: checks the pipeline in well under a minute.
     #[arg(long)]
     quick: bool,
@@ -224,6 +229,9 @@ fn main() -> Result<()> {
     }
     if let Some(path) = &args.hard_negative_model {
         config.dataset.hard_negative_model = Some(path.clone());
+    }
+    if let Some(path) = &args.locator_hard_negative_model {
+        config.dataset.locator_hard_negative_model = Some(path.clone());
     }
     if let Some(steps) = args.locator_window {
         config.dataset.locator_window = steps;

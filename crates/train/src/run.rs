@@ -9,7 +9,9 @@ use rotorfdi_sim::{Airframe, Scenario};
 use serde::Serialize;
 
 use crate::config::DatasetConfig;
-use crate::dataset::{Miner, SplitSummary, TaskDataset, locator_dataset, region_dataset_mined};
+use crate::dataset::{
+    Miner, SplitSummary, TaskDataset, locator_dataset_mined, region_dataset_mined,
+};
 use crate::export::{digest_hex, export_model, git_commit, model_meta};
 use crate::flights::{FlightSet, generate_flights};
 use crate::metrics::Metrics;
@@ -197,16 +199,10 @@ pub fn train_models(
     let mut models = Vec::new();
     let mut history = Vec::new();
     if selection != ModelSelection::Locators {
-        let miner = match &config.dataset.hard_negative_model {
-            None => None,
-            Some(path) => {
-                let model = rotorfdi_lstm::Model::from_file(path)?;
-                let miner = Miner::new(model).map_err(|reason| {
-                    TrainError::Config(format!("hard_negative_model {}: {reason}", path.display()))
-                })?;
-                Some(miner)
-            }
-        };
+        let miner = load_miner(
+            config.dataset.hard_negative_model.as_deref(),
+            "hard_negative_model",
+        )?;
         let region = region_dataset_mined(&set, &config.dataset, miner.as_ref());
         let (entry, epochs) =
             train_and_export(&set, &region, &config.region, out_dir, &commit, progress)?;
@@ -218,8 +214,15 @@ pub fn train_models(
     } else {
         &set.partition.regions[..]
     };
+    let locator_miner = match locators {
+        [] => None,
+        _ => load_miner(
+            config.dataset.locator_hard_negative_model.as_deref(),
+            "locator_hard_negative_model",
+        )?,
+    };
     for region in locators {
-        let task = locator_dataset(&set, region, &config.dataset);
+        let task = locator_dataset_mined(&set, region, &config.dataset, locator_miner.as_ref());
         let (entry, epochs) =
             train_and_export(&set, &task, &config.locator, out_dir, &commit, progress)?;
         models.push(entry.clone());
@@ -263,6 +266,17 @@ pub fn train_models(
         })?;
     }
     Ok(card)
+}
+
+/// The region model at `path` as a miner; `field` names the setting in errors.
+fn load_miner(path: Option<&Path>, field: &str) -> Result<Option<Miner>, TrainError> {
+    let Some(path) = path else {
+        return Ok(None);
+    };
+    let model = rotorfdi_lstm::Model::from_file(path)?;
+    let miner = Miner::new(model)
+        .map_err(|reason| TrainError::Config(format!("{field} {}: {reason}", path.display())))?;
+    Ok(Some(miner))
 }
 
 fn train_and_export(

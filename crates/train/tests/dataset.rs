@@ -8,7 +8,7 @@ use std::collections::BTreeSet;
 use indicatif::ProgressBar;
 use rotorfdi_train::{
     DatasetConfig, FlightSet, Miner, Split, TaskDataset, generate_flights, locator_dataset,
-    region_dataset, region_dataset_mined,
+    locator_dataset_mined, region_dataset, region_dataset_mined,
 };
 
 fn flights(config: &DatasetConfig) -> FlightSet {
@@ -305,6 +305,68 @@ fn a_miner_brings_in_the_no_fault_windows_it_finds_most_faulty() {
     let locator = locator_dataset(&set, &set.partition.regions[0], &uniform);
     let reason = Miner::new(random_model_for(&locator, 12)).unwrap_err();
     assert!(reason.contains("not a region model"), "{reason}");
+}
+
+#[test]
+fn a_locator_miner_brings_in_the_healthy_windows_it_most_takes_for_its_region() {
+    let mut uniform = uniform_negatives_config();
+    uniform.targets.locator_no_fault = 60;
+    let mined_config = DatasetConfig {
+        hard_negative_fraction: 0.5,
+        ..uniform.clone()
+    };
+    let set = flights(&uniform);
+    let model = random_model_for(&region_dataset(&set, &uniform), 13);
+    let miner = Miner::new(model.clone()).unwrap();
+    let region = &set.partition.regions[1];
+    let class = model
+        .meta()
+        .class_targets
+        .iter()
+        .position(|t| *t == Some(region.number as u32))
+        .unwrap();
+    let reference = locator_dataset(&set, region, &uniform);
+    let mined = locator_dataset_mined(&set, region, &mined_config, Some(&miner));
+    // The region model reads its features from the most recent steps of the locator window.
+    let columns: Vec<usize> = model
+        .meta()
+        .features
+        .iter()
+        .map(|name| {
+            reference
+                .features
+                .iter()
+                .position(|f| f.name() == name)
+                .unwrap()
+        })
+        .collect();
+    let steps = model.meta().window.min(reference.window);
+    let region_score = |task: &TaskDataset| {
+        let mut model = model.clone();
+        let f = task.features.len();
+        no_fault_mean(task, |w| {
+            let recent = &w[(task.window - steps) * f..];
+            let input: Vec<f32> = recent
+                .chunks_exact(f)
+                .flat_map(|row| columns.iter().map(|&c| row[c]))
+                .collect();
+            f64::from(model.classify_raw_window(&input).unwrap()[class])
+        })
+    };
+    let (n_uniform, s_uniform) = region_score(&reference);
+    let (n_mined, s_mined) = region_score(&mined);
+    assert_eq!(n_uniform, n_mined, "same class size either way");
+    assert!(s_mined > s_uniform, "{s_mined} vs {s_uniform}");
+    let again = locator_dataset_mined(&set, region, &mined_config, Some(&miner));
+    assert_eq!(again.train.data, mined.train.data);
+
+    // Mining a class the locators do not have is refused up front.
+    let pointless = DatasetConfig {
+        locator_hard_negative_model: Some("weights/region.safetensors".into()),
+        ..common::tiny_config(5)
+    };
+    let err = pointless.validate().unwrap_err().to_string();
+    assert!(err.contains("locator_no_fault"), "{err}");
 }
 
 #[test]
