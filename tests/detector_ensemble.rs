@@ -1,14 +1,15 @@
-//! A region's locator may be an ensemble of models trained apart: the detector runs every
-//! member on its own window (each normalises with its own statistics) and votes on the mean of
-//! their probabilities. Members must agree on region, classes, features and window length;
-//! `load_dir` reads them from `locator-rN-2.safetensors`, `-3`, … next to `locator-rN`.
+//! The region model and a region's locator may each be an ensemble of models trained apart:
+//! the detector runs every member on its own window (each normalises with its own
+//! statistics) and votes on the mean of their probabilities. Members must agree on role,
+//! classes, features and window length; `load_dir` reads them from `region-2.safetensors`,
+//! `locator-rN-2.safetensors`, `-3`, … next to the plain files.
 
 #[path = "detector_support.rs"]
 mod support;
 
 use rotorfdi::detector::{
     Detector, DetectorConfig, DetectorError, DetectorEvent, locator_file_name,
-    locator_member_file_name,
+    locator_member_file_name, region_member_file_name,
 };
 use rotorfdi_lstm::{Model, ModelMeta, ModelRole, save_model};
 use support::*;
@@ -47,8 +48,8 @@ fn build(
     groups: Vec<Vec<Model>>,
     config: DetectorConfig,
 ) -> Result<Detector, DetectorError> {
-    Detector::with_locator_ensembles(
-        rig.region.clone(),
+    Detector::with_ensembles(
+        vec![rig.region.clone()],
         groups,
         &rig.partition,
         &rig.airframe,
@@ -188,8 +189,8 @@ fn members_that_disagree_with_the_first_are_refused() {
         )
         .unwrap_err();
         assert!(
-            matches!(&err, DetectorError::EnsembleMismatch { what: w, region: r, .. }
-                if w.starts_with(what) && *r == region as u32),
+            matches!(&err, DetectorError::EnsembleMismatch { what: w, ensemble, .. }
+                if w.starts_with(what) && *ensemble == format!("region {region}'s locator")),
             "{what}: {err:?}"
         );
         assert!(err.to_string().contains(what), "{err}");
@@ -284,4 +285,143 @@ fn load_dir_reads_numbered_members_and_refuses_misnumbered_ones() {
     save(&locator_member_file_name(region, 2), &wrong);
     let err = load().unwrap_err().to_string();
     assert!(err.contains(&locator_member_file_name(region, 2)), "{err}");
+}
+
+/// A second region model like the rig's, normalising with its mean moved by `shift`.
+fn region_member(rig: &Rig, shift: f32, edit: impl FnOnce(&mut ModelMeta)) -> Model {
+    let mut meta = rig.region.meta().clone();
+    meta.mean[0] += shift;
+    edit(&mut meta);
+    region_model_with(meta)
+}
+
+fn with_regions(
+    rig: &Rig,
+    regions: Vec<Model>,
+    config: DetectorConfig,
+) -> Result<Detector, DetectorError> {
+    let groups = rig.locators.iter().map(|m| vec![m.clone()]).collect();
+    Detector::with_ensembles(regions, groups, &rig.partition, &rig.airframe, config)
+}
+
+/// What a region `model` outputs on a window of the raw roll residual `roll`.
+fn region_output_of(model: &Model, roll: f32) -> Vec<f32> {
+    let meta = model.meta();
+    let x = (roll - meta.mean[0]) / meta.std[0];
+    let mut model = model.clone();
+    model.classify_window(&[x; REGION_WINDOW]).unwrap().to_vec()
+}
+
+#[test]
+fn the_region_stage_reports_the_mean_of_its_members_in_both_modes() {
+    let rig = Rig::hexadecarotor();
+    let region = rig.region_of(3);
+    let roll = rig.roll_for(Some(region));
+    let second = region_member(&rig, 0.3 * REGION_STD, |_| {});
+    let (a, b) = (
+        region_output_of(&rig.region, roll),
+        region_output_of(&second, roll),
+    );
+    assert_ne!(
+        argmax(&a),
+        argmax(&b),
+        "the members must disagree: {a:?} {b:?}"
+    );
+    let mean: Vec<f32> = a.iter().zip(&b).map(|(x, y)| (x + y) / 2.0).collect();
+    for region_stream_spacing in [0, 2] {
+        let config = DetectorConfig {
+            region_stream_spacing,
+            ..DetectorConfig::default()
+        };
+        let regions = vec![rig.region.clone(), second.clone()];
+        let mut detector = with_regions(&rig, regions, config).unwrap();
+        assert_eq!(detector.region_models().count(), 2);
+        // Past the streams' first output (spacing 2 adds up to one step of history).
+        let events = feed_range(&mut detector, 0..READY_STEP + 10, roll, 0.0);
+        assert!(
+            confirmations(&events).is_empty(),
+            "no mean reaches the confidence"
+        );
+        let seen = detector.region_probabilities();
+        assert_eq!(seen.len(), mean.len());
+        for (got, want) in seen.iter().zip(&mean) {
+            assert!(
+                (got - want).abs() < 1e-6,
+                "spacing {region_stream_spacing}: {seen:?} against the mean {mean:?}"
+            );
+        }
+    }
+    // Agreeing members confirm as one model does.
+    let twin = region_member(&rig, 0.0, |_| {});
+    let mut detector = with_regions(
+        &rig,
+        vec![rig.region.clone(), twin],
+        DetectorConfig::default(),
+    )
+    .unwrap();
+    let events = feed_range(&mut detector, 0..READY_STEP + 10, roll, 0.0);
+    let confirmed: Vec<usize> = confirmations(&events).iter().map(|c| c.1).collect();
+    assert_eq!(confirmed, [region]);
+}
+
+#[test]
+fn region_members_that_disagree_are_refused_and_files_load_in_order() {
+    let rig = Rig::hexadecarotor();
+    let reversed = region_member(&rig, 0.0, |m| m.class_targets.reverse());
+    let err = with_regions(
+        &rig,
+        vec![rig.region.clone(), reversed],
+        DetectorConfig::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&err, DetectorError::EnsembleMismatch { what, ensemble, .. }
+            if what.starts_with("classes") && ensemble == "the region model"),
+        "{err:?}"
+    );
+    let locator = rig.locators[0].clone();
+    let err = with_regions(
+        &rig,
+        vec![rig.region.clone(), locator],
+        DetectorConfig::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, DetectorError::WrongRole { .. }), "{err:?}");
+    let err = with_regions(&rig, vec![], DetectorConfig::default()).unwrap_err();
+    assert!(matches!(err, DetectorError::NoRegionModel), "{err:?}");
+
+    let dir = temp_dir("region-ensemble");
+    let save = |file: &str, model: &Model| {
+        save_model(&dir.path().join(file), model.meta(), &model.weights()).unwrap();
+    };
+    save(rotorfdi::detector::REGION_FILE, &rig.region);
+    for locator in &rig.locators {
+        let ModelRole::Locator { region } = locator.meta().role else {
+            unreachable!()
+        };
+        save(&locator_file_name(region as usize), locator);
+    }
+    save(
+        &region_member_file_name(3),
+        &region_member(&rig, 0.2, |_| {}),
+    );
+    save(
+        &region_member_file_name(2),
+        &region_member(&rig, 0.1, |_| {}),
+    );
+    let load = || {
+        Detector::load_dir(
+            dir.path(),
+            &rig.partition,
+            &rig.airframe,
+            DetectorConfig::default(),
+        )
+    };
+    let detector = load().unwrap();
+    let base = rig.region.meta().mean[0];
+    let means: Vec<f32> = detector.region_models().map(|m| m.meta().mean[0]).collect();
+    assert_eq!(means, [base, base + 0.1, base + 0.2]);
+    save("region-1.safetensors", &rig.region);
+    let err = load().unwrap_err();
+    assert!(matches!(err, DetectorError::MemberNumber { .. }), "{err:?}");
 }

@@ -154,31 +154,30 @@ fn the_hot_path_never_allocates() {
         };
         hot_path_never_allocates_with(rig.detector(config), quiet, (roll, pitch));
     }
-    // A locator ensemble (every region's locator twice, the second normalising its own way)
-    // averages into a buffer sized at construction.
-    let groups = rig
-        .locators
-        .iter()
-        .map(|model| {
+    // Ensembles (the region model and every locator twice, each second member normalising its
+    // own way) average into buffers sized at construction, in both region modes.
+    for region_stream_spacing in [0, 3] {
+        let twice = |model: &rotorfdi_lstm::Model| {
             let mut meta = model.meta().clone();
             meta.mean[0] += 0.01;
             vec![model.clone(), locator_model_with(meta)]
-        })
-        .collect();
-    let config = DetectorConfig {
-        locator_confidence: 1.0,
-        locator_max_wait_steps: u32::MAX,
-        ..DetectorConfig::default()
-    };
-    let ensemble = Detector::with_locator_ensembles(
-        rig.region.clone(),
-        groups,
-        &rig.partition,
-        &rig.airframe,
-        config,
-    )
-    .unwrap();
-    hot_path_never_allocates_with(ensemble, quiet, (roll, pitch));
+        };
+        let config = DetectorConfig {
+            locator_confidence: 1.0,
+            locator_max_wait_steps: u32::MAX,
+            region_stream_spacing,
+            ..DetectorConfig::default()
+        };
+        let ensemble = Detector::with_ensembles(
+            twice(&rig.region),
+            rig.locators.iter().map(twice).collect(),
+            &rig.partition,
+            &rig.airframe,
+            config,
+        )
+        .unwrap();
+        hot_path_never_allocates_with(ensemble, quiet, (roll, pitch));
+    }
 }
 
 fn hot_path_never_allocates_with(detector: Detector, quiet: f32, (roll, pitch): (f32, f32)) {

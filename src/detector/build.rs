@@ -1,7 +1,7 @@
-//! Construction: checking that a model set fits the vehicle, and loading one from a directory.
+//! Construction: checking that a model set fits the vehicle and building the stages.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::collections::BTreeSet;
+use std::path::PathBuf;
 
 use rotorfdi_lstm::{Model, ModelMeta, ModelRole};
 use rotorfdi_residual::{Window, WindowSpec};
@@ -11,52 +11,18 @@ use super::cascade::Detector;
 use super::config::DetectorConfig;
 use super::error::DetectorError;
 use super::flags::FaultFlags;
-use super::stages::{LocatorMember, LocatorStage, RegionStage};
-
-/// File name of the region model in a model directory.
-pub const REGION_FILE: &str = "region.safetensors";
-
-/// File name of region `number`'s locator in a model directory: `locator-r{number}.safetensors`.
-pub fn locator_file_name(number: usize) -> String {
-    format!("locator-r{number}.safetensors")
-}
-
-/// File name of member `member` (2, 3, …) of region `number`'s locator ensemble:
-/// `locator-r{number}-{member}.safetensors`; [`locator_file_name`] is member 1.
-pub fn locator_member_file_name(number: usize, member: usize) -> String {
-    if member <= 1 {
-        return locator_file_name(number);
-    }
-    format!("locator-r{number}-{member}.safetensors")
-}
-
-/// The region number and member (1 for the plain locator file) in a locator file name, if
-/// `name` is one. `Some((region, 0 or 1))` for a `-0` / `-1` suffix, which no file may carry.
-fn locator_file_of(name: &str) -> Option<(usize, usize)> {
-    let stem = name
-        .strip_prefix("locator-r")?
-        .strip_suffix(".safetensors")?;
-    let number = |digits: &str| {
-        (!digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()))
-            .then(|| digits.parse().ok())
-            .flatten()
-    };
-    match stem.split_once('-') {
-        None => Some((number(stem)?, 1)),
-        Some((region, member)) => Some((number(region)?, number(member)?)),
-    }
-}
+use super::stages::{LocatorMember, LocatorStage, RegionMember, RegionStage};
 
 /// Where a model came from, for error messages.
 #[derive(Debug, Clone)]
-enum Origin {
+pub(super) enum Origin {
     /// Passed to [`Detector::new`] at this position (locators) or as the region model.
     Given(usize),
     File(PathBuf),
 }
 
 impl Origin {
-    fn region_label(&self) -> String {
+    pub(super) fn region_label(&self) -> String {
         match self {
             Origin::Given(_) => "region model".to_string(),
             Origin::File(path) => format!("region model {}", path.display()),
@@ -64,7 +30,7 @@ impl Origin {
     }
 
     /// `region` is the region the locator's metadata claims, once known.
-    fn locator_label(&self, region: Option<u32>) -> String {
+    pub(super) fn locator_label(&self, region: Option<u32>) -> String {
         match (self, region) {
             (Origin::File(path), _) => format!("locator model {}", path.display()),
             (Origin::Given(_), Some(region)) => format!("locator model for region {region}"),
@@ -100,7 +66,7 @@ impl Detector {
             .map(|(index, model)| vec![(model, Origin::Given(index))])
             .collect();
         build(
-            (region, Origin::Given(0)),
+            vec![(region, Origin::Given(0))],
             locators,
             partition,
             airframe_name,
@@ -108,57 +74,23 @@ impl Detector {
         )
     }
 
-    /// Loads [`REGION_FILE`] and, for every partition region `N`, `locator-rN.safetensors`
-    /// ([`locator_file_name`]) from `dir`, with any further members of an ensemble for that
-    /// region, `locator-rN-2.safetensors`, `-3`, … ([`locator_member_file_name`], see
-    /// [`Detector::with_locator_ensembles`]), then validates like [`Detector::new`]. Errors name
-    /// the file: a missing or unreadable one, a locator file whose metadata claims another
-    /// region, a locator file for a region the partition does not have, or a member numbered 0
-    /// or 1. Other files are ignored.
-    pub fn load_dir(
-        dir: &Path,
-        partition: &Partition,
-        airframe_name: &str,
-        config: DetectorConfig,
-    ) -> Result<Detector, DetectorError> {
-        let region_path = dir.join(REGION_FILE);
-        let region = Model::from_file(&region_path)?;
-        let members = member_files(dir, partition)?;
-        let mut locators = Vec::with_capacity(partition.regions.len());
-        for part in &partition.regions {
-            let path = dir.join(locator_file_name(part.number));
-            if !path.is_file() {
-                return Err(DetectorError::MissingLocatorFile {
-                    region: part.number,
-                    name: part.name,
-                    path,
-                });
-            }
-            let mut group = vec![load_locator(path, part.number)?];
-            for path in members.get(&part.number).into_iter().flatten() {
-                group.push(load_locator(path.clone(), part.number)?);
-            }
-            locators.push(group);
-        }
-        build(
-            (region, Origin::File(region_path)),
-            locators,
-            partition,
-            airframe_name,
-            config,
-        )
-    }
-
-    /// Like [`Detector::new`], but each inner list is one region's locator: a single model, or
-    /// an ensemble whose members (same region, classes, features and window length, trained
-    /// apart) the detector runs side by side and averages.
-    pub fn with_locator_ensembles(
-        region: Model,
+    /// Like [`Detector::new`], but the region model and each region's locator may be
+    /// ensembles: `regions` lists the region model's members, each inner list of `locators`
+    /// one region's. Members of one ensemble (trained apart: other flights, other seeds) must
+    /// agree with its first on role, classes, features and window length; the detector runs
+    /// them side by side, each on its own window, and votes on the mean of their outputs.
+    pub fn with_ensembles(
+        regions: Vec<Model>,
         locators: Vec<Vec<Model>>,
         partition: &Partition,
         airframe_name: &str,
         config: DetectorConfig,
     ) -> Result<Detector, DetectorError> {
+        let regions = regions
+            .into_iter()
+            .enumerate()
+            .map(|(index, model)| (model, Origin::Given(index)))
+            .collect();
         let mut index = 0;
         let groups = locators
             .into_iter()
@@ -172,81 +104,12 @@ impl Detector {
                     .collect()
             })
             .collect();
-        build(
-            (region, Origin::Given(0)),
-            groups,
-            partition,
-            airframe_name,
-            config,
-        )
+        build(regions, groups, partition, airframe_name, config)
     }
 }
 
-/// Loads a locator file and checks that its metadata claims the region its name says.
-fn load_locator(path: PathBuf, number: usize) -> Result<(Model, Origin), DetectorError> {
-    let model = Model::from_file(&path)?;
-    let expected = ModelRole::Locator {
-        region: u32::try_from(number).unwrap_or(u32::MAX),
-    };
-    if model.meta().role != expected {
-        return Err(DetectorError::WrongRole {
-            model: Origin::File(path).locator_label(None),
-            expected: format!("{expected:?}"),
-            found: model.meta().role.clone(),
-        });
-    }
-    Ok((model, Origin::File(path)))
-}
-
-/// The ensemble member files (`locator-rN-K.safetensors`, K ≥ 2) in `dir` per region, in
-/// member order. Refuses a locator file for a region the partition does not have and a member
-/// numbered 0 or 1; other files are ignored.
-fn member_files(
-    dir: &Path,
-    partition: &Partition,
-) -> Result<BTreeMap<usize, Vec<PathBuf>>, DetectorError> {
-    let read_dir = |source| DetectorError::ReadDir {
-        path: dir.to_path_buf(),
-        source,
-    };
-    let mut found: BTreeMap<usize, Vec<(usize, PathBuf)>> = BTreeMap::new();
-    for entry in std::fs::read_dir(dir).map_err(read_dir)? {
-        let entry = entry.map_err(read_dir)?;
-        let name = entry.file_name();
-        let Some((number, member)) = name.to_str().and_then(locator_file_of) else {
-            continue;
-        };
-        if !partition.regions.iter().any(|r| r.number == number) {
-            return Err(DetectorError::UnexpectedFile {
-                path: entry.path(),
-                region: number,
-            });
-        }
-        // `locator-rN-0` / `-1` would shadow or duplicate the plain file.
-        let numbered = name
-            .to_str()
-            .and_then(|n| n.strip_prefix("locator-r"))
-            .is_some_and(|rest| rest.contains('-'));
-        match member {
-            0 | 1 if numbered => return Err(DetectorError::MemberNumber { path: entry.path() }),
-            0 | 1 => {}
-            _ => found
-                .entry(number)
-                .or_default()
-                .push((member, entry.path())),
-        }
-    }
-    Ok(found
-        .into_iter()
-        .map(|(number, mut members)| {
-            members.sort();
-            (number, members.into_iter().map(|(_, path)| path).collect())
-        })
-        .collect())
-}
-
-fn build(
-    (region_model, region_origin): (Model, Origin),
+pub(super) fn build(
+    regions: Vec<(Model, Origin)>,
     locators: Vec<Vec<(Model, Origin)>>,
     partition: &Partition,
     airframe_name: &str,
@@ -254,21 +117,7 @@ fn build(
 ) -> Result<Detector, DetectorError> {
     config.validate()?;
     let flags = check_partition(partition)?;
-
-    let region_label = region_origin.region_label();
-    let meta = region_model.meta();
-    if meta.role != ModelRole::Region {
-        return Err(DetectorError::WrongRole {
-            model: region_label,
-            expected: format!("{:?}", ModelRole::Region),
-            found: meta.role.clone(),
-        });
-    }
-    check_vehicle(meta, &region_label, partition, airframe_name)?;
-    let class_regions = region_classes(meta, &region_label, partition)?;
-    let rate_hz = meta.rate_hz;
-    let region_window = window_for(meta, &region_label)?;
-    let mut region = RegionStage::new(region_model, region_window, class_regions);
+    let (mut region, rate_hz) = region_stage(regions, partition, airframe_name)?;
     region.configure(&config);
 
     let mut slots: Vec<Option<LocatorStage>> = partition.regions.iter().map(|_| None).collect();
@@ -299,6 +148,69 @@ fn build(
         stages,
         flags,
     ))
+}
+
+/// Checks the region model (a single model or an ensemble's members, first member first) and
+/// builds its stage; returns it with the grid rate every other model must match.
+fn region_stage(
+    regions: Vec<(Model, Origin)>,
+    partition: &Partition,
+    airframe_name: &str,
+) -> Result<(RegionStage, f64), DetectorError> {
+    let mut members: Vec<RegionMember> = Vec::with_capacity(regions.len());
+    let mut first: Option<(f64, Vec<Option<usize>>)> = None;
+    for (model, origin) in regions {
+        let label = origin.region_label();
+        let meta = model.meta();
+        if meta.role != ModelRole::Region {
+            return Err(DetectorError::WrongRole {
+                model: label,
+                expected: format!("{:?}", ModelRole::Region),
+                found: meta.role.clone(),
+            });
+        }
+        check_vehicle(meta, &label, partition, airframe_name)?;
+        let window = window_for(meta, &label)?;
+        match (&first, members.first()) {
+            (Some((rate_hz, _)), Some(lead)) => {
+                if !rates_match(meta.rate_hz, *rate_hz) {
+                    return Err(DetectorError::RateMismatch {
+                        model: label,
+                        found_hz: meta.rate_hz,
+                        reference: "the first region model".to_string(),
+                        expected_hz: *rate_hz,
+                    });
+                }
+                if let Some(what) = member_difference(meta, lead.model.meta()) {
+                    return Err(DetectorError::EnsembleMismatch {
+                        model: label,
+                        ensemble: "the region model".to_string(),
+                        what,
+                    });
+                }
+            }
+            _ => first = Some((meta.rate_hz, region_classes(meta, &label, partition)?)),
+        }
+        members.push(RegionMember::new(model, window));
+    }
+    let Some((rate_hz, class_regions)) = first else {
+        return Err(DetectorError::NoRegionModel);
+    };
+    Ok((RegionStage::new(members, class_regions), rate_hz))
+}
+
+/// What a further member of an ensemble changes from its first member, if anything that
+/// averaging their outputs cannot allow: classes (in order), input features, window length.
+fn member_difference(meta: &ModelMeta, lead: &ModelMeta) -> Option<String> {
+    if meta.class_targets != lead.class_targets {
+        Some(format!("classes ({:?})", meta.class_targets))
+    } else if meta.features != lead.features {
+        Some(format!("features ({:?})", meta.features))
+    } else if meta.window != lead.window {
+        Some(format!("window length ({})", meta.window))
+    } else {
+        None
+    }
 }
 
 /// Checks one region's locator (a single model or an ensemble's members, first member first)
@@ -362,19 +274,13 @@ fn locator_stage(
                 };
                 let differs = if claimed != *region {
                     Some(format!("region ({claimed})"))
-                } else if meta.class_targets != lead.class_targets {
-                    Some(format!("classes ({:?})", meta.class_targets))
-                } else if meta.features != lead.features {
-                    Some(format!("features ({:?})", meta.features))
-                } else if meta.window != lead.window {
-                    Some(format!("window length ({})", meta.window))
                 } else {
-                    None
+                    member_difference(meta, lead)
                 };
                 if let Some(what) = differs {
                     return Err(DetectorError::EnsembleMismatch {
                         model: label,
-                        region: *region,
+                        ensemble: format!("region {region}'s locator"),
                         what,
                     });
                 }
@@ -540,25 +446,6 @@ fn window_for(meta: &ModelMeta, label: &str) -> Result<Window, DetectorError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn locator_file_names_round_trip() {
-        assert_eq!(locator_file_name(3), "locator-r3.safetensors");
-        assert_eq!(locator_member_file_name(3, 1), "locator-r3.safetensors");
-        assert_eq!(locator_member_file_name(3, 2), "locator-r3-2.safetensors");
-        assert_eq!(locator_file_of("locator-r3.safetensors"), Some((3, 1)));
-        assert_eq!(locator_file_of("locator-r12.safetensors"), Some((12, 1)));
-        assert_eq!(locator_file_of("locator-r3-2.safetensors"), Some((3, 2)));
-        assert_eq!(locator_file_of("locator-r3-10.safetensors"), Some((3, 10)));
-        assert_eq!(locator_file_of("locator-r3-1.safetensors"), Some((3, 1)));
-        assert_eq!(locator_file_of("locator-r3-0.safetensors"), Some((3, 0)));
-        assert_eq!(locator_file_of("locator-r.safetensors"), None);
-        assert_eq!(locator_file_of("locator-r3-.safetensors"), None);
-        assert_eq!(locator_file_of("locator-r3-2-2.safetensors"), None);
-        assert_eq!(locator_file_of("locator-r+1.safetensors"), None);
-        assert_eq!(locator_file_of("locator-r3.safetensors.bak"), None);
-        assert_eq!(locator_file_of(REGION_FILE), None);
-    }
 
     #[test]
     fn rates_compare_with_relative_tolerance() {

@@ -70,7 +70,7 @@ impl Detector {
         locators: Vec<LocatorStage>,
         flags: FaultFlags,
     ) -> Detector {
-        let region_probabilities = Probabilities::with_capacity(region.model.num_classes());
+        let region_probabilities = Probabilities::with_capacity(region.class_regions.len());
         let widest = locators
             .iter()
             .map(|l| l.class_motors.len())
@@ -200,8 +200,16 @@ impl Detector {
     }
 
     /// The region classifier (its metadata holds the class labels and targets).
+    ///
+    /// For an ensemble this is its first member; [`Detector::region_models`] lists all.
     pub fn region_model(&self) -> &Model {
-        &self.region.model
+        self.region.model()
+    }
+
+    /// Every model of the region stage: one, or the members of an ensemble whose outputs the
+    /// detector averages.
+    pub fn region_models(&self) -> impl Iterator<Item = &Model> {
+        self.region.members.iter().map(|m| &m.model)
     }
 
     /// The locator of region `number`, if the partition has that region.
@@ -227,7 +235,7 @@ impl Detector {
         self.locators
             .iter()
             .map(LocatorStage::length)
-            .fold(self.region.window.spec().length, usize::max)
+            .fold(self.region.length(), usize::max)
     }
 
     pub fn counters(&self) -> &DetectorCounters {
@@ -254,7 +262,7 @@ impl Detector {
     }
 
     fn windows_full(&self) -> bool {
-        self.region.window.is_full() && self.locators.iter().all(LocatorStage::is_full)
+        self.region.is_full() && self.locators.iter().all(LocatorStage::is_full)
     }
 
     fn on_step(&mut self, step: &ResidualStep, events: &mut DetectorEvents) {

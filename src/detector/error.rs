@@ -116,6 +116,9 @@ pub enum DetectorError {
         /// The locator's class targets, in class order.
         found: Vec<Option<u32>>,
     },
+    /// No region model was given.
+    #[error("no region model")]
+    NoRegionModel,
     /// A partition region has no locator.
     #[error("no locator model for region {region} ({name}, motors {motors:?})")]
     MissingLocator {
@@ -142,15 +145,13 @@ pub enum DetectorError {
         /// The region number.
         region: u32,
     },
-    /// A member of a locator ensemble does not match the ensemble's first model.
-    #[error(
-        "{model}: differs from the first model of region {region}'s locator ensemble in {what}"
-    )]
+    /// A member of an ensemble does not match the ensemble's first model.
+    #[error("{model}: differs from the first model of {ensemble} ensemble in {what}")]
     EnsembleMismatch {
         /// The member (or file) that differs.
         model: String,
-        /// The region of the ensemble.
-        region: u32,
+        /// Which ensemble: "the region model", "region 2's locator".
+        ensemble: String,
         /// What differs, with the member's value.
         what: String,
     },

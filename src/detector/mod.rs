@@ -124,19 +124,22 @@ mod cascade;
 mod config;
 mod error;
 mod events;
+mod files;
 mod flags;
 mod monitor;
 mod shipped;
 mod stages;
 mod votes;
 
-pub use build::{REGION_FILE, locator_file_name, locator_member_file_name};
 pub use cascade::Detector;
 pub use config::{DetectorConfig, LocatorUndecided};
 pub use error::DetectorError;
 pub use events::{
     DecisionBasis, DetectorCounters, DetectorEvent, DetectorEvents, DetectorStatus, FaultDecision,
     MAX_EVENTS_PER_UPDATE,
+};
+pub use files::{
+    REGION_FILE, locator_file_name, locator_member_file_name, region_member_file_name,
 };
 pub use flags::{FaultFlags, MAX_ROTORS};
 pub use monitor::{Monitor, MonitorCounters, MonitorEvent};

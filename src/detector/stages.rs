@@ -6,82 +6,142 @@ use rotorfdi_residual::{ResidualStep, Window};
 
 use super::config::DetectorConfig;
 
-/// The region classifier with its window. `class_regions[c]` is the index into
-/// `partition.regions` that class `c` stands for, `None` for "no fault".
+/// The region classifier: one model, or an ensemble of models trained apart whose outputs
+/// are averaged (construction checked that the members share classes, features and window
+/// length). `class_regions[c]` is the index into `partition.regions` that class `c` stands
+/// for, `None` for "no fault".
 #[derive(Debug, Clone)]
 pub(super) struct RegionStage {
-    pub(super) model: Model,
-    pub(super) window: Window,
+    pub(super) members: Vec<RegionMember>,
     pub(super) class_regions: Vec<Option<usize>>,
-    /// Present when `region_stream_spacing > 0`: the region model then classifies from these
-    /// streams, advanced on every step, instead of re-running the window.
-    pub(super) streams: Option<StaggeredStreams>,
-    /// The streams' output for the current step, if they have one.
-    pub(super) stream_output: Probabilities,
+    /// The members' mean output of the latest classification, sized at construction.
+    mean: Vec<f32>,
 }
 
-impl RegionStage {
-    pub(super) fn new(model: Model, window: Window, class_regions: Vec<Option<usize>>) -> Self {
+/// One model of the region stage with its window.
+#[derive(Debug, Clone)]
+pub(super) struct RegionMember {
+    pub(super) model: Model,
+    pub(super) window: Window,
+    /// Present when `region_stream_spacing > 0`: the model then classifies from these
+    /// streams, advanced on every step, instead of re-running the window.
+    streams: Option<StaggeredStreams>,
+    /// The streams' output for the current step, if they have one.
+    stream_output: Probabilities,
+}
+
+impl RegionMember {
+    pub(super) fn new(model: Model, window: Window) -> Self {
         let stream_output = Probabilities::with_capacity(model.num_classes());
-        RegionStage {
+        RegionMember {
             model,
             window,
-            class_regions,
             streams: None,
             stream_output,
         }
     }
+}
+
+impl RegionStage {
+    /// `members` is not empty and agrees on classes and windows (checked by the builder).
+    pub(super) fn new(members: Vec<RegionMember>, class_regions: Vec<Option<usize>>) -> Self {
+        let mean = vec![0.0; class_regions.len()];
+        RegionStage {
+            members,
+            class_regions,
+            mean,
+        }
+    }
+
+    /// The first member, whose metadata speaks for the stage.
+    pub(super) fn model(&self) -> &Model {
+        &self.members[0].model
+    }
+
+    /// Steps until every member's window is full.
+    pub(super) fn length(&self) -> usize {
+        self.members
+            .iter()
+            .map(|m| m.window.spec().length)
+            .max()
+            .unwrap_or(0)
+    }
+
+    pub(super) fn is_full(&self) -> bool {
+        self.members.iter().all(|m| m.window.is_full())
+    }
 
     /// (Re)builds the streams the configuration asks for; allocates, so only at configuration.
     pub(super) fn configure(&mut self, config: &DetectorConfig) {
-        self.streams = match config.region_stream_spacing {
-            0 => None,
-            spacing => Some(StaggeredStreams::new(
-                &self.model,
-                self.window.spec().length,
-                spacing as usize,
-            )),
-        };
-        self.stream_output.clear();
+        for member in &mut self.members {
+            member.streams = match config.region_stream_spacing {
+                0 => None,
+                spacing => Some(StaggeredStreams::new(
+                    &member.model,
+                    member.window.spec().length,
+                    spacing as usize,
+                )),
+            };
+            member.stream_output.clear();
+        }
     }
 
     pub(super) fn restart(&mut self) {
-        self.window.reset();
-        if let Some(streams) = &mut self.streams {
-            streams.reset();
+        for member in &mut self.members {
+            member.window.reset();
+            if let Some(streams) = &mut member.streams {
+                streams.reset();
+            }
+            member.stream_output.clear();
         }
-        self.stream_output.clear();
     }
 
-    /// Pushes the step into the window and advances the streams, if any; returns the LSTM
+    /// Pushes the step into every window and advances the streams, if any; returns the LSTM
     /// steps that took.
     pub(super) fn push(&mut self, step: &ResidualStep, time_s: f64) -> u64 {
-        self.window.push(step);
-        let Some(streams) = &mut self.streams else {
-            return 0;
-        };
-        let cost = streams.steps_per_row() as u64;
-        let output = match self.window.latest_row() {
-            Some(row) => streams.push(&self.model, row).ok().flatten(),
-            None => None,
-        };
-        match output {
-            Some(probabilities) => self.stream_output.store(probabilities, time_s),
-            None => self.stream_output.clear(),
+        let mut cost = 0;
+        for member in &mut self.members {
+            member.window.push(step);
+            let Some(streams) = &mut member.streams else {
+                continue;
+            };
+            cost += streams.steps_per_row() as u64;
+            let output = match member.window.latest_row() {
+                Some(row) => streams.push(&member.model, row).ok().flatten(),
+                None => None,
+            };
+            match output {
+                Some(probabilities) => member.stream_output.store(probabilities, time_s),
+                None => member.stream_output.clear(),
+            }
         }
         cost
     }
 
-    /// The region model's output for this step (the streams' if configured, else a window
-    /// run) and the LSTM steps computing it took.
+    /// The region stage's output for this step (the mean over the members of the streams'
+    /// output if configured, else of a window run) and the LSTM steps computing it took;
+    /// `None` until every member has an output. Never allocates.
     pub(super) fn classify(&mut self) -> Option<(&[f32], u64)> {
-        if self.streams.is_some() {
-            return (self.stream_output.time_s.is_some())
-                .then(|| (self.stream_output.as_slice(), 0));
+        self.mean.fill(0.0);
+        let mut cost = 0;
+        for member in &mut self.members {
+            let probabilities = if member.streams.is_some() {
+                member.stream_output.time_s?;
+                member.stream_output.as_slice()
+            } else {
+                let window = member.window.as_contiguous()?;
+                cost += member.window.spec().length as u64;
+                member.model.classify_window(window).ok()?
+            };
+            for (sum, &p) in self.mean.iter_mut().zip(probabilities) {
+                *sum += p;
+            }
         }
-        let window = self.window.as_contiguous()?;
-        let cost = self.window.spec().length as u64;
-        Some((self.model.classify_window(window).ok()?, cost))
+        let count = self.members.len() as f32;
+        for value in &mut self.mean {
+            *value /= count;
+        }
+        Some((&self.mean, cost))
     }
 }
 

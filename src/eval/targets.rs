@@ -45,11 +45,11 @@ fn at_most(name: &str, goal: f64, unit: &str, measured: Option<f64>) -> TargetCh
 pub fn check_targets(tables: &[WindowTable], cascade: &DetectorSummary) -> Vec<TargetCheck> {
     let region = tables
         .iter()
-        .find(|t| t.model == "region")
+        .find(|t| t.is_region())
         .map(|t| 100.0 * t.metrics.accuracy);
     let worst_locator_class = tables
         .iter()
-        .filter(|t| t.model != "region")
+        .filter(|t| !t.is_region())
         .flat_map(|t| t.metrics.per_class.iter().map(|c| 100.0 * c.recall))
         .reduce(f64::min);
     let latency = cascade.latency;

@@ -16,12 +16,19 @@ use crate::Detector;
 /// One model's table.
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowTable {
-    /// "region" or "locator R2 (rear-right)".
+    /// "region" or "locator R2 (rear-right)", with " (mean of N models)" for an ensemble.
     pub model: String,
     /// Class labels in model order.
     pub labels: Vec<String>,
     /// Scores over every window of the fresh dataset.
     pub metrics: Metrics,
+}
+
+impl WindowTable {
+    /// Whether this is the region model's table (the others are locators').
+    pub fn is_region(&self) -> bool {
+        self.model.starts_with("region")
+    }
 }
 
 /// Every window of all three splits: none of these flights was seen in training.
@@ -120,15 +127,15 @@ pub fn window_tables(
     )?;
     let mut tables = Vec::new();
     let region_task = region_dataset(&set, &config);
-    let mut region_model = detector.region_model().clone();
+    let mut region_models: Vec<Model> = detector.region_models().cloned().collect();
     tables.push(WindowTable {
-        model: "region".into(),
+        model: format!("region{}", ensemble_note(region_models.len())),
         labels: region_task
             .classes
             .iter()
             .map(|c| c.label.clone())
             .collect(),
-        metrics: score(&region_task, std::slice::from_mut(&mut region_model))?,
+        metrics: score(&region_task, &mut region_models)?,
     });
     for region in &set.partition.regions {
         let Some(model) = detector.locator_model(region.number) else {
@@ -145,17 +152,22 @@ pub fn window_tables(
         };
         let task = locator_dataset(&set, region, &config);
         let mut members: Vec<Model> = detector.locator_models(region.number).cloned().collect();
-        let ensemble = match members.len() {
-            1 => String::new(),
-            n => format!(", mean of {n} models"),
-        };
+        let ensemble = ensemble_note(members.len());
         tables.push(WindowTable {
-            model: format!("locator R{} ({}{ensemble})", region.number, region.name),
+            model: format!("locator R{} ({}){ensemble}", region.number, region.name),
             labels: task.classes.iter().map(|c| c.label.clone()).collect(),
             metrics: score(&task, &mut members)?,
         });
     }
     Ok(tables)
+}
+
+/// How a table's title tells an ensemble's mean from one model.
+fn ensemble_note(members: usize) -> String {
+    match members {
+        1 => String::new(),
+        n => format!(" (mean of {n} models)"),
+    }
 }
 
 /// Markdown: per class samples, correct, incorrect, accuracy, precision, recall, F1.
