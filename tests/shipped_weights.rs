@@ -84,12 +84,12 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
 }
 
 // Levels set from the shipped models on this set (all 32 failures located, no false alarm on
-// 23 fault-free flights in 0.26 h, p50 0.136 s with the three-member locator ensembles), with
+// 23 fault-free flights in 0.26 h, p50 0.125 s with the three-member locator ensembles), with
 // room for one wrong flight and some latency. The models two sets back (31 of 32, p50 0.30 s)
 // would fail the latency level, the ones before them (30 and 29 of 32, one false alarm) the
 // false-alarm level as well.
 /// The shipped weights: 1.0.
 const MIN_MOTOR_ACCURACY: f64 = 0.95;
-/// The shipped weights: 0.136 s (the single locator set before them 0.155 s, the set before
+/// The shipped weights: 0.125 s (the single locator set before them 0.155 s, the set before
 /// that 0.168 s).
-const MAX_P50_LATENCY_S: f64 = 0.17;
+const MAX_P50_LATENCY_S: f64 = 0.16;
