@@ -142,7 +142,8 @@ pub use metrics::{ClassMetrics, Metrics};
 pub use model::LstmClassifier;
 pub use progress::Progress;
 pub use run::{
-    DatasetSizes, ModelCard, ModelEntry, ModelSelection, RunConfig, train_all, train_models,
+    DatasetSizes, ModelCard, ModelEntry, ModelSelection, RunConfig, train_all, train_members,
+    train_models,
 };
 pub use train::{EpochReport, TrainConfig, TrainOutcome, evaluate, train};
 pub use windows::{WindowLabel, WindowRef, candidate_windows};

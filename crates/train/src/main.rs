@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use rotorfdi_residual::Feature;
 use rotorfdi_sim::{Airframe, Scenario};
-use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_models};
+use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_members};
 
 /// Train the rotorfdi fault classifiers on simulated flights.
 #[derive(Debug, Parser)]
@@ -98,6 +98,12 @@ struct Args {
     /// already in `--out`; the others stay as they are.
     #[arg(long, value_enum, default_value_t = Only::All)]
     only: Only,
+    /// Write ensemble member K (2, 3, …) of the `--only` models instead of replacing them:
+    /// `region-K.safetensors` or `locator-rN-K.safetensors` beside the set in `--out`, which
+    /// the detector averages with the plain files; the card lists them with `member_of`, and
+    /// the run's dataset settings under `ensemble_members`.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(2..))]
+    member: Option<u64>,
     /// Mine the region model's hard no-fault windows with this region model (e.g. the shipped
     /// `weights/region.safetensors`) instead of by residual energy.
     #[arg(long)]
@@ -121,7 +127,14 @@ enum Only {
 
 /// Puts a partial run's models, histories and settings into the card in `out`, recording the
 /// run under `"partial_runs"`. Without a card there yet, the partial card is written as is.
-fn merge_card(out: &Path, card: &ModelCard, selection: ModelSelection) -> Result<()> {
+/// An ensemble member's run (`member` ≥ 2) leaves the card's `config` (the first members')
+/// alone and records its own under `"ensemble_members"`.
+fn merge_card(
+    out: &Path,
+    card: &ModelCard,
+    selection: ModelSelection,
+    member: usize,
+) -> Result<()> {
     let path = out.join("model-card.json");
     let fresh = serde_json::to_value(card)?;
     let merged = match std::fs::read_to_string(&path) {
@@ -152,13 +165,28 @@ fn merge_card(out: &Path, card: &ModelCard, selection: ModelSelection) -> Result
                     }
                 }
             }
-            old["config"]["dataset"] = fresh["config"]["dataset"].clone();
-            old["config"][part] = fresh["config"][part].clone();
             let run = serde_json::json!({
                 "selection": selection, "git_commit": fresh["git_commit"],
                 "created_unix_s": fresh["created_unix_s"], "total_time_s": fresh["total_time_s"],
                 "command": std::env::args().collect::<Vec<_>>().join(" "),
             });
+            if member <= 1 {
+                old["config"]["dataset"] = fresh["config"]["dataset"].clone();
+                old["config"][part] = fresh["config"][part].clone();
+            } else {
+                let files: Vec<_> = card.models.iter().map(|m| m.file.clone()).collect();
+                let entry = serde_json::json!({
+                    "kind": if part == "region" { "region" } else { "locators" },
+                    "member": member, "files": files,
+                    "dataset_config": fresh["config"]["dataset"], "training": fresh["config"][part],
+                    "run": run, "dataset_generation_s": fresh["dataset_generation_s"],
+                    "flights": fresh["flights"],
+                });
+                match old["ensemble_members"].as_array_mut() {
+                    Some(members) => members.push(entry),
+                    None => old["ensemble_members"] = serde_json::json!([entry]),
+                }
+            }
             match old["partial_runs"].as_array_mut() {
                 Some(runs) => runs.push(run),
                 None => old["partial_runs"] = serde_json::json!([run]),
@@ -191,6 +219,11 @@ fn scenario_files(path: &Path) -> Result<Vec<PathBuf>> {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    if args.member.is_some() && matches!(args.only, Only::All) {
+        bail!(
+            "--member needs --only region or --only locators: a member joins a set already in --out"
+        );
+    }
     let airframe = Airframe::from_file(&args.airframe)
         .with_context(|| format!("loading airframe {}", args.airframe.display()))?;
     let scenarios = scenario_files(&args.scenarios)?
@@ -279,16 +312,21 @@ fn main() -> Result<()> {
         Only::Region => ModelSelection::Region,
         Only::Locators => ModelSelection::Locators,
     };
-    let card = train_models(
+    let member = match args.member {
+        None => 1,
+        Some(k) => usize::try_from(k).context("--member")?,
+    };
+    let card = train_members(
         &airframe,
         &scenarios,
         &config,
         selection,
+        member,
         &args.out,
         &Progress::visible(),
     )?;
     if selection != ModelSelection::All {
-        merge_card(&args.out, &card, selection)?;
+        merge_card(&args.out, &card, selection, member)?;
     }
     eprintln!(
         "dataset: {} flights in {:.1} s; total {:.1} s",

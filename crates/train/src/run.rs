@@ -110,6 +110,10 @@ pub struct ModelEntry {
     pub test: Option<Metrics>,
     /// Source commit.
     pub git_commit: String,
+    /// For a further member of an ensemble (`locator-r2-2.safetensors`), the file of the
+    /// ensemble's first member (`locator-r2.safetensors`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub member_of: Option<String>,
 }
 
 /// Everything written next to the weights in `model-card.json`.
@@ -185,6 +189,21 @@ pub fn train_models(
     out_dir: &Path,
     progress: &Progress,
 ) -> Result<ModelCard, TrainError> {
+    train_members(airframe, scenarios, config, selection, 1, out_dir, progress)
+}
+
+/// [`train_models`] writing ensemble member `member` (2, 3, …): `region-{member}.safetensors`
+/// and `locator-r{N}-{member}.safetensors`, the files the detector averages with the plain
+/// ones beside them. Member 1 writes the plain files.
+pub fn train_members(
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    config: &RunConfig,
+    selection: ModelSelection,
+    member: usize,
+    out_dir: &Path,
+    progress: &Progress,
+) -> Result<ModelCard, TrainError> {
     let started = Instant::now();
     std::fs::create_dir_all(out_dir).map_err(|source| TrainError::Io {
         path: out_dir.to_owned(),
@@ -204,8 +223,14 @@ pub fn train_models(
             "hard_negative_model",
         )?;
         let region = region_dataset_mined(&set, &config.dataset, miner.as_ref());
-        let (entry, epochs) =
-            train_and_export(&set, &region, &config.region, out_dir, &commit, progress)?;
+        let (entry, epochs) = train_and_export(
+            &set,
+            &region,
+            &config.region,
+            (out_dir, member),
+            &commit,
+            progress,
+        )?;
         models.push(entry.clone());
         history.push((entry.file, epochs));
     }
@@ -223,8 +248,14 @@ pub fn train_models(
     };
     for region in locators {
         let task = locator_dataset_mined(&set, region, &config.dataset, locator_miner.as_ref());
-        let (entry, epochs) =
-            train_and_export(&set, &task, &config.locator, out_dir, &commit, progress)?;
+        let (entry, epochs) = train_and_export(
+            &set,
+            &task,
+            &config.locator,
+            (out_dir, member),
+            &commit,
+            progress,
+        )?;
         models.push(entry.clone());
         history.push((entry.file, epochs));
     }
@@ -283,11 +314,15 @@ fn train_and_export(
     set: &FlightSet,
     task: &TaskDataset,
     train_config: &TrainConfig,
-    out_dir: &Path,
+    (out_dir, member): (&Path, usize),
     commit: &str,
     progress: &Progress,
 ) -> Result<(ModelEntry, Vec<EpochReport>), TrainError> {
-    let file = format!("{}.safetensors", task.name());
+    let first = format!("{}.safetensors", task.name());
+    let (file, member_of) = match member {
+        0 | 1 => (first, None),
+        k => (format!("{}-{k}.safetensors", task.name()), Some(first)),
+    };
     let path: PathBuf = out_dir.join(&file);
     let mut entry = ModelEntry {
         file,
@@ -311,6 +346,7 @@ fn train_and_export(
         validation: None,
         test: None,
         git_commit: commit.to_owned(),
+        member_of,
     };
     let (weights, epochs) = if task.classes.len() < 2 {
         // One motor in the region: the locator's answer is fixed, training would learn nothing.
