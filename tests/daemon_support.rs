@@ -204,24 +204,7 @@ impl Harness {
 
 /// Writes the hand-made models of `rig` as a weights folder, for the daemon binary.
 pub fn write_weights(rig: &Rig, dir: &Path) {
-    std::fs::create_dir_all(dir).unwrap();
-    rotorfdi_lstm::save_model(
-        &dir.join(rotorfdi::detector::REGION_FILE),
-        rig.region.meta(),
-        &rig.region.weights(),
-    )
-    .unwrap();
-    for locator in &rig.locators {
-        let rotorfdi_lstm::ModelRole::Locator { region } = locator.meta().role else {
-            panic!("not a locator");
-        };
-        rotorfdi_lstm::save_model(
-            &dir.join(rotorfdi::detector::locator_file_name(region as usize)),
-            locator.meta(),
-            &locator.weights(),
-        )
-        .unwrap();
-    }
+    models::save_rig(rig, dir);
 }
 
 // Not every test file that includes this module uses it.

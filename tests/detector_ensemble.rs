@@ -11,7 +11,7 @@ use rotorfdi::detector::{
     Detector, DetectorConfig, DetectorError, DetectorEvent, locator_file_name,
     locator_member_file_name, region_member_file_name,
 };
-use rotorfdi_lstm::{Model, ModelMeta, ModelRole, save_model};
+use rotorfdi_lstm::{Model, ModelMeta, ModelRole};
 use support::*;
 
 /// A change to a model's metadata.
@@ -149,17 +149,7 @@ fn an_ensemble_of_agreeing_members_decides_like_one_model() {
 fn members_that_disagree_with_the_first_are_refused() {
     let rig = Rig::hexadecarotor();
     let region = rig.partition.regions[1].number;
-    let lead = rig
-        .locators
-        .iter()
-        .find(|m| {
-            m.meta().role
-                == ModelRole::Locator {
-                    region: region as u32,
-                }
-        })
-        .unwrap()
-        .clone();
+    let lead = rig.locator_of_region(region).clone();
     let other_region = rig.partition.regions[2].number as u32;
     let cases: Vec<(&str, MetaEdit)> = vec![
         (
@@ -213,16 +203,8 @@ fn members_that_disagree_with_the_first_are_refused() {
 fn load_dir_reads_numbered_members_and_refuses_misnumbered_ones() {
     let rig = Rig::hexadecarotor();
     let dir = temp_dir("ensemble");
-    let save = |file: &str, model: &Model| {
-        save_model(&dir.path().join(file), model.meta(), &model.weights()).unwrap();
-    };
-    save(rotorfdi::detector::REGION_FILE, &rig.region);
-    for locator in &rig.locators {
-        let ModelRole::Locator { region } = locator.meta().role else {
-            unreachable!()
-        };
-        save(&locator_file_name(region as usize), locator);
-    }
+    let save = |file: &str, model: &Model| save_model_as(dir.path(), file, model);
+    save_rig(&rig, dir.path());
     let region = rig.partition.regions[0].number;
     let lead = rig
         .locator_of_motor(rig.partition.regions[0].motors[0])
@@ -391,16 +373,8 @@ fn region_members_that_disagree_are_refused_and_files_load_in_order() {
     assert!(matches!(err, DetectorError::NoRegionModel), "{err:?}");
 
     let dir = temp_dir("region-ensemble");
-    let save = |file: &str, model: &Model| {
-        save_model(&dir.path().join(file), model.meta(), &model.weights()).unwrap();
-    };
-    save(rotorfdi::detector::REGION_FILE, &rig.region);
-    for locator in &rig.locators {
-        let ModelRole::Locator { region } = locator.meta().role else {
-            unreachable!()
-        };
-        save(&locator_file_name(region as usize), locator);
-    }
+    let save = |file: &str, model: &Model| save_model_as(dir.path(), file, model);
+    save_rig(&rig, dir.path());
     save(
         &region_member_file_name(3),
         &region_member(&rig, 0.2, |_| {}),

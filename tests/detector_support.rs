@@ -27,9 +27,11 @@
 //! pins that classes are mapped through `class_targets`, not by position.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use rotorfdi::detector::{Detector, DetectorConfig, DetectorEvent, FaultDecision};
+use rotorfdi::detector::{
+    Detector, DetectorConfig, DetectorEvent, FaultDecision, REGION_FILE, locator_file_name,
+};
 use rotorfdi_lstm::{FORMAT_VERSION, LayerWeights, Model, ModelMeta, ModelRole, ModelWeights};
 use rotorfdi_residual::{PipelineEvent, ResidualStep};
 use rotorfdi_sim::{Airframe, Effectiveness, Partition};
@@ -275,15 +277,17 @@ impl Rig {
     }
 
     pub fn locator_of_motor(&self, motor: usize) -> &Model {
-        let region = self.region_of(motor);
+        self.locator_of_region(self.region_of(motor))
+    }
+
+    /// The locator of region `number`.
+    pub fn locator_of_region(&self, number: usize) -> &Model {
+        let role = ModelRole::Locator {
+            region: number as u32,
+        };
         self.locators
             .iter()
-            .find(|m| {
-                m.meta().role
-                    == ModelRole::Locator {
-                        region: region as u32,
-                    }
-            })
+            .find(|m| m.meta().role == role)
             .unwrap()
     }
 
@@ -382,4 +386,22 @@ pub fn temp_dir(tag: &str) -> tempfile::TempDir {
         .prefix(&format!("rotorfdi-{tag}-"))
         .tempdir()
         .unwrap()
+}
+
+/// Saves `model` as `dir/file` (safetensors with its metadata).
+pub fn save_model_as(dir: &Path, file: &str, model: &Model) {
+    rotorfdi_lstm::save_model(&dir.join(file), model.meta(), &model.weights()).unwrap();
+}
+
+/// Writes `rig`'s models into `dir` in the shipped layout: `region.safetensors` and one
+/// `locator-rN.safetensors` per region.
+pub fn save_rig(rig: &Rig, dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    save_model_as(dir, REGION_FILE, &rig.region);
+    for locator in &rig.locators {
+        let ModelRole::Locator { region } = locator.meta().role else {
+            panic!("not a locator")
+        };
+        save_model_as(dir, &locator_file_name(region as usize), locator);
+    }
 }

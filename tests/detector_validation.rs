@@ -6,9 +6,9 @@ mod support;
 use std::path::{Path, PathBuf};
 
 use rotorfdi::detector::{
-    Detector, DetectorConfig, DetectorError, DetectorEvent, Monitor, REGION_FILE, locator_file_name,
+    Detector, DetectorConfig, DetectorError, DetectorEvent, Monitor, REGION_FILE,
 };
-use rotorfdi_lstm::{Model, ModelRole, save_model};
+use rotorfdi_lstm::ModelRole;
 use rotorfdi_residual::PipelineConfig;
 use rotorfdi_sim::Partition;
 use support::*;
@@ -302,20 +302,6 @@ fn scratch_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn save(dir: &Path, file: &str, model: &Model) {
-    save_model(&dir.join(file), model.meta(), &model.weights()).unwrap();
-}
-
-fn save_rig(rig: &Rig, dir: &Path) {
-    save(dir, REGION_FILE, &rig.region);
-    for locator in &rig.locators {
-        let ModelRole::Locator { region } = locator.meta().role else {
-            unreachable!()
-        };
-        save(dir, &locator_file_name(region as usize), locator);
-    }
-}
-
 fn load(rig: &Rig, dir: &Path) -> Result<Detector, DetectorError> {
     Detector::load_dir(
         dir,
@@ -373,7 +359,7 @@ fn load_dir_errors_name_the_file() {
 
     let dir = scratch_dir("extra-locator");
     save_rig(&rig, &dir);
-    save(&dir, "locator-r9.safetensors", &rig.locators[0]);
+    save_model_as(&dir, "locator-r9.safetensors", &rig.locators[0]);
     let err = load(&rig, &dir).unwrap_err();
     assert!(
         matches!(&err, DetectorError::UnexpectedFile { region: 9, path }
@@ -383,7 +369,7 @@ fn load_dir_errors_name_the_file() {
 
     let dir = scratch_dir("swapped");
     save_rig(&rig, &dir);
-    save(&dir, "locator-r2.safetensors", &rig.locators[2]);
+    save_model_as(&dir, "locator-r2.safetensors", &rig.locators[2]);
     let err = load(&rig, &dir).unwrap_err();
     assert!(
         matches!(&err, DetectorError::WrongRole { model, .. } if model.contains("locator-r2.safetensors")),
@@ -393,7 +379,7 @@ fn load_dir_errors_name_the_file() {
     let dir = scratch_dir("foreign");
     save_rig(&rig, &dir);
     let foreign = with_locator(&rig, 0, |m| m.airframe = "octax".into());
-    save(&dir, "locator-r1.safetensors", &foreign.locators[0]);
+    save_model_as(&dir, "locator-r1.safetensors", &foreign.locators[0]);
     let err = load(&rig, &dir).unwrap_err();
     assert!(
         err.to_string().contains("locator-r1.safetensors") && err.to_string().contains("octax"),

@@ -9,7 +9,7 @@ mod support;
 use std::path::{Path, PathBuf};
 
 use rotorfdi::Monitor;
-use rotorfdi::detector::{DetectorConfig, REGION_FILE, locator_file_name};
+use rotorfdi::detector::{DetectorConfig, REGION_FILE};
 use rotorfdi_lstm::{Model, ModelMeta, ModelRole};
 use rotorfdi_residual::PipelineConfig;
 
@@ -130,18 +130,7 @@ pub fn throwaway_monitor() -> Monitor {
 
 /// Writes `rig`'s models (and `config` as detector.json) into `dir` in the shipped layout.
 pub fn write_weights(rig: &Rig, config: &DetectorConfig, dir: &Path) {
-    std::fs::create_dir_all(dir).unwrap();
-    std::fs::write(dir.join(REGION_FILE), rig.region.to_bytes().unwrap()).unwrap();
-    for model in &rig.locators {
-        let ModelRole::Locator { region } = model.meta().role else {
-            panic!("not a locator")
-        };
-        std::fs::write(
-            dir.join(locator_file_name(region as usize)),
-            model.to_bytes().unwrap(),
-        )
-        .unwrap();
-    }
+    support::save_rig(rig, dir);
     std::fs::write(
         dir.join("detector.json"),
         serde_json::to_string(config).unwrap(),

@@ -14,8 +14,8 @@ use super::config::DetectorConfig;
 pub(super) struct RegionStage {
     pub(super) members: Vec<RegionMember>,
     pub(super) class_regions: Vec<Option<usize>>,
-    /// The members' mean output of the latest classification, sized at construction.
-    mean: Vec<f32>,
+    /// The members' mean output of the latest classification.
+    mean: MeanOutput,
 }
 
 /// One model of the region stage with its window.
@@ -45,7 +45,7 @@ impl RegionMember {
 impl RegionStage {
     /// `members` is not empty and agrees on classes and windows (checked by the builder).
     pub(super) fn new(members: Vec<RegionMember>, class_regions: Vec<Option<usize>>) -> Self {
-        let mean = vec![0.0; class_regions.len()];
+        let mean = MeanOutput::new(class_regions.len());
         RegionStage {
             members,
             class_regions,
@@ -60,11 +60,7 @@ impl RegionStage {
 
     /// Steps until every member's window is full.
     pub(super) fn length(&self) -> usize {
-        self.members
-            .iter()
-            .map(|m| m.window.spec().length)
-            .max()
-            .unwrap_or(0)
+        longest_window(self.members.iter().map(|m| &m.window))
     }
 
     pub(super) fn is_full(&self) -> bool {
@@ -122,7 +118,7 @@ impl RegionStage {
     /// output if configured, else of a window run) and the LSTM steps computing it took;
     /// `None` until every member has an output. Never allocates.
     pub(super) fn classify(&mut self) -> Option<(&[f32], u64)> {
-        self.mean.fill(0.0);
+        self.mean.clear();
         let mut cost = 0;
         for member in &mut self.members {
             let probabilities = if member.streams.is_some() {
@@ -133,15 +129,9 @@ impl RegionStage {
                 cost += member.window.spec().length as u64;
                 member.model.classify_window(window).ok()?
             };
-            for (sum, &p) in self.mean.iter_mut().zip(probabilities) {
-                *sum += p;
-            }
+            self.mean.add(probabilities);
         }
-        let count = self.members.len() as f32;
-        for value in &mut self.mean {
-            *value /= count;
-        }
-        Some((&self.mean, cost))
+        Some((self.mean.finish(), cost))
     }
 }
 
@@ -154,8 +144,8 @@ impl RegionStage {
 pub(super) struct LocatorStage {
     pub(super) members: Vec<LocatorMember>,
     pub(super) class_motors: Vec<Option<usize>>,
-    /// The members' mean output of the latest run, sized at construction.
-    mean: Vec<f32>,
+    /// The members' mean output of the latest run.
+    mean: MeanOutput,
 }
 
 /// One model of a locator stage with its window.
@@ -168,7 +158,7 @@ pub(super) struct LocatorMember {
 impl LocatorStage {
     /// `members` is not empty and agrees on classes and windows (checked by the builder).
     pub(super) fn new(members: Vec<LocatorMember>, class_motors: Vec<Option<usize>>) -> Self {
-        let mean = vec![0.0; class_motors.len()];
+        let mean = MeanOutput::new(class_motors.len());
         LocatorStage {
             members,
             class_motors,
@@ -199,32 +189,65 @@ impl LocatorStage {
 
     /// Steps until every member's window is full.
     pub(super) fn length(&self) -> usize {
-        self.members
-            .iter()
-            .map(|m| m.window.spec().length)
-            .max()
-            .unwrap_or(0)
+        longest_window(self.members.iter().map(|m| &m.window))
     }
 
     /// Runs every member on its window and returns the mean of their probabilities with the
     /// LSTM steps that took; `None` while a window is not full or when a member refuses its
     /// input. Never allocates.
     pub(super) fn classify(&mut self) -> Option<(&[f32], u64)> {
-        self.mean.fill(0.0);
+        self.mean.clear();
         let mut cost = 0;
         for member in &mut self.members {
             let window = member.window.as_contiguous()?;
-            let probabilities = member.model.classify_window(window).ok()?;
-            for (sum, &p) in self.mean.iter_mut().zip(probabilities) {
-                *sum += p;
-            }
+            self.mean.add(member.model.classify_window(window).ok()?);
             cost += member.window.spec().length as u64;
         }
-        let count = self.members.len() as f32;
-        for value in &mut self.mean {
+        Some((self.mean.finish(), cost))
+    }
+}
+
+/// Steps until the longest of `windows` is full.
+fn longest_window<'a>(windows: impl Iterator<Item = &'a Window>) -> usize {
+    windows.map(|w| w.spec().length).max().unwrap_or(0)
+}
+
+/// The mean of an ensemble's outputs for one run, in a buffer sized at construction (both
+/// stages average their members the same way): `clear`, `add` each member's probabilities,
+/// then `finish`.
+#[derive(Debug, Clone)]
+struct MeanOutput {
+    values: Vec<f32>,
+    added: usize,
+}
+
+impl MeanOutput {
+    fn new(classes: usize) -> Self {
+        MeanOutput {
+            values: vec![0.0; classes],
+            added: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.values.fill(0.0);
+        self.added = 0;
+    }
+
+    fn add(&mut self, probabilities: &[f32]) {
+        for (sum, &p) in self.values.iter_mut().zip(probabilities) {
+            *sum += p;
+        }
+        self.added += 1;
+    }
+
+    /// The mean of the outputs added since `clear`.
+    fn finish(&mut self) -> &[f32] {
+        let count = self.added.max(1) as f32;
+        for value in &mut self.values {
             *value /= count;
         }
-        Some((&self.mean, cost))
+        &self.values
     }
 }
 
