@@ -141,6 +141,12 @@ impl PositionController {
         }
     }
 
+    /// Starts the vertical integrator where it holds `thrust_n` at hover (a flight that starts
+    /// trimmed, see [`crate::trim`]), within the anti-windup limit.
+    pub fn preload_hover_thrust(&mut self, thrust_n: f64) {
+        self.velocity_integral.z = (GRAVITY - thrust_n / self.mass_kg).clamp(-4.0, 4.0);
+    }
+
     /// Steps the commanded heading by `delta` rad at once, bypassing the slew. In position
     /// control the slew then brings it back to the mission's yaw; in attitude control the
     /// offset stays, as a new heading would.
@@ -400,6 +406,14 @@ impl RateController {
             last_rate: None,
             filtered_acceleration: Vector3::zeros(),
         }
+    }
+
+    /// Starts the integrator holding `torque_n_m` (a flight that starts trimmed, see
+    /// [`crate::trim`]), within its limit.
+    pub fn preload_torque(&mut self, torque_n_m: &Vector3<f64>) {
+        self.integral = torque_n_m
+            .component_div(&self.inertia)
+            .map(|a| a.clamp(-RATE_INTEGRAL_LIMIT, RATE_INTEGRAL_LIMIT));
     }
 
     /// Torque demand for `rate_sp` given the measured `rate`. `saturated` freezes integration

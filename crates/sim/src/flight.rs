@@ -22,6 +22,7 @@ use crate::mission::MissionPlan;
 use crate::randomize::{DrawnWorld, draw_world, draw_yaw_setpoint_steps};
 use crate::scenario::Scenario;
 use crate::sensors::{Schedule, Sensors};
+use crate::trim::trim_hover;
 use crate::wind::Wind;
 use crate::{GRAVITY, SimError};
 
@@ -228,19 +229,22 @@ impl Simulation {
         let nominal = Effectiveness::from_airframe(airframe);
         let mut allocator = Allocator::new(nominal);
         let n = airframe.rotor_count();
-        // Start in trimmed hover: the rotors already carry the vehicle.
-        let mut thrusts = vec![0.0; n];
-        allocator.allocate(
-            [world.vehicle.mass_kg * GRAVITY, 0.0, 0.0, 0.0],
-            &mut thrusts,
+        let body = BodyState::at_rest(Vector3::from(plan.start), plan.start_yaw);
+        // Start in trimmed hover: the rotors already carry the vehicle and the integrators
+        // already hold what the controller does not know about it (see `trim`).
+        let trim = trim_hover(
+            &mut allocator,
+            &world.vehicle,
+            body,
+            world.vehicle.mass_kg * GRAVITY,
         );
+        let thrusts = trim.thrusts.clone();
         let commands: Vec<f64> = thrusts.iter().map(|u| u.sqrt()).collect();
         let speeds = commands
             .iter()
             .zip(&world.vehicle.max_speed_rad_s)
             .map(|(c, w)| c * w)
             .collect();
-        let body = BodyState::at_rest(Vector3::from(plan.start), plan.start_yaw);
         let sensor_params = world.sensors.clone();
         let truth = GroundTruth {
             seed,
@@ -253,14 +257,18 @@ impl Simulation {
             world,
         };
         let gains = truth.world.gains.clone();
+        let mut position_controller = PositionController::new(gains.clone(), airframe.mass_kg);
+        position_controller.preload_hover_thrust(trim.thrust_n);
+        let mut rate_controller = RateController::new(gains.clone(), airframe.inertia_kg_m2);
+        rate_controller.preload_torque(&trim.torque_n_m);
         Ok(Self {
             dynamics: Dynamics::new(truth.world.vehicle.clone(), body, speeds),
             sensors: Sensors::new(sensor_params.clone(), stream(seed, 1)),
             wind: Wind::new(truth.world.wind.clone(), stream(seed, 2)),
             allocator,
-            position_controller: PositionController::new(gains.clone(), airframe.mass_kg),
-            attitude_controller: AttitudeController::new(gains.clone()),
-            rate_controller: RateController::new(gains, airframe.inertia_kg_m2),
+            position_controller,
+            attitude_controller: AttitudeController::new(gains),
+            rate_controller,
             attitude_schedule: Schedule::new(
                 sensor_params.attitude_rate_hz,
                 sensor_params.timestamp_jitter_s,
@@ -278,7 +286,7 @@ impl Simulation {
             dt,
             target: AttitudeTarget {
                 attitude: body.attitude,
-                thrust_n: airframe.mass_kg * GRAVITY,
+                thrust_n: trim.thrust_n,
                 yaw_rate: 0.0,
             },
             rate_sp: Vector3::zeros(),

@@ -19,6 +19,7 @@
 //! - [`dynamics`], [`control`], [`sensors`], [`wind`], [`faults`]: the 6-DOF body with motor lag
 //!   (RK4 at 1 kHz), the PX4-like cascade (position → velocity → attitude → rate → torque), the
 //!   estimator/gyro model and publication schedule, turbulence and gusts, and the fault model.
+//! - [`trim`]: the trimmed hover a flight starts from, integrators included.
 //! - [`scenario`], [`mission`], [`randomize`]: flight types and domain-randomization ranges from
 //!   `sim/scenarios/`, drawn per flight.
 //! - [`flight`] ties them into a [`Simulation`] whose published samples queue in an outbox;
@@ -58,6 +59,7 @@ pub mod mission;
 pub mod randomize;
 pub mod scenario;
 pub mod sensors;
+pub mod trim;
 pub mod wind;
 
 use std::path::{Path, PathBuf};

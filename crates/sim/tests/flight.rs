@@ -61,6 +61,46 @@ fn hover_without_wind_holds_altitude_and_attitude() {
     assert!(rms_deg < 0.2, "attitude residual RMS {rms_deg}°");
 }
 
+/// Regression: the flight started with the rate and thrust integrators at zero, so a vehicle
+/// whose randomized rotors and mass differ from the controller's belief held a steady residual
+/// of a few degrees for its first seconds, as a partially failed rotor would, just when the
+/// detector's windows fill (two false flags in 20 evaluated hours).
+#[test]
+fn a_vehicle_unlike_its_controllers_belief_starts_trimmed_without_a_startup_residual() {
+    let mut scenario = clean_hover(4.0);
+    scenario.randomization.thrust_coefficient_scale = rotorfdi_sim::Range::Between([0.9, 1.1]);
+    scenario.randomization.mass_scale = rotorfdi_sim::Range::Between([0.85, 1.15]);
+    for seed in [1, 2, 3] {
+        let mut sim = Simulation::new(
+            &airframe("hexadecarotor"),
+            &scenario,
+            vec![],
+            seed,
+            SimOptions::default(),
+        )
+        .unwrap();
+        let mut worst_altitude_error: f64 = 0.0;
+        while !sim.finished() {
+            sim.step();
+            worst_altitude_error = worst_altitude_error.max((sim.body().position.z + 10.0).abs());
+        }
+        let flight = sim.run();
+        let worst_deg = residuals(&flight)
+            .iter()
+            .flat_map(|(_, e)| e.map(f64::abs))
+            .fold(0.0, f64::max)
+            .to_degrees();
+        assert!(
+            worst_deg < 0.05,
+            "seed {seed}: residual up to {worst_deg}° in a still-air hover"
+        );
+        assert!(
+            worst_altitude_error < 0.01,
+            "seed {seed}: altitude off by {worst_altitude_error} m"
+        );
+    }
+}
+
 /// Mean residual over the first 0.3 s after the failure.
 fn early_mean_residual(flight: &rotorfdi_sim::Flight) -> [f64; 3] {
     let r: Vec<_> = residuals(flight)
