@@ -160,6 +160,10 @@ pub struct Simulation {
     step: u64,
     dt: f64,
     target: AttitudeTarget,
+    /// Flight time the position loop computed `target` at: the attitude setpoint's timestamp.
+    target_time_s: f64,
+    /// `target_time_s` of the last published setpoint, so that none goes out twice.
+    published_target_time_s: Option<f64>,
     rate_sp: Vector3<f64>,
     estimate: (UnitQuaternion<f64>, Vector3<f64>),
     thrusts: Vec<f64>,
@@ -289,6 +293,8 @@ impl Simulation {
                 thrust_n: trim.thrust_n,
                 yaw_rate: 0.0,
             },
+            target_time_s: 0.0,
+            published_target_time_s: None,
             rate_sp: Vector3::zeros(),
             estimate: (body.attitude, Vector3::zeros()),
             thrusts,
@@ -433,6 +439,7 @@ impl Simulation {
                 &attitude,
                 position_dt,
             );
+            self.target_time_s = t;
         }
         self.rate_sp = self.attitude_controller.update(&attitude, &self.target);
         let torque = self
@@ -485,7 +492,15 @@ impl Simulation {
                 rates: [gyro.x, gyro.y, gyro.z],
             }));
         }
-        if self.setpoint_schedule.due(t, &mut self.publish_rng) {
+        // The attitude setpoint is stamped when the position loop computed it, as a uORB
+        // message is: stamped at publication instead, a setpoint held over one to two
+        // publications turns its finite-difference rate into a sawtooth (±15 °/s of yaw rate
+        // on an orbit) that no autopilot log shows. A setpoint already out is not sent again.
+        if self.setpoint_schedule.due(t, &mut self.publish_rng)
+            && self.published_target_time_s != Some(self.target_time_s)
+        {
+            self.published_target_time_s = Some(self.target_time_s);
+            let computed_us = self.truth.timestamp_us(self.target_time_s);
             let q = self.target.attitude;
             let max_thrust: f64 = self
                 .truth
@@ -497,7 +512,7 @@ impl Simulation {
                 .map(|(k, w)| k * w * w)
                 .sum();
             self.outbox.push(Published::Setpoint(SetpointSample {
-                timestamp_us,
+                timestamp_us: computed_us,
                 q_d: [q.w, q.i, q.j, q.k],
                 rates: [self.rate_sp.x, self.rate_sp.y, self.rate_sp.z],
                 thrust_body: [0.0, 0.0, -self.target.thrust_n / max_thrust],

@@ -42,19 +42,22 @@ pub fn wrap(a: f64) -> f64 {
     }
 }
 
-/// Attitude residual (setpoint − measured, radians) for each attitude sample that has a setpoint
-/// with the same timestamp, with its flight time.
+/// Attitude residual (setpoint − measured, radians) for each attitude sample against the
+/// newest setpoint computed at most one position-loop period (10 ms) before it, with its
+/// flight time. (Setpoints are stamped when the position loop computed them, attitudes when
+/// the estimator did, so the two rarely share a timestamp.)
 pub fn residuals(flight: &Flight) -> Vec<(f64, [f64; 3])> {
-    let by_time: std::collections::HashMap<u64, &SetpointSample> = flight
-        .setpoint
-        .iter()
-        .map(|s| (s.timestamp_us, s))
-        .collect();
+    const HOLD_US: u64 = 10_000;
+    let setpoints: &[SetpointSample] = &flight.setpoint;
     flight
         .attitude
         .iter()
         .filter_map(|a: &AttitudeSample| {
-            let s = by_time.get(&a.timestamp_us)?;
+            let newer = setpoints.partition_point(|s| s.timestamp_us <= a.timestamp_us);
+            let s = setpoints.get(newer.checked_sub(1)?)?;
+            if a.timestamp_us - s.timestamp_us > HOLD_US {
+                return None;
+            }
             let (m, d) = (euler(a.q), euler(s.q_d));
             let t = (a.timestamp_us - flight.truth.boot_offset_us) as f64 * 1e-6;
             Some((t, [wrap(d[0] - m[0]), wrap(d[1] - m[1]), wrap(d[2] - m[2])]))

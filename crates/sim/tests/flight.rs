@@ -364,3 +364,50 @@ fn attitude_steps_are_ramped_not_stepped() {
         "the steps should still be aggressive: {worst_rate} rad/s"
     );
 }
+
+/// Regression: setpoints were stamped when published, not when the 100 Hz position loop
+/// computed them. At a publication rate that does not divide 100 Hz each one held a value
+/// up to 10 ms old, and the heading rate between publications read as a sawtooth (30 to
+/// 58 °/s around a steady 42 °/s on an orbit), noise that drowned the yaw kick telling a top
+/// rotor's failure from its bottom twin's.
+#[test]
+fn a_steady_turn_gives_a_steady_setpoint_heading_rate_at_any_publication_rate() {
+    let mut scenario = Scenario::from_file(&sim_dir().join("scenarios/orbit.toml")).unwrap();
+    scenario.randomization = rotorfdi_sim::Randomization::none();
+    scenario.randomization.setpoint_rate_hz = rotorfdi_sim::Range::Fixed(42.0);
+    let flight = Simulation::new(
+        &airframe("hexadecarotor"),
+        &scenario,
+        vec![],
+        5,
+        SimOptions::default(),
+    )
+    .unwrap()
+    .run();
+    let t0 = flight.truth.boot_offset_us;
+    let rates: Vec<f64> = flight
+        .setpoint
+        .windows(2)
+        .filter(|w| w[0].timestamp_us - t0 > 10_000_000)
+        .map(|w| {
+            let dt = (w[1].timestamp_us - w[0].timestamp_us) as f64 * 1e-6;
+            common::wrap(euler(w[1].q_d)[2] - euler(w[0].q_d)[2]) / dt
+        })
+        .collect();
+    assert!(rates.len() > 100, "only {} setpoint pairs", rates.len());
+    let worst_jump = rates
+        .windows(2)
+        .map(|r| (r[1] - r[0]).abs())
+        .fold(0.0, f64::max)
+        .to_degrees();
+    let mean = rates.iter().sum::<f64>() / rates.len() as f64;
+    assert!(
+        mean.abs().to_degrees() > 5.0,
+        "the orbit should turn the heading, mean rate {}°/s",
+        mean.to_degrees()
+    );
+    assert!(
+        worst_jump < 2.0,
+        "heading rate jumps {worst_jump}°/s between publications"
+    );
+}
