@@ -6,6 +6,11 @@
 //! caller drains, so the same simulation serves a log writer, the dataset generator and a live
 //! MAVLink front end. Randomness comes from one seed split into independent streams, so a seed
 //! reproduces a flight bit for bit.
+//!
+//! A flight starts in trimmed hover, integrators included ([`crate::trim`]). Each sample is
+//! stamped with the time its value was computed, as a uORB message is: the attitude when the
+//! estimator ran, the attitude setpoint when the position loop did (the publication schedule
+//! only decides which values go out), so a held setpoint never reads as a rate sawtooth.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::SeedableRng;
