@@ -58,6 +58,16 @@ fn build(
 }
 
 /// What `model` outputs on a window of the raw pitch residual `pitch`, normalised its own way.
+/// The detector `dir` holds, for `rig`'s airframe, with the default thresholds.
+fn load_with_defaults(dir: &std::path::Path, rig: &Rig) -> Result<Detector, DetectorError> {
+    Detector::load_dir(
+        dir,
+        &rig.partition,
+        &rig.airframe,
+        DetectorConfig::default(),
+    )
+}
+
 fn output_of(model: &Model, pitch: f32) -> Vec<f32> {
     let meta = model.meta();
     let x = (pitch - meta.mean[0]) / meta.std[0];
@@ -221,14 +231,7 @@ fn load_dir_reads_numbered_members_and_refuses_misnumbered_ones() {
         locator_member_file_name(region, 1),
         locator_file_name(region)
     );
-    let load = || {
-        Detector::load_dir(
-            dir.path(),
-            &rig.partition,
-            &rig.airframe,
-            DetectorConfig::default(),
-        )
-    };
+    let load = || load_with_defaults(dir.path(), &rig);
     let detector = load().unwrap();
     // Members in their number order after the plain file.
     let means: Vec<f32> = detector
@@ -383,14 +386,7 @@ fn region_members_that_disagree_are_refused_and_files_load_in_order() {
         &region_member_file_name(2),
         &region_member(&rig, 0.1, |_| {}),
     );
-    let load = || {
-        Detector::load_dir(
-            dir.path(),
-            &rig.partition,
-            &rig.airframe,
-            DetectorConfig::default(),
-        )
-    };
+    let load = || load_with_defaults(dir.path(), &rig);
     let detector = load().unwrap();
     let base = rig.region.meta().mean[0];
     let means: Vec<f32> = detector.region_models().map(|m| m.meta().mean[0]).collect();

@@ -64,3 +64,18 @@ pub fn residuals(flight: &Flight) -> Vec<(f64, [f64; 3])> {
         })
         .collect()
 }
+
+/// Finite-difference Euler rates (rad/s, differences wrapped) of the published attitude
+/// setpoint between consecutive samples, each with the flight time of the earlier one.
+pub fn setpoint_euler_rates(flight: &Flight) -> Vec<(f64, [f64; 3])> {
+    flight
+        .setpoint
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (euler(w[0].q_d), euler(w[1].q_d));
+            let dt = (w[1].timestamp_us - w[0].timestamp_us) as f64 * 1e-6;
+            let t = (w[0].timestamp_us - flight.truth.boot_offset_us) as f64 * 1e-6;
+            (t, [0, 1, 2].map(|i| wrap(b[i] - a[i]) / dt))
+        })
+        .collect()
+}

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{airframe, clean_hover, euler, residuals, sim_dir};
+use common::{airframe, clean_hover, euler, residuals, setpoint_euler_rates, sim_dir};
 use rotorfdi_sim::{Effectiveness, Fault, Scenario, SimOptions, Simulation};
 
 const FAULT_TIME_S: f64 = 8.0;
@@ -22,30 +22,49 @@ fn fly(motor: Option<usize>, duration_s: f64, options: SimOptions) -> rotorfdi_s
     .run()
 }
 
+/// A fault-free flight of `scenario` on the reference airframe under `seed`.
+fn fly_scenario(scenario: &Scenario, seed: u64) -> rotorfdi_sim::Flight {
+    Simulation::new(
+        &airframe("hexadecarotor"),
+        scenario,
+        vec![],
+        seed,
+        SimOptions::default(),
+    )
+    .expect("valid flight")
+    .run()
+}
+
+/// [`fly_scenario`] stepped by hand, with the largest altitude error from the 10 m hover
+/// `clean_hover` holds.
+fn fly_hover_watching_altitude(scenario: &Scenario, seed: u64) -> (rotorfdi_sim::Flight, f64) {
+    let mut sim = Simulation::new(
+        &airframe("hexadecarotor"),
+        scenario,
+        vec![],
+        seed,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
+    let mut worst_altitude_error: f64 = 0.0;
+    while !sim.finished() {
+        sim.step();
+        worst_altitude_error = worst_altitude_error.max((sim.body().position.z + 10.0).abs());
+    }
+    (sim.run(), worst_altitude_error)
+}
+
 #[test]
 fn hover_without_wind_holds_altitude_and_attitude() {
     let mut scenario = clean_hover(30.0);
     // Realistic but small estimator and gyro noise, still no wind.
     scenario.randomization.attitude_noise_deg = rotorfdi_sim::Range::Fixed(0.05);
     scenario.randomization.gyro_noise_deg_s = rotorfdi_sim::Range::Fixed(0.2);
-    let mut sim = Simulation::new(
-        &airframe("hexadecarotor"),
-        &scenario,
-        vec![],
-        3,
-        SimOptions::default(),
-    )
-    .unwrap();
-    let mut worst_altitude_error: f64 = 0.0;
-    while !sim.finished() {
-        sim.step();
-        worst_altitude_error = worst_altitude_error.max((sim.body().position.z + 10.0).abs());
-    }
+    let (flight, worst_altitude_error) = fly_hover_watching_altitude(&scenario, 3);
     assert!(
         worst_altitude_error < 0.1,
         "altitude error {worst_altitude_error} m"
     );
-    let flight = sim.run();
     let r = residuals(&flight);
     assert!(
         r.len() > 1400,
@@ -71,20 +90,7 @@ fn a_vehicle_unlike_its_controllers_belief_starts_trimmed_without_a_startup_resi
     scenario.randomization.thrust_coefficient_scale = rotorfdi_sim::Range::Between([0.9, 1.1]);
     scenario.randomization.mass_scale = rotorfdi_sim::Range::Between([0.85, 1.15]);
     for seed in [1, 2, 3] {
-        let mut sim = Simulation::new(
-            &airframe("hexadecarotor"),
-            &scenario,
-            vec![],
-            seed,
-            SimOptions::default(),
-        )
-        .unwrap();
-        let mut worst_altitude_error: f64 = 0.0;
-        while !sim.finished() {
-            sim.step();
-            worst_altitude_error = worst_altitude_error.max((sim.body().position.z + 10.0).abs());
-        }
-        let flight = sim.run();
+        let (flight, worst_altitude_error) = fly_hover_watching_altitude(&scenario, seed);
         let worst_deg = residuals(&flight)
             .iter()
             .flat_map(|(_, e)| e.map(f64::abs))
@@ -339,21 +345,11 @@ fn waypoint_corners_and_reversals_keep_fault_free_residuals_small() {
 #[test]
 fn attitude_steps_are_ramped_not_stepped() {
     let scenario = Scenario::from_file(&sim_dir().join("scenarios/attitude_steps.toml")).unwrap();
-    let flight = Simulation::new(
-        &airframe("hexadecarotor"),
-        &scenario,
-        vec![],
-        2,
-        SimOptions::default(),
-    )
-    .unwrap()
-    .run();
-    let mut worst_rate: f64 = 0.0;
-    for w in flight.setpoint.windows(2) {
-        let (a, b) = (euler(w[0].q_d), euler(w[1].q_d));
-        let dt = (w[1].timestamp_us - w[0].timestamp_us) as f64 * 1e-6;
-        worst_rate = worst_rate.max((b[0] - a[0]).abs().max((b[1] - a[1]).abs()) / dt);
-    }
+    let flight = fly_scenario(&scenario, 2);
+    let worst_rate = setpoint_euler_rates(&flight)
+        .iter()
+        .map(|(_, r)| r[0].abs().max(r[1].abs()))
+        .fold(0.0, f64::max);
     // At most two 25° amplitudes in the shortest ramp (0.08 s), with timing jitter margin.
     assert!(
         worst_rate < 2.0 * 25f64.to_radians() / 0.08 * 1.5,
@@ -375,24 +371,11 @@ fn a_steady_turn_gives_a_steady_setpoint_heading_rate_at_any_publication_rate() 
     let mut scenario = Scenario::from_file(&sim_dir().join("scenarios/orbit.toml")).unwrap();
     scenario.randomization = rotorfdi_sim::Randomization::none();
     scenario.randomization.setpoint_rate_hz = rotorfdi_sim::Range::Fixed(42.0);
-    let flight = Simulation::new(
-        &airframe("hexadecarotor"),
-        &scenario,
-        vec![],
-        5,
-        SimOptions::default(),
-    )
-    .unwrap()
-    .run();
-    let t0 = flight.truth.boot_offset_us;
-    let rates: Vec<f64> = flight
-        .setpoint
-        .windows(2)
-        .filter(|w| w[0].timestamp_us - t0 > 10_000_000)
-        .map(|w| {
-            let dt = (w[1].timestamp_us - w[0].timestamp_us) as f64 * 1e-6;
-            common::wrap(euler(w[1].q_d)[2] - euler(w[0].q_d)[2]) / dt
-        })
+    let flight = fly_scenario(&scenario, 5);
+    let rates: Vec<f64> = setpoint_euler_rates(&flight)
+        .iter()
+        .filter(|(t, _)| *t > 10.0)
+        .map(|(_, r)| r[2])
         .collect();
     assert!(rates.len() > 100, "only {} setpoint pairs", rates.len());
     let worst_jump = rates
