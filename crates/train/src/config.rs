@@ -3,6 +3,7 @@
 
 use rotorfdi_residual::{Feature, PipelineConfig};
 use rotorfdi_sim::{Randomization, Range};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -250,6 +251,12 @@ pub struct DatasetConfig {
     /// flight, in place of the scenarios' `trajectory_smoothing_s`. None: the scenarios' own.
     #[serde(default)]
     pub trajectory_smoothing_s: Option<Range>,
+    /// How many slots of the scenario rotation each scenario (by name) takes; unnamed ones take
+    /// one. `{attitude_steps = 3}` flies three attitude-step flights for every other scenario's
+    /// one, per motor. Why: the hardest flights are not spread evenly; on the fixed simulator
+    /// most wrong locator windows and most of the latency tail came from attitude steps.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub scenario_weights: BTreeMap<String, usize>,
     /// The residual pipeline's grid, exactly as the detector runs it.
     pub pipeline: PipelineConfig,
     /// Threads simulating flights. The result does not depend on it.
@@ -279,6 +286,7 @@ impl Default for DatasetConfig {
             augmentation: Augmentation::default(),
             yaw_steps: None,
             trajectory_smoothing_s: None,
+            scenario_weights: BTreeMap::new(),
             pipeline: PipelineConfig::default(),
             threads: 2,
         }

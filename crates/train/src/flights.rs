@@ -97,11 +97,12 @@ impl FlightSet {
 }
 
 /// The flight plan: first the fault-free flights, then `faulty_flights_per_motor` for motor 1,
-/// motor 2, ... Scenarios rotate with the index, so every motor sees every scenario.
+/// motor 2, ... Scenarios rotate with the index through `rotation` (indices into the scenario
+/// list, see [`scenario_rotation`]), so every motor sees every scenario.
 pub fn plan_flights(
     config: &DatasetConfig,
     rotor_count: usize,
-    scenarios: usize,
+    rotation: &[usize],
 ) -> Vec<FlightSpec> {
     let faults = (1..=rotor_count)
         .flat_map(|m| std::iter::repeat_n(Some(m), config.faulty_flights_per_motor));
@@ -111,10 +112,48 @@ pub fn plan_flights(
         .map(|(index, fault_motor)| FlightSpec {
             index,
             seed: training_flight_seed(config.seed, index),
-            scenario: index % scenarios.max(1),
+            scenario: rotation
+                .get(index % rotation.len().max(1))
+                .copied()
+                .unwrap_or(0),
             fault_motor,
         })
         .collect()
+}
+
+/// The scenario rotation: each scenario's index, repeated as often as
+/// [`DatasetConfig::scenario_weights`] says (once by default), in scenario order. A weight
+/// naming no scenario is an error rather than silently ignored: it would train a different
+/// mix from the one asked for.
+pub fn scenario_rotation(
+    config: &DatasetConfig,
+    scenarios: &[Scenario],
+) -> Result<Vec<usize>, TrainError> {
+    if let Some(unknown) = config
+        .scenario_weights
+        .keys()
+        .find(|name| !scenarios.iter().any(|s| &s.name == *name))
+    {
+        let known: Vec<&str> = scenarios.iter().map(|s| s.name.as_str()).collect();
+        return Err(TrainError::Config(format!(
+            "scenario weight for {unknown:?}, which is not among the scenarios ({})",
+            known.join(", ")
+        )));
+    }
+    let rotation: Vec<usize> = scenarios
+        .iter()
+        .enumerate()
+        .flat_map(|(index, s)| {
+            let weight = config.scenario_weights.get(&s.name).copied().unwrap_or(1);
+            std::iter::repeat_n(index, weight)
+        })
+        .collect();
+    if rotation.is_empty() {
+        return Err(TrainError::Config(
+            "every scenario has weight 0: no flight to fly".into(),
+        ));
+    }
+    Ok(rotation)
 }
 
 /// Assigns every flight to a split. Flights are grouped by fault motor (fault-free being its
@@ -175,7 +214,8 @@ pub fn generate_flights(
         return Err(TrainError::Config("no scenarios given".into()));
     }
     let partition = Effectiveness::from_airframe(airframe).partition();
-    let specs = plan_flights(config, airframe.rotor_count(), scenarios.len());
+    let rotation = scenario_rotation(config, scenarios)?;
+    let specs = plan_flights(config, airframe.rotor_count(), &rotation);
     progress.set_length(specs.len() as u64);
     let slots: Vec<Mutex<Option<Result<FlightFeatures, TrainError>>>> =
         specs.iter().map(|_| Mutex::new(None)).collect();

@@ -91,6 +91,10 @@ struct Args {
     /// Locator inputs, comma-separated feature names (default: the six residuals).
     #[arg(long, value_delimiter = ',', value_parser = Feature::parse)]
     locator_features: Option<Vec<Feature>>,
+    /// Fly this scenario N times as often as the others, as NAME=N (repeatable; e.g.
+    /// `attitude_steps=3`); 0 leaves it out.
+    #[arg(long, value_name = "NAME=N", value_parser = parse_scenario_weight)]
+    scenario_weight: Vec<(String, usize)>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -297,6 +301,10 @@ fn main() -> Result<()> {
     if let Some(threads) = args.threads {
         config.dataset.threads = threads;
     }
+    config
+        .dataset
+        .scenario_weights
+        .extend(args.scenario_weight.iter().cloned());
 
     eprintln!(
         "airframe {} ({} rotors), {} scenarios, {} fault-free + {} faulty flights, seed {}",
@@ -346,4 +354,16 @@ fn main() -> Result<()> {
     }
     eprintln!("wrote {}", args.out.join("model-card.json").display());
     Ok(())
+}
+
+/// `NAME=N` of `--scenario-weight`.
+fn parse_scenario_weight(text: &str) -> Result<(String, usize), String> {
+    let (name, weight) = text
+        .split_once('=')
+        .ok_or_else(|| format!("{text:?}: expected NAME=N, e.g. attitude_steps=3"))?;
+    let weight = weight
+        .trim()
+        .parse()
+        .map_err(|e| format!("{text:?}: weight {weight:?} is not a whole number: {e}"))?;
+    Ok((name.trim().to_string(), weight))
 }

@@ -551,3 +551,53 @@ fn a_locator_no_fault_class_comes_first_and_holds_the_quiet_windows() {
         }
     }
 }
+
+#[test]
+fn scenario_weights_fly_the_asked_mix_and_name_only_known_scenarios() {
+    use rotorfdi_train::{plan_flights, scenario_rotation};
+    let scenarios = [common::hover(12.0), common::orbit(12.0)];
+    let (hover, orbit) = (scenarios[0].name.clone(), scenarios[1].name.clone());
+    let mut config = DatasetConfig {
+        fault_free_flights: 30,
+        faulty_flights_per_motor: 30,
+        ..common::tiny_config(3)
+    };
+    // Unweighted, the rotation is the scenario order: the plans of every earlier dataset.
+    assert_eq!(scenario_rotation(&config, &scenarios).unwrap(), [0, 1]);
+
+    config.scenario_weights.insert(orbit.clone(), 3);
+    let rotation = scenario_rotation(&config, &scenarios).unwrap();
+    let plan = plan_flights(&config, 8, &rotation);
+    for fault in [None, Some(1), Some(8)] {
+        let of_class: Vec<_> = plan.iter().filter(|s| s.fault_motor == fault).collect();
+        let orbits = of_class.iter().filter(|s| s.scenario == 1).count();
+        assert!(
+            (orbits as f64 / of_class.len() as f64 - 0.75).abs() < 0.05,
+            "{fault:?}: {orbits} orbits of {}",
+            of_class.len()
+        );
+    }
+
+    config.scenario_weights.insert(hover.clone(), 0);
+    let rotation = scenario_rotation(&config, &scenarios).unwrap();
+    assert!(
+        plan_flights(&config, 8, &rotation)
+            .iter()
+            .all(|s| s.scenario == 1)
+    );
+
+    config.scenario_weights.insert(orbit, 0);
+    assert!(
+        scenario_rotation(&config, &scenarios).is_err(),
+        "nothing left to fly"
+    );
+    config.scenario_weights.clear();
+    config.scenario_weights.insert("atitude_steps".into(), 2);
+    let error = scenario_rotation(&config, &scenarios)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("atitude_steps") && error.contains(&hover),
+        "{error}"
+    );
+}
