@@ -43,9 +43,9 @@ pub struct EvalArgs {
     pub json: bool,
     /// Failure flights per motor for the window-level tables (0 skips them). Each class's
     /// 600 locator windows come from these flights only, so with few of them one hard flight
-    /// moves a class by several points (6 gave class recalls 5-10 points apart from one seed
-    /// to the next); 32 costs ~7 s.
-    #[arg(long, default_value_t = 32)]
+    /// moves a class by points: at 32 the worst class was 95.2 % on one seed's flights and
+    /// 99.5 % on 96 (whose worst was another motor, 95.8 %). 96 costs ~30 s.
+    #[arg(long, default_value_t = 96)]
     pub window_flights: usize,
     /// Detector thresholds (JSON, as `detector.json`) instead of the ones shipped with the
     /// weights: for tuning them on a seed of their own before the report run.

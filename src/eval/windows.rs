@@ -10,6 +10,7 @@ use rotorfdi_train::{
     locator_dataset, region_dataset,
 };
 use serde::Serialize;
+use std::collections::HashMap;
 
 use crate::Detector;
 
@@ -22,6 +23,20 @@ pub struct WindowTable {
     pub labels: Vec<String>,
     /// Scores over every window of the fresh dataset.
     pub metrics: Metrics,
+    /// The same windows by the scenario of the flight they were cut from, in scenario order:
+    /// where the wrong ones come from (a class's misses are seldom spread evenly).
+    pub by_scenario: Vec<ScenarioWindows>,
+}
+
+/// One scenario's share of a table's windows.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ScenarioWindows {
+    /// Scenario name.
+    pub scenario: String,
+    /// Windows from its flights.
+    pub windows: usize,
+    /// Of them, classified wrong.
+    pub wrong: usize,
 }
 
 impl WindowTable {
@@ -32,22 +47,53 @@ impl WindowTable {
 }
 
 /// Every window of all three splits: none of these flights was seen in training.
-fn all_windows(task: &TaskDataset) -> impl Iterator<Item = (&[f32], u32)> {
+fn all_windows(task: &TaskDataset) -> impl Iterator<Item = (&[f32], u32, u64)> {
     [&task.train, &task.validation, &task.test]
         .into_iter()
         .flat_map(|d: &Dataset| {
-            (0..d.len()).filter_map(move |i| Some((d.window_data(i)?, d.labels[i])))
+            (0..d.len())
+                .filter_map(move |i| Some((d.window_data(i)?, d.labels[i], *d.flight_ids.get(i)?)))
         })
+}
+
+/// Counts windows and wrong ones per scenario; `scenario_of` maps a flight seed to its
+/// scenario's index in `names`.
+fn by_scenario(
+    names: &[String],
+    scenario_of: &HashMap<u64, usize>,
+    outcomes: &[(u64, bool)],
+) -> Vec<ScenarioWindows> {
+    let mut rows: Vec<ScenarioWindows> = names
+        .iter()
+        .map(|name| ScenarioWindows {
+            scenario: name.clone(),
+            windows: 0,
+            wrong: 0,
+        })
+        .collect();
+    for (flight, right) in outcomes {
+        if let Some(row) = scenario_of.get(flight).and_then(|&k| rows.get_mut(k)) {
+            row.windows += 1;
+            row.wrong += usize::from(!right);
+        }
+    }
+    rows.retain(|row| row.windows > 0);
+    rows
 }
 
 /// Scores `model` on every window. A window the model cannot take is an error, not a skip:
 /// skipping would report a table over no windows for a model whose inputs the windows miss.
 /// Scores `models` on the task's windows: one model, or an ensemble whose mean output is its
 /// prediction, as the detector runs it.
-fn score(task: &TaskDataset, models: &mut [Model]) -> Result<Metrics, TrainError> {
+/// Also returns each window's flight and whether it was right.
+fn score(
+    task: &TaskDataset,
+    models: &mut [Model],
+) -> Result<(Metrics, Vec<(u64, bool)>), TrainError> {
     let (mut truth, mut predicted) = (Vec::new(), Vec::new());
+    let mut outcomes = Vec::new();
     let mut probabilities = Vec::new();
-    for (window, label) in all_windows(task) {
+    for (window, label, flight) in all_windows(task) {
         probabilities.clear();
         for model in models.iter_mut() {
             let output = model.classify_raw_window(window).map_err(|e| {
@@ -68,13 +114,10 @@ fn score(task: &TaskDataset, models: &mut [Model]) -> Result<Metrics, TrainError
             .map_or(0, |(i, _)| i);
         truth.push(label);
         predicted.push(best as u32);
+        outcomes.push((flight, best as u32 == label));
     }
-    Ok(Metrics::from_predictions(
-        &task.classes,
-        &truth,
-        &predicted,
-        0.0,
-    ))
+    let metrics = Metrics::from_predictions(&task.classes, &truth, &predicted, 0.0);
+    Ok((metrics, outcomes))
 }
 
 /// The residual features a model reads, from its metadata.
@@ -125,18 +168,26 @@ pub fn window_tables(
         &config,
         &indicatif::ProgressBar::hidden(),
     )?;
+    let names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
+    let scenario_of: HashMap<u64, usize> = set
+        .flights
+        .iter()
+        .map(|f| (f.spec.seed, f.spec.scenario))
+        .collect();
+    let table = |model: String, task: &TaskDataset, models: &mut [Model]| {
+        let (metrics, outcomes) = score(task, models)?;
+        Ok::<_, TrainError>(WindowTable {
+            model,
+            labels: task.classes.iter().map(|c| c.label.clone()).collect(),
+            metrics,
+            by_scenario: by_scenario(&names, &scenario_of, &outcomes),
+        })
+    };
     let mut tables = Vec::new();
     let region_task = region_dataset(&set, &config);
     let mut region_models: Vec<Model> = detector.region_models().cloned().collect();
-    tables.push(WindowTable {
-        model: format!("region{}", ensemble_note(region_models.len())),
-        labels: region_task
-            .classes
-            .iter()
-            .map(|c| c.label.clone())
-            .collect(),
-        metrics: score(&region_task, &mut region_models)?,
-    });
+    let title = format!("region{}", ensemble_note(region_models.len()));
+    tables.push(table(title, &region_task, &mut region_models)?);
     for region in &set.partition.regions {
         let Some(model) = detector.locator_model(region.number) else {
             continue;
@@ -153,11 +204,8 @@ pub fn window_tables(
         let task = locator_dataset(&set, region, &config);
         let mut members: Vec<Model> = detector.locator_models(region.number).cloned().collect();
         let ensemble = ensemble_note(members.len());
-        tables.push(WindowTable {
-            model: format!("locator R{} ({}){ensemble}", region.number, region.name),
-            labels: task.classes.iter().map(|c| c.label.clone()).collect(),
-            metrics: score(&task, &mut members)?,
-        });
+        let title = format!("locator R{} ({}){ensemble}", region.number, region.name);
+        tables.push(table(title, &task, &mut members)?);
     }
     Ok(tables)
 }
@@ -212,6 +260,47 @@ pub fn window_markdown(tables: &[WindowTable]) -> String {
             );
         }
         let _ = writeln!(out);
+        if !t.by_scenario.is_empty() {
+            let rows: Vec<String> = t
+                .by_scenario
+                .iter()
+                .map(|r| format!("{} {}/{}", r.scenario, r.wrong, r.windows))
+                .collect();
+            let _ = writeln!(out, "Wrong windows by scenario: {}.\n", rows.join(", "));
+        }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrong_windows_are_counted_against_their_flights_scenario() {
+        let names = [
+            "hover".to_string(),
+            "steps".to_string(),
+            "orbit".to_string(),
+        ];
+        let scenario_of = HashMap::from([(10, 0), (11, 1), (12, 1)]);
+        // Flight 99 is in no plan: counted nowhere rather than against a wrong scenario.
+        let outcomes = [
+            (10, true),
+            (11, false),
+            (12, false),
+            (12, true),
+            (99, false),
+        ];
+        let rows = by_scenario(&names, &scenario_of, &outcomes);
+        let counts: Vec<_> = rows
+            .iter()
+            .map(|r| (r.scenario.as_str(), r.windows, r.wrong))
+            .collect();
+        assert_eq!(
+            counts,
+            [("hover", 1, 0), ("steps", 3, 2)],
+            "orbit had no window"
+        );
+    }
 }
