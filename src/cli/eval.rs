@@ -63,6 +63,11 @@ pub struct EvalArgs {
     /// flight between the two values; 0 = the raw path), overriding the scenarios'.
     #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
     pub trajectory_smoothing_s: Option<Vec<f64>>,
+    /// Stress test: stamp this share of flights' attitude setpoints when sent, re-sending
+    /// unchanged ones, as ArduPilot's ATTITUDE_TARGET stream does (default: the scenarios',
+    /// stamped when computed as PX4's uORB topics are).
+    #[arg(long, value_name = "PROBABILITY")]
+    pub setpoint_stamped_at_send: Option<f64>,
     /// Also store the figures and the target checks under `"evaluation"` in the weights'
     /// `model-card.json`.
     #[arg(long)]
@@ -79,10 +84,12 @@ fn stress_settings(args: &EvalArgs) -> Result<DatasetConfig> {
         args.yaw_steps_per_minute.as_deref(),
         args.yaw_step_deg.as_deref(),
         args.trajectory_smoothing_s.as_deref(),
+        args.setpoint_stamped_at_send,
     );
-    config
-        .validate()
-        .context("--yaw-steps-per-minute / --yaw-step-deg / --trajectory-smoothing-s")?;
+    config.validate().context(
+        "--yaw-steps-per-minute / --yaw-step-deg / --trajectory-smoothing-s / \
+         --setpoint-stamped-at-send",
+    )?;
     Ok(config)
 }
 
@@ -150,7 +157,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     if args.write_card {
         let summary = serde_json::json!({
             "plan": plan, "yaw_steps": stress.yaw_steps,
-            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "detector_config": detector_config, "windows": tables,
+            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "setpoint_stamped_at_send": stress.setpoint_stamped_at_send, "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
             "command": std::env::args().collect::<Vec<_>>().join(" "),
@@ -160,7 +167,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     if args.json {
         let report = serde_json::json!({
             "plan": plan, "yaw_steps": stress.yaw_steps,
-            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "detector_config": detector_config, "windows": tables,
+            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "setpoint_stamped_at_send": stress.setpoint_stamped_at_send, "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "flights": results,
             "wall_time_s": started.elapsed().as_secs_f64(),
@@ -181,6 +188,13 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         );
         if let Some(smoothing) = stress.trajectory_smoothing_s {
             println!("Stress test: every path setpoint smoothed over {smoothing} s\n");
+        }
+        if let Some(share) = stress.setpoint_stamped_at_send {
+            println!(
+                "Stress test: attitude setpoints of {:.0} % of flights stamped when sent \
+                 (ArduPilot's ATTITUDE_TARGET)\n",
+                100.0 * share
+            );
         }
         if let Some(steps) = stress.yaw_steps {
             println!(

@@ -227,6 +227,11 @@ impl Simulation {
             plan.duration_s,
             &mut draw,
         );
+        // Its own stream again, and no draw at all at probability 0, so PX4-stamped flights
+        // are the flights they were.
+        let stamped_at_send = scenario.randomization.setpoint_stamped_at_send;
+        world.sensors.setpoint_stamped_at_send = stamped_at_send > 0.0
+            && rand::RngExt::random_bool(&mut stream(seed, 6), stamped_at_send.min(1.0));
         world.yaw_setpoint_steps = draw_yaw_setpoint_steps(
             &scenario.randomization,
             plan.duration_s,
@@ -498,14 +503,20 @@ impl Simulation {
             }));
         }
         // The attitude setpoint is stamped when the position loop computed it, as a uORB
-        // message is: stamped at publication instead, a setpoint held over one to two
-        // publications turns its finite-difference rate into a sawtooth (±15 °/s of yaw rate
-        // on an orbit) that no autopilot log shows. A setpoint already out is not sent again.
+        // message is, and a setpoint already out is not sent again: stamped at publication, a
+        // setpoint held over one to two publications turns its finite-difference rate into a
+        // sawtooth (±15 °/s of yaw rate on an orbit). Unless this flight's autopilot is one
+        // that does exactly that (`setpoint_stamped_at_send`, ArduPilot's ATTITUDE_TARGET).
+        let at_send = self.truth.world.sensors.setpoint_stamped_at_send;
         if self.setpoint_schedule.due(t, &mut self.publish_rng)
-            && self.published_target_time_s != Some(self.target_time_s)
+            && (at_send || self.published_target_time_s != Some(self.target_time_s))
         {
             self.published_target_time_s = Some(self.target_time_s);
-            let computed_us = self.truth.timestamp_us(self.target_time_s);
+            let computed_us = if at_send {
+                timestamp_us
+            } else {
+                self.truth.timestamp_us(self.target_time_s)
+            };
             let q = self.target.attitude;
             let max_thrust: f64 = self
                 .truth

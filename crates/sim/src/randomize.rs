@@ -142,6 +142,8 @@ pub fn draw_world(
         setpoint_rate_hz: r.setpoint_rate_hz.sample(rng),
         timestamp_jitter_s: r.timestamp_jitter_s.sample(rng),
         drop_probability: r.drop_probability.sample(rng),
+        // Drawn by the simulation from a stream of its own (see `Simulation::new`).
+        setpoint_stamped_at_send: false,
     };
     let speed = r.wind_mean_m_s.sample(rng);
     let heading: f64 = rng.random_range(0.0..std::f64::consts::TAU);

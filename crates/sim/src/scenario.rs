@@ -115,6 +115,12 @@ pub struct Randomization {
     /// ramp end and waypoint with no feed-forward of it (a companion computer sending bare
     /// position setpoints). The default spans both kinds of autopilot, 0-1.5 s.
     pub trajectory_smoothing_s: Range,
+    /// Probability that a flight's autopilot stamps attitude setpoints at sending rather than
+    /// at computing, re-sending an unchanged one at every publication (ArduPilot does; PX4
+    /// does not). Their finite-difference rates then saw-tooth wherever the publication rate
+    /// does not divide the position loop's (30-58 °/s around a steady 42 °/s on an orbit), a
+    /// stream the detector must tolerate from a real ArduPilot. Default 0: PX4's stamps.
+    pub setpoint_stamped_at_send: f64,
 }
 
 impl Default for Randomization {
@@ -143,6 +149,7 @@ impl Default for Randomization {
             yaw_setpoint_steps_per_minute: Fixed(0.0),
             yaw_setpoint_step_deg: Fixed(0.0),
             trajectory_smoothing_s: Between([0.0, 1.5]),
+            setpoint_stamped_at_send: 0.0,
         }
     }
 }
@@ -174,6 +181,7 @@ impl Randomization {
             yaw_setpoint_steps_per_minute: Fixed(0.0),
             yaw_setpoint_step_deg: Fixed(0.0),
             trajectory_smoothing_s: Fixed(0.0),
+            setpoint_stamped_at_send: 0.0,
         }
     }
 
@@ -239,6 +247,12 @@ impl Randomization {
                     "randomization.{name}: {range:?} must lie in [0, {most}]"
                 ));
             }
+        }
+        if !(0.0..=1.0).contains(&self.setpoint_stamped_at_send) {
+            return Err(format!(
+                "randomization.setpoint_stamped_at_send: {} is not a probability in [0, 1]",
+                self.setpoint_stamped_at_send
+            ));
         }
         if range_hi(self.drop_probability) >= 1.0 {
             return Err("randomization.drop_probability must be below 1".into());

@@ -31,6 +31,11 @@ pub struct SensorParams {
     pub timestamp_jitter_s: f64,
     /// Probability a sample is dropped.
     pub drop_probability: f64,
+    /// The autopilot stamps each attitude setpoint when it sends it, and sends the latest one
+    /// at every publication whether it changed or not (ArduPilot's ATTITUDE_TARGET stream),
+    /// instead of stamping it when the position loop computed it and sending each once (a PX4
+    /// uORB topic). Drawn per flight from [`crate::Randomization::setpoint_stamped_at_send`].
+    pub setpoint_stamped_at_send: bool,
 }
 
 /// The attitude estimator and gyro.

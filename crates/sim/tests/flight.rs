@@ -368,29 +368,62 @@ fn attitude_steps_are_ramped_not_stepped() {
 /// rotor's failure from its bottom twin's.
 #[test]
 fn a_steady_turn_gives_a_steady_setpoint_heading_rate_at_any_publication_rate() {
-    let mut scenario = Scenario::from_file(&sim_dir().join("scenarios/orbit.toml")).unwrap();
-    scenario.randomization = rotorfdi_sim::Randomization::none();
-    scenario.randomization.setpoint_rate_hz = rotorfdi_sim::Range::Fixed(42.0);
-    let flight = fly_scenario(&scenario, 5);
-    let rates: Vec<f64> = setpoint_euler_rates(&flight)
-        .iter()
-        .filter(|(t, _)| *t > 10.0)
-        .map(|(_, r)| r[2])
-        .collect();
-    assert!(rates.len() > 100, "only {} setpoint pairs", rates.len());
-    let worst_jump = rates
-        .windows(2)
-        .map(|r| (r[1] - r[0]).abs())
-        .fold(0.0, f64::max)
-        .to_degrees();
-    let mean = rates.iter().sum::<f64>() / rates.len() as f64;
+    let flight = fly_orbit_publishing_setpoints_at_42_hz(0.0);
+    let (mean, worst_jump) = setpoint_heading_rate_mean_and_worst_jump(&flight);
     assert!(
-        mean.abs().to_degrees() > 5.0,
-        "the orbit should turn the heading, mean rate {}°/s",
-        mean.to_degrees()
+        mean.abs() > 5.0,
+        "the orbit should turn the heading, mean rate {mean}°/s"
     );
     assert!(
         worst_jump < 2.0,
         "heading rate jumps {worst_jump}°/s between publications"
     );
+}
+
+#[test]
+fn an_autopilot_stamping_setpoints_at_sending_gives_the_ardupilot_sawtooth_on_the_same_flight() {
+    let px4 = fly_orbit_publishing_setpoints_at_42_hz(0.0);
+    let ardupilot = fly_orbit_publishing_setpoints_at_42_hz(1.0);
+    assert!(ardupilot.truth.world.sensors.setpoint_stamped_at_send);
+    assert!(!px4.truth.world.sensors.setpoint_stamped_at_send);
+    // Only the setpoint's stamps and repeats differ: the vehicle flew the same flight.
+    assert_eq!(px4.attitude, ardupilot.attitude);
+    // At 42 Hz each publication has a fresher 100 Hz setpoint, so none is re-sent here.
+    assert_eq!(ardupilot.setpoint.len(), px4.setpoint.len());
+    let (px4_mean, _) = setpoint_heading_rate_mean_and_worst_jump(&px4);
+    let (mean, worst_jump) = setpoint_heading_rate_mean_and_worst_jump(&ardupilot);
+    assert!(
+        (mean - px4_mean).abs() < 1.0,
+        "same turn on average: {mean} vs {px4_mean}°/s"
+    );
+    assert!(
+        worst_jump > 5.0,
+        "stamped at sending, the rate should saw-tooth; worst jump {worst_jump}°/s"
+    );
+}
+
+/// The orbit, nominal vehicle, setpoints published at 42 Hz (which does not divide the
+/// 100 Hz position loop), stamped at sending with probability `at_send`.
+fn fly_orbit_publishing_setpoints_at_42_hz(at_send: f64) -> rotorfdi_sim::Flight {
+    let mut scenario = Scenario::from_file(&sim_dir().join("scenarios/orbit.toml")).unwrap();
+    scenario.randomization = rotorfdi_sim::Randomization::none();
+    scenario.randomization.setpoint_rate_hz = rotorfdi_sim::Range::Fixed(42.0);
+    scenario.randomization.setpoint_stamped_at_send = at_send;
+    fly_scenario(&scenario, 5)
+}
+
+/// Mean and largest step-to-step change of the setpoint's finite-difference heading rate after
+/// 10 s, °/s.
+fn setpoint_heading_rate_mean_and_worst_jump(flight: &rotorfdi_sim::Flight) -> (f64, f64) {
+    let rates: Vec<f64> = setpoint_euler_rates(flight)
+        .iter()
+        .filter(|(t, _)| *t > 10.0)
+        .map(|(_, r)| r[2].to_degrees())
+        .collect();
+    assert!(rates.len() > 100, "only {} setpoint pairs", rates.len());
+    let worst_jump = rates
+        .windows(2)
+        .map(|r| (r[1] - r[0]).abs())
+        .fold(0.0, f64::max);
+    (rates.iter().sum::<f64>() / rates.len() as f64, worst_jump)
 }

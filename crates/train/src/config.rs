@@ -251,6 +251,11 @@ pub struct DatasetConfig {
     /// flight, in place of the scenarios' `trajectory_smoothing_s`. None: the scenarios' own.
     #[serde(default)]
     pub trajectory_smoothing_s: Option<Range>,
+    /// Probability that a flight's setpoints are stamped at sending (ArduPilot's
+    /// ATTITUDE_TARGET), in place of the scenarios' `setpoint_stamped_at_send`. None: the
+    /// scenarios' own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setpoint_stamped_at_send: Option<f64>,
     /// How many slots of the scenario rotation each scenario (by name) takes; unnamed ones take
     /// one. `{attitude_steps = 3}` flies three attitude-step flights for every other scenario's
     /// one, per motor. Why: the hardest flights are not spread evenly; on the fixed simulator
@@ -286,6 +291,7 @@ impl Default for DatasetConfig {
             augmentation: Augmentation::default(),
             yaw_steps: None,
             trajectory_smoothing_s: None,
+            setpoint_stamped_at_send: None,
             scenario_weights: BTreeMap::new(),
             pipeline: PipelineConfig::default(),
             threads: 2,
@@ -320,6 +326,16 @@ impl DatasetConfig {
         if let Some(smoothing) = self.trajectory_smoothing_s {
             randomization.trajectory_smoothing_s = smoothing;
         }
+        if let Some(probability) = self.setpoint_stamped_at_send {
+            randomization.setpoint_stamped_at_send = probability;
+        }
+    }
+
+    /// Whether any override is set (a scenario must then be copied and changed).
+    pub fn overrides_flights(&self) -> bool {
+        self.yaw_steps.is_some()
+            || self.trajectory_smoothing_s.is_some()
+            || self.setpoint_stamped_at_send.is_some()
     }
 
     /// Sets the overrides from command-line values, as `rotorfdi-train` and `rotorfdi eval`
@@ -330,7 +346,11 @@ impl DatasetConfig {
         yaw_steps_per_minute: Option<&[f64]>,
         yaw_step_deg: Option<&[f64]>,
         trajectory_smoothing_s: Option<&[f64]>,
+        setpoint_stamped_at_send: Option<f64>,
     ) {
+        if setpoint_stamped_at_send.is_some() {
+            self.setpoint_stamped_at_send = setpoint_stamped_at_send;
+        }
         let range = |values: &[f64]| match *values {
             [lo, hi, ..] => Range::Between([lo, hi]),
             [value] => Range::Fixed(value),
@@ -434,7 +454,9 @@ impl DatasetConfig {
         let mut overridden = Randomization::default();
         self.override_randomization(&mut overridden);
         if let Err(message) = overridden.validate() {
-            return fail(format!("yaw_steps / trajectory_smoothing_s: {message}"));
+            return fail(format!(
+                "yaw_steps / trajectory_smoothing_s / setpoint_stamped_at_send: {message}"
+            ));
         }
         let split = self.split;
         if !(split.train > 0.0 && split.validation >= 0.0 && split.train + split.validation <= 1.0)

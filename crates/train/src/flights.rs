@@ -265,7 +265,7 @@ pub fn simulate_flight(
         source,
     };
     let mut overridden;
-    let scenario = if config.yaw_steps.is_some() || config.trajectory_smoothing_s.is_some() {
+    let scenario = if config.overrides_flights() {
         overridden = scenario.clone();
         config.override_randomization(&mut overridden.randomization);
         &overridden

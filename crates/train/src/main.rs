@@ -84,6 +84,11 @@ struct Args {
     /// scenarios'.
     #[arg(long, value_names = ["LO", "HI"], num_args = 2)]
     trajectory_smoothing_s: Option<Vec<f64>>,
+    /// Stamp the attitude setpoints of this share of flights when they are sent, re-sending
+    /// unchanged ones (ArduPilot's ATTITUDE_TARGET), overriding the scenarios' (default 0:
+    /// stamped when computed, PX4's uORB).
+    #[arg(long, value_name = "PROBABILITY")]
+    setpoint_stamped_at_send: Option<f64>,
     /// Region-model inputs, comma-separated feature names (default: the paper's
     /// `roll,pitch,roll_rate,pitch_rate`; add e.g. `roll_setpoint_rate,pitch_setpoint_rate`).
     #[arg(long, value_delimiter = ',', value_parser = Feature::parse)]
@@ -291,6 +296,7 @@ fn main() -> Result<()> {
         args.yaw_steps_per_minute.as_deref(),
         args.yaw_step_deg.as_deref(),
         args.trajectory_smoothing_s.as_deref(),
+        args.setpoint_stamped_at_send,
     );
     if let Some(features) = &args.region_features {
         config.dataset.region_features = features.clone();

@@ -370,7 +370,7 @@ fn a_locator_miner_brings_in_the_healthy_windows_it_most_takes_for_its_region() 
 }
 
 #[test]
-fn yaw_steps_and_path_smoothing_change_the_flights_reproducibly_and_are_validated() {
+fn flight_overrides_change_the_flights_reproducibly_and_are_validated() {
     use rotorfdi_sim::Range;
     use rotorfdi_train::YawStepAugmentation;
     let stepped = DatasetConfig {
@@ -398,6 +398,29 @@ fn yaw_steps_and_path_smoothing_change_the_flights_reproducibly_and_are_validate
     };
     let error = too_big.validate().expect_err("270 degrees accepted");
     assert!(error.to_string().contains("yaw_steps"), "{error}");
+
+    let not_a_probability = DatasetConfig {
+        setpoint_stamped_at_send: Some(1.5),
+        ..common::tiny_config(11)
+    };
+    let error = not_a_probability.validate().expect_err("p = 1.5 accepted");
+    assert!(
+        error.to_string().contains("setpoint_stamped_at_send"),
+        "{error}"
+    );
+    let at_send = DatasetConfig {
+        setpoint_stamped_at_send: Some(1.0),
+        ..common::tiny_config(11)
+    };
+    let (a, b) = (flights(&at_send), flights(&at_send));
+    assert_eq!(
+        a.flights, b.flights,
+        "the stamping reproduces from the seed"
+    );
+    assert_ne!(
+        a.flights, plain.flights,
+        "stamping at sending changed no feature"
+    );
 }
 
 #[test]
