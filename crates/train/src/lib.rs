@@ -14,8 +14,9 @@
 //! A dataset is a list of flights, each fully determined by its seed ([`plan_flights`]):
 //! fault-free flights, then for every motor a number of flights in which that motor stops at a
 //! random time. Scenarios rotate with the flight index, so every motor is seen in every kind of
-//! manoeuvre, and the simulator's domain randomization (mass, inertia, gains, noise, wind,
-//! publication jitter and drops) varies the rest. The fault time is drawn after the simulator
+//! manoeuvre ([`DatasetConfig::scenario_weights`] gives a scenario more slots of the rotation:
+//! the hard ones are not spread evenly), and the simulator's domain randomization (mass,
+//! inertia, gains, noise, wind, publication jitter and drops) varies the rest. The fault time is drawn after the simulator
 //! has drawn the flight's duration, inside the part of the flight that leaves a full pre-fault
 //! window and the whole labelled post-fault band.
 //!
