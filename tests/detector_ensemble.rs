@@ -57,7 +57,6 @@ fn build(
     )
 }
 
-/// What `model` outputs on a window of the raw pitch residual `pitch`, normalised its own way.
 /// The detector `dir` holds, for `rig`'s airframe, with the default thresholds.
 fn load_with_defaults(dir: &std::path::Path, rig: &Rig) -> Result<Detector, DetectorError> {
     Detector::load_dir(
@@ -68,6 +67,7 @@ fn load_with_defaults(dir: &std::path::Path, rig: &Rig) -> Result<Detector, Dete
     )
 }
 
+/// What `model` outputs on a window of the raw pitch residual `pitch`, normalised its own way.
 fn output_of(model: &Model, pitch: f32) -> Vec<f32> {
     let meta = model.meta();
     let x = (pitch - meta.mean[0]) / meta.std[0];

@@ -154,24 +154,26 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let cascade_stages = stage_latencies(&results);
     let targets = check_targets(&tables, &cascade);
     let detector_config = *monitor.detector().config();
-    if args.write_card {
-        let summary = serde_json::json!({
+    // What the card and the JSON report share; the card adds the command, the report every
+    // flight.
+    let figures = |extra: (&str, serde_json::Value)| {
+        let mut value = serde_json::json!({
             "plan": plan, "yaw_steps": stress.yaw_steps,
-            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "setpoint_stamped_at_send": stress.setpoint_stamped_at_send, "detector_config": detector_config, "windows": tables,
+            "trajectory_smoothing_s": stress.trajectory_smoothing_s,
+            "setpoint_stamped_at_send": stress.setpoint_stamped_at_send,
+            "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
-            "command": std::env::args().collect::<Vec<_>>().join(" "),
         });
-        write_card(&args.weights, summary)?;
+        value[extra.0] = extra.1;
+        value
+    };
+    if args.write_card {
+        let command = std::env::args().collect::<Vec<_>>().join(" ");
+        write_card(&args.weights, figures(("command", command.into())))?;
     }
     if args.json {
-        let report = serde_json::json!({
-            "plan": plan, "yaw_steps": stress.yaw_steps,
-            "trajectory_smoothing_s": stress.trajectory_smoothing_s, "setpoint_stamped_at_send": stress.setpoint_stamped_at_send, "detector_config": detector_config, "windows": tables,
-            "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
-            "targets": targets, "flights": results,
-            "wall_time_s": started.elapsed().as_secs_f64(),
-        });
+        let report = figures(("flights", serde_json::to_value(&results)?));
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(

@@ -81,11 +81,10 @@ fn by_scenario(
     rows
 }
 
-/// Scores `model` on every window. A window the model cannot take is an error, not a skip:
-/// skipping would report a table over no windows for a model whose inputs the windows miss.
-/// Scores `models` on the task's windows: one model, or an ensemble whose mean output is its
-/// prediction, as the detector runs it.
-/// Also returns each window's flight and whether it was right.
+/// Scores `models` on every window of the task: one model, or an ensemble whose mean output is
+/// its prediction, as the detector runs it; also returns each window's flight and whether it
+/// was right. A window a model cannot take is an error, not a skip: skipping would report a
+/// table over no windows for a model whose inputs the windows miss.
 fn score(
     task: &TaskDataset,
     models: &mut [Model],

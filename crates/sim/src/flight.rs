@@ -512,7 +512,7 @@ impl Simulation {
             && (at_send || self.published_target_time_s != Some(self.target_time_s))
         {
             self.published_target_time_s = Some(self.target_time_s);
-            let computed_us = if at_send {
+            let stamp_us = if at_send {
                 timestamp_us
             } else {
                 self.truth.timestamp_us(self.target_time_s)
@@ -528,7 +528,7 @@ impl Simulation {
                 .map(|(k, w)| k * w * w)
                 .sum();
             self.outbox.push(Published::Setpoint(SetpointSample {
-                timestamp_us: computed_us,
+                timestamp_us: stamp_us,
                 q_d: [q.w, q.i, q.j, q.k],
                 rates: [self.rate_sp.x, self.rate_sp.y, self.rate_sp.z],
                 thrust_body: [0.0, 0.0, -self.target.thrust_n / max_thrust],

@@ -16,8 +16,8 @@
 //! random time. Scenarios rotate with the flight index, so every motor is seen in every kind of
 //! manoeuvre ([`DatasetConfig::scenario_weights`] gives a scenario more slots of the rotation:
 //! the hard ones are not spread evenly), and the simulator's domain randomization (mass,
-//! inertia, gains, noise, wind, publication jitter and drops) varies the rest. The fault time is drawn after the simulator
-//! has drawn the flight's duration, inside the part of the flight that leaves a full pre-fault
+//! inertia, gains, noise, wind, publication jitter and drops) varies the rest. The fault time
+//! is drawn after the simulator has drawn the flight's duration, inside the part of the flight that leaves a full pre-fault
 //! window and the whole labelled post-fault band.
 //!
 //! Features come from `rotorfdi_residual::residuals_of`, the very pipeline the detector runs on
