@@ -420,6 +420,7 @@ impl Detector {
             // No evidence: neither a run towards the wait limit nor part of a streak.
             self.counters.nonfinite_outputs += 1;
             evidence.streak = None;
+            evidence.steady = None;
             return;
         };
         for (sum, &p) in self.locator_sums.iter_mut().zip(probabilities) {
@@ -430,6 +431,9 @@ impl Detector {
         let names_motor = stage.class_motors.get(class).is_some_and(Option::is_some);
         let vote = (names_motor && p >= self.config.locator_confidence).then_some(class);
         evidence.streak = Run::after(evidence.streak, vote, time_s);
+        let steady_vote =
+            (names_motor && p >= self.config.locator_steady_confidence).then_some(class);
+        evidence.steady = Run::after(evidence.steady, steady_vote, time_s);
     }
 
     /// One step of the locating phase: run the locator, count the vote, decide.
@@ -446,6 +450,9 @@ impl Detector {
             Some(streak) if streak.votes >= self.config.locator_consecutive => {
                 Some((streak.target, DecisionBasis::ConsecutiveVotes))
             }
+            _ if self.steady_decides(&evidence) => evidence
+                .steady
+                .map(|steady| (steady.target, DecisionBasis::SteadyVotes)),
             _ if evidence.runs >= self.config.locator_max_wait_steps => {
                 match self.config.locator_undecided {
                     LocatorUndecided::MeanProbability => self
@@ -468,6 +475,12 @@ impl Detector {
             },
             None => Phase::Locating(locating),
         }
+    }
+
+    /// Whether the steady streak is long enough to decide (never when the rule is off).
+    fn steady_decides(&self, evidence: &LocatorEvidence) -> bool {
+        let needed = self.config.locator_steady_consecutive;
+        needed > 0 && evidence.steady.is_some_and(|steady| steady.votes >= needed)
     }
 
     /// Lets the region at `region` (an index) go without a flag: back to fresh region votes,
@@ -513,7 +526,9 @@ impl Detector {
         // Cannot fail: construction checked every locator motor against the rotor count.
         self.flags.set_failed(motor).ok()?;
         let locator_probabilities = match basis {
-            DecisionBasis::ConsecutiveVotes => self.locator_probabilities.as_slice().to_vec(),
+            DecisionBasis::ConsecutiveVotes | DecisionBasis::SteadyVotes => {
+                self.locator_probabilities.as_slice().to_vec()
+            }
             DecisionBasis::MeanProbability => {
                 let runs = locating.evidence.runs.max(1) as f32;
                 let classes = self.locator_probabilities.len;

@@ -41,6 +41,17 @@ pub struct DetectorConfig {
     pub locator_confidence: f32,
     /// Consecutive votes for the same motor that decide it (default 3).
     pub locator_consecutive: u32,
+    /// A second, slower way to decide (default 0: off): this many consecutive locator runs
+    /// whose top class is the same motor with at least `locator_steady_confidence`. A locator
+    /// that names one motor run after run but never reaches `locator_confidence` (a weak-yaw
+    /// vehicle telling a coaxial pair apart) is believed after this many runs instead of
+    /// being released at `locator_max_wait_steps`. Only a window of that length with the same
+    /// top motor on every run decides, so it is no weaker a rule for false confirmations than
+    /// the release: those flicker between classes or say "no fault".
+    pub locator_steady_consecutive: u32,
+    /// The probability a run's top motor needs to count towards `locator_steady_consecutive`
+    /// (default 0.5).
+    pub locator_steady_confidence: f32,
     /// If no motor has been decided after this many locator runs following the region
     /// confirmation, do what `locator_undecided` says (default 25, half a second at 50 Hz).
     pub locator_max_wait_steps: u32,
@@ -74,6 +85,8 @@ impl Default for DetectorConfig {
             locator_lead_votes: 0,
             locator_confidence: 0.6,
             locator_consecutive: 3,
+            locator_steady_consecutive: 0,
+            locator_steady_confidence: 0.5,
             locator_max_wait_steps: 25,
             locator_undecided: LocatorUndecided::MeanProbability,
         }
@@ -108,6 +121,7 @@ impl DetectorConfig {
         let confidences = [
             ("region_confidence", self.region_confidence),
             ("locator_confidence", self.locator_confidence),
+            ("locator_steady_confidence", self.locator_steady_confidence),
         ];
         for (field, value) in confidences {
             // Negated so that NaN fails too. A threshold of 0 would let any output vote; above 1
@@ -138,6 +152,8 @@ mod tests {
         assert_eq!(config.locator_lead_votes, 0);
         assert_eq!(config.locator_consecutive, 3);
         assert_eq!(config.locator_max_wait_steps, 25);
+        assert_eq!(config.locator_steady_consecutive, 0);
+        assert_eq!(config.locator_steady_confidence, 0.5);
         assert_eq!(config.region_confidence, 0.9);
         assert_eq!(config.locator_confidence, 0.6);
     }

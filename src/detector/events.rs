@@ -23,6 +23,9 @@ pub enum DecisionBasis {
     /// The locator named the motor with enough confidence on `locator_consecutive` consecutive
     /// runs.
     ConsecutiveVotes,
+    /// The locator named the same motor as its top class with `locator_steady_confidence` on
+    /// `locator_steady_consecutive` consecutive runs.
+    SteadyVotes,
     /// No motor was confident enough in time: after `locator_max_wait_steps` runs the motor
     /// with the highest mean probability was taken.
     MeanProbability,
@@ -45,7 +48,8 @@ pub struct FaultDecision {
     /// order (see its metadata's `labels`).
     pub region_probabilities: Vec<f32>,
     /// The locator probabilities the decision rests on, in the locator's class order: those of
-    /// the last run for [`DecisionBasis::ConsecutiveVotes`], the mean over all runs since the
+    /// the last run for [`DecisionBasis::ConsecutiveVotes`] and [`DecisionBasis::SteadyVotes`],
+    /// the mean over all runs since the
     /// confirmation for [`DecisionBasis::MeanProbability`].
     pub locator_probabilities: Vec<f32>,
     /// Time of the first region vote of the run of votes that confirmed the region.

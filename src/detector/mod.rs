@@ -20,7 +20,11 @@
 //!    shipped k = 26: 6 steps; measured on `rotorfdi eval` to decide as well as the window).
 //! 2. From the confirming step on, that region's locator runs on its own window (150 steps)
 //!    every step. A run whose top motor has probability at least `locator_confidence` votes for
-//!    it; `locator_consecutive` consecutive votes decide the motor. If no motor is decided within
+//!    it; `locator_consecutive` consecutive votes decide the motor. Optionally
+//!    (`locator_steady_consecutive` > 0, off in the shipped thresholds) a longer run of runs whose
+//!    top motor is the same with the lower `locator_steady_confidence` decides too: a trade of
+//!    accuracy for latency, since what such a locator hesitates over is nearly always the failed
+//!    rotor's coaxial partner. If no motor is decided within
 //!    `locator_max_wait_steps` runs, `locator_undecided` says what follows
 //!    ([`LocatorUndecided`]): by default the motor with the highest mean probability over those
 //!    runs is taken (once a region is confirmed a fault is believed, and a flight controller

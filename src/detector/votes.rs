@@ -37,6 +37,8 @@ pub(super) struct LocatorEvidence {
     /// Locator runs with finite output so far.
     pub(super) runs: u32,
     pub(super) streak: Option<Run>,
+    /// Consecutive runs naming one motor with `locator_steady_confidence`.
+    pub(super) steady: Option<Run>,
 }
 
 impl LocatorEvidence {
@@ -45,6 +47,7 @@ impl LocatorEvidence {
             region,
             runs: 0,
             streak: None,
+            steady: None,
         }
     }
 }
