@@ -8,8 +8,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
 use rotorfdi::eval::{
-    EvalPlan, check_targets, evaluate, markdown, stage_latencies, summarize, targets_markdown,
-    window_markdown, window_tables,
+    EvalPlan, WindowLabelling, check_targets, evaluate, markdown, stage_latencies, summarize,
+    targets_markdown, window_markdown, window_tables,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
 use rotorfdi_train::DatasetConfig;
@@ -47,6 +47,11 @@ pub struct EvalArgs {
     /// 99.5 % on 96 (whose worst was another motor, 95.8 %). 96 costs ~30 s.
     #[arg(long, default_value_t = 96)]
     pub window_flights: usize,
+    /// Label the window tables' windows as the paper does, by majority (faulty only once the
+    /// failure is in more than half of the window), to compare with its per-class figures.
+    /// The targets are set on the training labelling, so this cannot write the card.
+    #[arg(long, conflicts_with = "write_card")]
+    pub paper_labelling: bool,
     /// Detector thresholds (JSON, as `detector.json`) instead of the ones shipped with the
     /// weights: for tuning them on a seed of their own before the report run.
     #[arg(long)]
@@ -127,6 +132,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             monitor.detector(),
             WINDOW_DATASET_SEED + args.seed,
             args.window_flights,
+            if args.paper_labelling {
+                WindowLabelling::PaperMajority
+            } else {
+                WindowLabelling::Training
+            },
         )
         .context("window-level evaluation")?
     } else {

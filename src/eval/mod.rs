@@ -26,7 +26,7 @@ use crate::{Monitor, MonitorEvent};
 pub use report::markdown;
 pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
-pub use windows::{WindowTable, window_markdown, window_tables};
+pub use windows::{WindowLabelling, WindowTable, window_markdown, window_tables};
 
 /// Evaluation seeds live in their own space: training derives its flight seeds by hashing
 /// with this bit cleared (`rotorfdi_train::training_flight_seed`), evaluation always sets it.

@@ -14,6 +14,33 @@ use std::collections::HashMap;
 
 use crate::Detector;
 
+/// How the scored windows are labelled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowLabelling {
+    /// As the models were trained: a window is faulty from a few steps after the failure (the
+    /// dataset defaults: 5 steps for the region model, 10 for the locators), which is what the
+    /// cascade has to classify to decide within tenths of a second.
+    #[default]
+    Training,
+    /// As the paper labels (its Tables 2–3): by majority, a window is faulty only once the
+    /// failure is in more than half of its steps. Windows with the failure in fewer are left
+    /// out, as the training labelling leaves out its first steps. For comparing with the
+    /// paper's per-class figures, not for the targets, which are set on the training labelling.
+    PaperMajority,
+}
+
+impl WindowLabelling {
+    /// The post-fault steps a `window`-step window needs to count as faulty, or `None` for the
+    /// dataset default.
+    fn min_post_fault_steps(self, window: usize) -> Option<usize> {
+        match self {
+            WindowLabelling::Training => None,
+            WindowLabelling::PaperMajority => Some(window / 2 + 1),
+        }
+    }
+}
+
 /// One model's table.
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowTable {
@@ -26,6 +53,8 @@ pub struct WindowTable {
     /// The same windows by the scenario of the flight they were cut from, in scenario order:
     /// where the wrong ones come from (a class's misses are seldom spread evenly).
     pub by_scenario: Vec<ScenarioWindows>,
+    /// How its windows were labelled.
+    pub labelling: WindowLabelling,
 }
 
 /// One scenario's share of a table's windows.
@@ -128,13 +157,15 @@ fn features_of(meta: &ModelMeta) -> Result<Vec<Feature>, TrainError> {
 }
 
 /// Builds fresh labelled windows from `flights_per_motor` failure flights per motor (and twice
-/// as many fault-free flights) under `dataset_seed`, and scores every model of `detector`.
+/// as many fault-free flights) under `dataset_seed`, labelled as `labelling` says, and scores
+/// every model of `detector`.
 pub fn window_tables(
     airframe: &Airframe,
     scenarios: &[Scenario],
     detector: &Detector,
     dataset_seed: u64,
     flights_per_motor: usize,
+    labelling: WindowLabelling,
 ) -> Result<Vec<WindowTable>, TrainError> {
     let region_meta = detector.region_model().meta();
     let locator_window = detector
@@ -161,6 +192,9 @@ pub fn window_tables(
         hard_negative_fraction: 0.0,
         ..DatasetConfig::default()
     };
+    if let Some(steps) = labelling.min_post_fault_steps(config.region_window) {
+        config.labels.min_post_fault_steps = steps;
+    }
     let set = generate_flights(
         airframe,
         scenarios,
@@ -180,6 +214,7 @@ pub fn window_tables(
             labels: task.classes.iter().map(|c| c.label.clone()).collect(),
             metrics,
             by_scenario: by_scenario(&names, &scenario_of, &outcomes),
+            labelling,
         })
     };
     let mut tables = Vec::new();
@@ -193,6 +228,9 @@ pub fn window_tables(
         };
         config.locator_features = features_of(model.meta())?;
         config.locator_window = model.meta().window;
+        if let Some(steps) = labelling.min_post_fault_steps(config.locator_window) {
+            config.locator_labels.min_post_fault_steps = steps;
+        }
         // A locator with a no-fault class is scored on no-fault windows too, as many as per
         // motor.
         config.targets.locator_no_fault = if model.meta().class_targets.contains(&None) {
@@ -222,9 +260,13 @@ pub fn window_markdown(tables: &[WindowTable]) -> String {
     use std::fmt::Write;
     let mut out = String::new();
     for t in tables {
+        let labelling = match t.labelling {
+            WindowLabelling::Training => "",
+            WindowLabelling::PaperMajority => ", the paper's majority labelling",
+        };
         let _ = writeln!(
             out,
-            "### {} (window accuracy {:.2} %)\n",
+            "### {} (window accuracy {:.2} %{labelling})\n",
             t.model,
             100.0 * t.metrics.accuracy
         );
@@ -274,6 +316,23 @@ pub fn window_markdown(tables: &[WindowTable]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_papers_labelling_needs_the_failure_in_more_than_half_the_window() {
+        assert_eq!(
+            WindowLabelling::PaperMajority.min_post_fault_steps(150),
+            Some(76)
+        );
+        assert_eq!(
+            WindowLabelling::PaperMajority.min_post_fault_steps(130),
+            Some(66)
+        );
+        assert_eq!(WindowLabelling::Training.min_post_fault_steps(150), None);
+        // Still a band the dataset accepts: it must start before the 3 s it ends at.
+        let config = DatasetConfig::default();
+        let start_s = 76.0 / config.pipeline.rate_hz;
+        assert!(start_s < config.locator_labels.max_post_fault_s);
+    }
 
     #[test]
     fn wrong_windows_are_counted_against_their_flights_scenario() {
