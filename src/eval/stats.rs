@@ -104,7 +104,8 @@ pub fn summarize(
         .collect();
     latencies.sort_by(f64::total_cmp);
     let latency = latency_of(&latencies);
-    let hours: f64 = fault_free.iter().map(|r| r.duration_s).sum::<f64>() / 3600.0;
+    // Folded from +0.0: an empty float `sum` is -0.0, which the report printed as "-0.0 hours".
+    let hours = fault_free.iter().fold(0.0, |h, r| h + r.duration_s) / 3600.0;
     let correct = count(&failures, OutcomeKind::Correct);
     let false_flags = count(&fault_free, OutcomeKind::FalseAlarm);
     DetectorSummary {
@@ -179,5 +180,13 @@ mod tests {
         assert_eq!(stages.region_confirmed.p50_s, 0.24);
         assert_eq!(stages.decided.p95_s, 0.38);
         assert!(stage_latencies(&results[2..]).is_none());
+    }
+
+    #[test]
+    fn no_fault_free_flights_are_zero_hours_not_minus_zero() {
+        let results = [flight(OutcomeKind::Correct, Some((0.1, 0.2, 0.3)))];
+        let summary = summarize(&results, |r| r.cascade);
+        assert!(summary.fault_free_hours.is_sign_positive());
+        assert_eq!(format!("{:.1}", summary.fault_free_hours), "0.0");
     }
 }

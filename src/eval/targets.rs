@@ -8,7 +8,7 @@ use std::fmt::Write;
 
 use serde::Serialize;
 
-use super::{DetectorSummary, WindowTable};
+use super::{DetectorSummary, WindowLabelling, WindowTable};
 
 /// One target and how the evaluation did against it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -43,12 +43,17 @@ fn at_most(name: &str, goal: f64, unit: &str, measured: Option<f64>) -> TargetCh
 
 /// Every target, in the order.
 pub fn check_targets(tables: &[WindowTable], cascade: &DetectorSummary) -> Vec<TargetCheck> {
-    let region = tables
-        .iter()
+    // The window targets are set on the windows the models were trained to classify; tables
+    // labelled the paper's way are for comparison and leave them unchecked.
+    let training = || {
+        tables
+            .iter()
+            .filter(|t| t.labelling == WindowLabelling::Training)
+    };
+    let region = training()
         .find(|t| t.is_region())
         .map(|t| 100.0 * t.metrics.accuracy);
-    let worst_locator_class = tables
-        .iter()
+    let worst_locator_class = training()
         .filter(|t| !t.is_region())
         .flat_map(|t| t.metrics.per_class.iter().map(|c| 100.0 * c.recall))
         .reduce(f64::min);
@@ -109,6 +114,7 @@ pub fn targets_markdown(checks: &[TargetCheck]) -> String {
 mod tests {
     use super::*;
     use crate::eval::Latency;
+    use rotorfdi_train::{ClassSpec, Metrics};
 
     fn summary(correct: usize, flights: usize, false_flags: usize, hours: f64) -> DetectorSummary {
         DetectorSummary {
@@ -158,5 +164,38 @@ mod tests {
             md.contains("| latency p95 | ≤ 0.3 s | 0.400 | **no** |"),
             "{md}"
         );
+    }
+
+    /// A two-class table whose every window is right.
+    fn perfect_table(model: &str, labelling: WindowLabelling) -> WindowTable {
+        let classes: Vec<ClassSpec> = ["no_fault", "M1"]
+            .iter()
+            .zip([None, Some(1)])
+            .map(|(label, target)| ClassSpec {
+                label: label.to_string(),
+                target,
+            })
+            .collect();
+        WindowTable {
+            model: model.into(),
+            labels: vec!["no_fault".into(), "M1".into()],
+            metrics: Metrics::from_predictions(&classes, &[0, 1, 1], &[0, 1, 1], 0.0),
+            by_scenario: Vec::new(),
+            labelling,
+        }
+    }
+
+    #[test]
+    fn window_targets_are_checked_on_the_training_labelling_only() {
+        let met = |labelling| {
+            let tables = [
+                perfect_table("region", labelling),
+                perfect_table("locator R1", labelling),
+            ];
+            let checks = check_targets(&tables, &summary(995, 1000, 0, 12.0));
+            [checks[0].met, checks[1].met]
+        };
+        assert_eq!(met(WindowLabelling::Training), [Some(true), Some(true)]);
+        assert_eq!(met(WindowLabelling::PaperMajority), [None, None]);
     }
 }
