@@ -7,6 +7,14 @@
 //! fault-free flights are added until the requested flight-hours are reached. Each flight is
 //! simulated, its published samples are pushed through a fresh [`Monitor`] one by one, and the
 //! first decision is compared with the ground truth.
+//!
+//! The window tables ([`window_tables`]) score each model on freshly generated labelled
+//! windows, by default labelled as the models were trained (faulty from a few steps after the
+//! failure, which is what the cascade must classify to decide in tenths of a second) and on
+//! request by majority, as the paper labels them ([`WindowLabelling`]), to compare with its
+//! per-class figures. The targets ([`check_targets`]) are judged on the training labelling
+//! only: the majority labelling drops the first half-window after each failure, the hardest
+//! windows, and would flatter the models.
 
 mod report;
 mod stats;
