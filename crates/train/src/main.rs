@@ -228,6 +228,17 @@ fn scenario_files(path: &Path) -> Result<Vec<PathBuf>> {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    // candle splits every matrix product over RAYON_NUM_THREADS threads (all cores if unset).
+    // At our model sizes the split costs more than it saves: a hidden-64 locator epoch took
+    // 34.5 s on two cores and 19.5 s on one, with bit-identical results.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() && cores > 1 {
+        eprintln!(
+            "note: RAYON_NUM_THREADS is unset, so training splits each matrix product over \
+             {cores} threads; RAYON_NUM_THREADS=1 trains these models faster, with the same \
+             weights (flights are still simulated on --threads)"
+        );
+    }
     if args.member.is_some() && matches!(args.only, Only::All) {
         bail!(
             "--member needs --only region or --only locators: a member joins a set already in --out"
