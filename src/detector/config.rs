@@ -45,9 +45,10 @@ pub struct DetectorConfig {
     /// whose top class is the same motor with at least `locator_steady_confidence`. A locator
     /// that names one motor run after run but never reaches `locator_confidence` (a weak-yaw
     /// vehicle telling a coaxial pair apart) is believed after this many runs instead of
-    /// being released at `locator_max_wait_steps`. Only a window of that length with the same
-    /// top motor on every run decides, so it is no weaker a rule for false confirmations than
-    /// the release: those flicker between classes or say "no fault".
+    /// being released at `locator_max_wait_steps`. Measured on `rotorfdi eval`, every setting
+    /// that shortens the latency tail also names more wrong motors, and the lowest ones flag
+    /// false confirmations the release would have let go (README, "Why the targets are
+    /// missed"); the shipped thresholds leave it off.
     pub locator_steady_consecutive: u32,
     /// The probability a run's top motor needs to count towards `locator_steady_consecutive`
     /// (default 0.5).

@@ -49,8 +49,7 @@ pub struct FaultDecision {
     pub region_probabilities: Vec<f32>,
     /// The locator probabilities the decision rests on, in the locator's class order: those of
     /// the last run for [`DecisionBasis::ConsecutiveVotes`] and [`DecisionBasis::SteadyVotes`],
-    /// the mean over all runs since the
-    /// confirmation for [`DecisionBasis::MeanProbability`].
+    /// the mean over all runs since the confirmation for [`DecisionBasis::MeanProbability`].
     pub locator_probabilities: Vec<f32>,
     /// Time of the first region vote of the run of votes that confirmed the region.
     pub first_evidence_time_s: f64,

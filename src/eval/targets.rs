@@ -178,7 +178,7 @@ mod tests {
             .collect();
         WindowTable {
             model: model.into(),
-            labels: vec!["no_fault".into(), "M1".into()],
+            labels: classes.iter().map(|c| c.label.clone()).collect(),
             metrics: Metrics::from_predictions(&classes, &[0, 1, 1], &[0, 1, 1], 0.0),
             by_scenario: Vec::new(),
             labelling,
