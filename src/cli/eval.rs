@@ -11,7 +11,7 @@ use rotorfdi::eval::{
     EvalPlan, WindowLabelling, check_targets, evaluate, markdown, stage_latencies, summarize,
     targets_markdown, window_markdown, window_tables,
 };
-use rotorfdi_sim::{Airframe, Effectiveness, Scenario};
+use rotorfdi_sim::{Airframe, Effectiveness, PhysicsMember, Scenario};
 use rotorfdi_train::DatasetConfig;
 
 use super::common::{load_monitor, scenario_files};
@@ -73,6 +73,12 @@ pub struct EvalArgs {
     /// stamped when computed as PX4's uORB topics are).
     #[arg(long, value_name = "PROBABILITY")]
     pub setpoint_stamped_at_send: Option<f64>,
+    /// Fly only this member of the physics family (repeatable, members of different axes
+    /// combine: `--physics coast --physics ardupilot`): every stop a coast, every flight
+    /// ArduPilot's controller, ... The leave-one-out table scores models trained with
+    /// `rotorfdi-train --hold-out-physics NAME` here.
+    #[arg(long, value_name = "MEMBER", value_parser = PhysicsMember::parse)]
+    pub physics: Vec<PhysicsMember>,
     /// Also store the figures and the target checks under `"evaluation"` in the weights'
     /// `model-card.json`.
     #[arg(long)]
@@ -91,9 +97,10 @@ fn stress_settings(args: &EvalArgs) -> Result<DatasetConfig> {
         args.trajectory_smoothing_s.as_deref(),
         args.setpoint_stamped_at_send,
     );
+    config.physics_only = args.physics.clone();
     config.validate().context(
         "--yaw-steps-per-minute / --yaw-step-deg / --trajectory-smoothing-s / \
-         --setpoint-stamped-at-send",
+         --setpoint-stamped-at-send / --physics",
     )?;
     Ok(config)
 }
@@ -171,6 +178,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "plan": plan, "yaw_steps": stress.yaw_steps,
             "trajectory_smoothing_s": stress.trajectory_smoothing_s,
             "setpoint_stamped_at_send": stress.setpoint_stamped_at_send,
+            "physics": stress.physics_only,
             "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
@@ -198,6 +206,10 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             plan.seed,
             started.elapsed().as_secs_f64()
         );
+        if !stress.physics_only.is_empty() {
+            let names: Vec<&str> = stress.physics_only.iter().map(|m| m.name()).collect();
+            println!("Physics: only {} on every flight\n", names.join(" + "));
+        }
         if let Some(smoothing) = stress.trajectory_smoothing_s {
             println!("Stress test: every path setpoint smoothed over {smoothing} s\n");
         }
@@ -223,7 +235,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
                 &results,
                 &cascade,
                 &baseline,
-                Effectiveness::from_airframe(&airframe).rotor_count()
+                Effectiveness::from_airframe(&airframe).rotor_count(),
+                &rotorfdi_sim::physics::coaxial_pairs(&airframe)
+                    .iter()
+                    .map(|&(top, bottom)| (top + 1, bottom + 1))
+                    .collect::<Vec<_>>()
             )
         );
     }

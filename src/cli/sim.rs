@@ -9,7 +9,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use rotorfdi_sim::{Airframe, Fault, Randomization, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{
+    Airframe, Fault, PhysicsMember, Randomization, Scenario, SimOptions, Simulation,
+};
 
 use super::common::scenario_files;
 
@@ -22,7 +24,9 @@ pub struct SimArgs {
     /// Scenario file; with --batch, several files or folders of them (flights cycle through them).
     #[arg(long, num_args = 1.., required = true)]
     pub scenario: Vec<PathBuf>,
-    /// Motor failure MOTOR@SECONDS (complete stop) or MOTOR@SECONDS:REMAINING (partial loss); repeatable.
+    /// Motor failure MOTOR@SECONDS (a stop, spun down through the motor lag),
+    /// MOTOR@SECONDS:MODE (MODE: coast, propeller_loss, brake, spin_down) or
+    /// MOTOR@SECONDS:REMAINING (partial loss); repeatable.
     #[arg(long = "fault", value_parser = parse_fault)]
     pub faults: Vec<Fault>,
     /// Random seed: the same seed gives a byte-identical log.
@@ -47,6 +51,10 @@ pub struct SimArgs {
     /// MAV_CMD_INJECT_FAILURE and FDI_MASK; the flight is written to --out at the end.
     #[arg(long, value_parser = parse_address)]
     pub mavlink: Option<rotorfdi::link::Address>,
+    /// Fly only this member of the physics family (repeatable): e.g. `coast` makes every
+    /// drawn stop of `--batch` a coast, `ardupilot` flies ArduPilot's attitude controller.
+    #[arg(long, value_name = "MEMBER", value_parser = PhysicsMember::parse)]
+    pub physics: Vec<PhysicsMember>,
     /// With --mavlink: fly in real time (the default).
     #[arg(long, requires = "mavlink", conflicts_with = "speed")]
     pub realtime: bool,
@@ -83,6 +91,7 @@ pub fn run(args: SimArgs) -> Result<ExitCode> {
             if args.no_randomize {
                 scenario.randomization = Randomization::none();
             }
+            restrict_physics(&mut scenario, &args.physics);
             let flight =
                 Simulation::new(&airframe, &scenario, args.faults, args.seed, options)?.run();
             write_flight(&flight, &args.out)?;
@@ -99,12 +108,25 @@ pub fn run(args: SimArgs) -> Result<ExitCode> {
                     .truth
                     .faults
                     .iter()
-                    .map(|f| format!("motor {}@{:.2}s", f.motor, f.time_s))
+                    .map(|f| format!(
+                        "motor {}@{:.2}s ({})",
+                        f.motor,
+                        f.time_s,
+                        rotorfdi::eval::stop_mode_name(&f.kind)
+                    ))
                     .collect::<Vec<_>>()
             );
             Ok(ExitCode::SUCCESS)
         }
         Some(count) => batch(&airframe, &args, count, &options),
+    }
+}
+
+/// Narrows a scenario's physics family to the `--physics` members.
+fn restrict_physics(scenario: &mut Scenario, members: &[PhysicsMember]) {
+    let r = &mut scenario.randomization;
+    for member in members {
+        member.restrict(&mut r.physics, &mut r.spin_inertia_scale);
     }
 }
 
@@ -131,10 +153,13 @@ fn batch(
     if !(0.0..=1.0).contains(&args.fault_probability) {
         bail!("--fault-probability must be in [0, 1]");
     }
-    let scenarios: Vec<Scenario> = scenario_files(&args.scenario)?
+    let mut scenarios: Vec<Scenario> = scenario_files(&args.scenario)?
         .iter()
         .map(|p| Scenario::from_file(p))
         .collect::<Result<_, _>>()?;
+    for scenario in &mut scenarios {
+        restrict_physics(scenario, &args.physics);
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let progress = ProgressBar::new(count as u64).with_style(
@@ -164,9 +189,11 @@ fn batch(
                             seed,
                             args.fault_probability,
                         );
-                        if let Some(f) = fault {
-                            sim.inject_fault(f)?;
-                        }
+                        // The stop mode is drawn from the scenario's physics family.
+                        let fault = match fault {
+                            Some(f) => Some(sim.inject_drawn_stop(f.motor, f.time_s)?),
+                            None => None,
+                        };
                         let flight = sim.run();
                         let tag =
                             fault.map_or("nofault".to_string(), |f| format!("m{:02}", f.motor));
@@ -197,7 +224,8 @@ fn batch(
     Ok(ExitCode::SUCCESS)
 }
 
-/// A fault drawn from the flight's own seed, so a batch entry is reproducible alone.
+/// A fault drawn from the flight's own seed, so a batch entry is reproducible alone (its
+/// motor and time; the simulation draws how it stops).
 fn random_fault(
     airframe: &Airframe,
     duration_s: f64,

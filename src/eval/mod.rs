@@ -24,14 +24,16 @@ mod windows;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rotorfdi_residual::PipelineEvent;
-use rotorfdi_sim::{Airframe, Effectiveness, Fault, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{
+    Airframe, ControllerKind, Effectiveness, Fault, Scenario, SimOptions, Simulation,
+};
 use serde::Serialize;
 
 use crate::baseline::{Baseline, BaselineConfig};
 use crate::feed::{drive, seconds, sim_samples};
 use crate::{Monitor, MonitorEvent};
 
-pub use report::markdown;
+pub use report::{markdown, stop_mode_name};
 pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
 pub use windows::{WindowLabelling, WindowTable, window_markdown, window_tables};
@@ -103,8 +105,10 @@ pub struct FlightResult {
     pub scenario: String,
     /// Flight length, seconds.
     pub duration_s: f64,
-    /// The injected failure, flight seconds.
+    /// The injected failure (its kind names the stop mode), flight seconds.
     pub fault: Option<Fault>,
+    /// The attitude controller that flew.
+    pub controller: ControllerKind,
     /// The cascade's verdict.
     pub cascade: Outcome,
     /// The baseline's verdict.
@@ -261,16 +265,17 @@ fn fly_one(
 ) -> Result<FlightResult, rotorfdi_sim::SimError> {
     let mut sim = Simulation::new(airframe, scenario, vec![], p.seed, SimOptions::default())?;
     let duration_s = sim.truth().plan.duration_s;
-    let fault = p.motor.map(|motor| {
-        let latest = (duration_s - plan.latest_fault_margin_s).max(plan.earliest_fault_s);
-        Fault::stop(
-            motor,
-            plan.earliest_fault_s + p.fault_fraction * (latest - plan.earliest_fault_s),
-        )
-    });
-    if let Some(f) = fault {
-        sim.inject_fault(f)?;
-    }
+    // The stop mode is drawn from the scenario's physics family, as training draws it.
+    let fault = match p.motor {
+        Some(motor) => {
+            let latest = (duration_s - plan.latest_fault_margin_s).max(plan.earliest_fault_s);
+            let time_s =
+                plan.earliest_fault_s + p.fault_fraction * (latest - plan.earliest_fault_s);
+            Some(sim.inject_drawn_stop(motor, time_s)?)
+        }
+        None => None,
+    };
+    let controller = sim.truth().world.controller;
     let flight = sim.run();
     let fault_time = fault.map(|f| seconds(flight.truth.timestamp_us(f.time_s)));
     let mut monitor = prototype.clone();
@@ -302,6 +307,7 @@ fn fly_one(
         scenario: scenario.name.clone(),
         duration_s,
         fault,
+        controller,
         cascade: judge(
             cascade_decision
                 .as_ref()

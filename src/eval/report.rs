@@ -2,7 +2,9 @@
 
 use std::fmt::Write;
 
-use super::{DetectorSummary, FlightResult, Latency, stage_latencies};
+use rotorfdi_sim::FaultKind;
+
+use super::{DetectorSummary, FlightResult, Latency, OutcomeKind, stage_latencies, summarize};
 
 fn row(out: &mut String, name: &str, s: &DetectorSummary) {
     let latency = s.latency.map_or("–".to_string(), |l| {
@@ -24,12 +26,80 @@ fn row(out: &mut String, name: &str, s: &DetectorSummary) {
     );
 }
 
-/// The end-to-end section: cascade and baseline side by side, then per-motor accuracy.
+/// The name of a stop's mode in the tables.
+pub fn stop_mode_name(kind: &FaultKind) -> &'static str {
+    match kind {
+        FaultKind::Stop => "spin-down",
+        FaultKind::Coast => "coast",
+        FaultKind::PropellerLoss => "propeller loss",
+        FaultKind::Brake { .. } => "brake",
+        FaultKind::LossOfEffectiveness { .. } => "loss of effectiveness",
+        FaultKind::Intermittent { .. } => "intermittent",
+    }
+}
+
+/// The cascade's figures on the flights of each group `key` puts them in (failure flights by
+/// stop mode, all flights by controller), with how many wrong motors were the failed rotor's
+/// coaxial partner.
+fn breakdown(
+    out: &mut String,
+    title: &str,
+    results: &[FlightResult],
+    coaxial: &[(usize, usize)],
+    key: impl Fn(&FlightResult) -> Option<String>,
+) {
+    let mut keys: Vec<String> = results.iter().filter_map(&key).collect();
+    keys.sort();
+    keys.dedup();
+    if keys.len() < 2 && title.contains("controller") {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "\n### By {title} (cascade)\n\n| {title} | failure flights | motor accuracy | wrong (coaxial partner) | missed | latency p50 / p95 (s) | fault-free h | false flags |\n|---|---|---|---|---|---|---|---|"
+    );
+    for k in keys {
+        let mine: Vec<FlightResult> = results
+            .iter()
+            .filter(|r| key(r).as_deref() == Some(k.as_str()))
+            .cloned()
+            .collect();
+        let s = summarize(&mine, |r| r.cascade);
+        let partner = mine
+            .iter()
+            .filter(|r| r.cascade.kind == OutcomeKind::WrongMotor)
+            .filter(|r| {
+                r.fault.zip(r.cascade.motor).is_some_and(|(f, m)| {
+                    coaxial
+                        .iter()
+                        .any(|&(a, b)| (a, b) == (f.motor, m) || (b, a) == (f.motor, m))
+                })
+            })
+            .count();
+        let latency = s
+            .latency
+            .map_or("–".into(), |l| format!("{:.3} / {:.3}", l.p50_s, l.p95_s));
+        let _ = writeln!(
+            out,
+            "| {k} | {} | {:.2} % | {} ({partner}) | {} | {latency} | {:.1} | {} |",
+            s.failure_flights,
+            100.0 * s.motor_accuracy,
+            s.wrong_motor,
+            s.missed,
+            s.fault_free_hours,
+            s.false_flags
+        );
+    }
+}
+
+/// The end-to-end section: cascade and baseline side by side, the cascade by stop mode and by
+/// controller, then per-motor accuracy. `coaxial` lists the airframe's coaxial pairs (1-based).
 pub fn markdown(
     results: &[FlightResult],
     cascade: &DetectorSummary,
     baseline: &DetectorSummary,
     rotor_count: usize,
+    coaxial: &[(usize, usize)],
 ) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "### End to end (streaming, vehicle clock)\n");
@@ -55,6 +125,12 @@ pub fn markdown(
             show(stages.decided)
         );
     }
+    breakdown(&mut out, "stop mode", results, coaxial, |r| {
+        r.fault.map(|f| stop_mode_name(&f.kind).to_string())
+    });
+    breakdown(&mut out, "controller", results, coaxial, |r| {
+        Some(format!("{:?}", r.controller))
+    });
     let _ = writeln!(out, "\n### Per motor (cascade)\n");
     let _ = writeln!(
         out,

@@ -155,6 +155,7 @@ mod tests {
             scenario: "hover".into(),
             duration_s: 30.0,
             fault: Some(rotorfdi_sim::Fault::stop(3, 10.0)),
+            controller: rotorfdi_sim::ControllerKind::Px4,
             cascade: outcome,
             baseline: outcome,
             decision_time_s: stages.map(|s| 10.0 + s.2),

@@ -382,14 +382,44 @@ impl AttitudeController {
     }
 }
 
+/// How the rate PID takes its D term and its target: PX4 differentiates the measured rate
+/// (no kick when the setpoint moves), ArduPilot the rate error through `FLTD`, with the
+/// target through `FLTT` first.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RateStyle {
+    /// D on the rate error (ArduPilot) rather than on the measured rate (PX4).
+    pub d_on_error: bool,
+    /// Cut-off of the D term's low-pass, Hz.
+    pub d_filter_hz: f64,
+    /// Cut-off of the rate target's low-pass, Hz (none: the target as it comes).
+    pub target_filter_hz: Option<f64>,
+}
+
+impl RateStyle {
+    /// PX4's: D on the measured rate through a ~30 Hz filter, no target filter.
+    pub const PX4: RateStyle = RateStyle {
+        d_on_error: false,
+        d_filter_hz: 30.0,
+        target_filter_hz: None,
+    };
+}
+
 /// Rate PID with anti-windup; output is a torque demand in N·m.
 #[derive(Debug, Clone)]
 pub struct RateController {
     gains: Gains,
+    style: RateStyle,
     inertia: Vector3<f64>,
     integral: Vector3<f64>,
     last_rate: Option<Vector3<f64>>,
+    last_error: Option<Vector3<f64>>,
     filtered_acceleration: Vector3<f64>,
+    filtered_target: Option<Vector3<f64>>,
+}
+
+/// The factor of a first-order low-pass at `hz` run every `dt`.
+fn low_pass_alpha(hz: f64, dt: f64) -> f64 {
+    dt / (dt + 1.0 / (2.0 * std::f64::consts::PI * hz.max(1e-3)))
 }
 
 /// Largest angular acceleration the rate integrator may command, rad/s². It must cover the
@@ -401,11 +431,20 @@ impl RateController {
     pub fn new(gains: Gains, inertia: [f64; 3]) -> Self {
         Self {
             gains,
+            style: RateStyle::PX4,
             inertia: Vector3::from(inertia),
             integral: Vector3::zeros(),
             last_rate: None,
+            last_error: None,
             filtered_acceleration: Vector3::zeros(),
+            filtered_target: None,
         }
+    }
+
+    /// The same controller run in `style`.
+    pub fn with_style(mut self, style: RateStyle) -> Self {
+        self.style = style;
+        self
     }
 
     /// Starts the integrator holding `torque_n_m` (a flight that starts trimmed, see
@@ -426,13 +465,28 @@ impl RateController {
         dt: f64,
     ) -> Vector3<f64> {
         let g = &self.gains;
-        let e = rate_sp - rate;
-        let raw_accel = self
-            .last_rate
-            .map_or(Vector3::zeros(), |last| (rate - last) / dt);
+        let style = self.style;
+        let target = match style.target_filter_hz {
+            Some(hz) => {
+                let filtered = self.filtered_target.get_or_insert(*rate_sp);
+                *filtered += (rate_sp - *filtered) * low_pass_alpha(hz, dt);
+                *filtered
+            }
+            None => *rate_sp,
+        };
+        let e = target - rate;
+        // The D term differentiates the measured rate (PX4: a moving setpoint gives no kick)
+        // or the error (ArduPilot), low-passed either way; both enter as `−rate_d · D`.
+        let raw_accel = if style.d_on_error {
+            self.last_error
+                .map_or(Vector3::zeros(), |last| (last - e) / dt)
+        } else {
+            self.last_rate
+                .map_or(Vector3::zeros(), |last| (rate - last) / dt)
+        };
         self.last_rate = Some(*rate);
-        // D on the measured rate only, low-passed (~30 Hz) like PX4's D-term filter.
-        let alpha = dt / (dt + 1.0 / (2.0 * std::f64::consts::PI * 30.0));
+        self.last_error = Some(e);
+        let alpha = low_pass_alpha(style.d_filter_hz, dt);
         self.filtered_acceleration += (raw_accel - self.filtered_acceleration) * alpha;
         let mut accel = Vector3::zeros();
         for axis in 0..3 {

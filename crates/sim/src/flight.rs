@@ -20,11 +20,13 @@ use serde::Serialize;
 use crate::airframe::Airframe;
 use crate::allocation::Allocator;
 use crate::control::{AttitudeController, AttitudeTarget, PositionController, RateController};
-use crate::dynamics::{BodyState, Dynamics};
+use crate::control_ardupilot::ArduPilotAttitude;
+use crate::dynamics::{BodyState, Dynamics, RotorDrive};
 use crate::effectiveness::Effectiveness;
 use crate::faults::{Fault, FaultKind};
 use crate::mission::MissionPlan;
-use crate::randomize::{DrawnWorld, draw_world, draw_yaw_setpoint_steps};
+use crate::physics::PhysicsFamily;
+use crate::randomize::{DrawnWorld, draw_physics, draw_world, draw_yaw_setpoint_steps};
 use crate::scenario::Scenario;
 use crate::sensors::{Schedule, Sensors};
 use crate::trim::trim_hover;
@@ -148,6 +150,16 @@ pub struct Flight {
     pub motors: Vec<MotorSample>,
 }
 
+/// The attitude loop a flight runs: PX4's or ArduPilot's (see [`crate::physics`]).
+#[derive(Debug, Clone)]
+enum AttitudeLoop {
+    Px4(AttitudeController),
+    ArduPilot(Box<ArduPilotAttitude>),
+}
+
+/// Correlation time of the rotors' thrust fluctuation, seconds.
+const THRUST_NOISE_CORRELATION_S: f64 = 0.02;
+
 /// A running simulation.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -157,8 +169,18 @@ pub struct Simulation {
     wind: Wind,
     allocator: Allocator,
     position_controller: PositionController,
-    attitude_controller: AttitudeController,
+    attitude_controller: AttitudeLoop,
     rate_controller: RateController,
+    /// The family failures are drawn from ([`Simulation::inject_drawn_stop`]).
+    family: PhysicsFamily,
+    /// Draws each failure's stop mode.
+    stop_rng: ChaCha8Rng,
+    /// Drives the rotors' thrust fluctuation.
+    thrust_noise_rng: ChaCha8Rng,
+    thrust_noise: Vec<f64>,
+    /// Mean motor command of the trimmed hover (the battery's load reference).
+    hover_command: f64,
+    drives: Vec<RotorDrive>,
     attitude_schedule: Schedule,
     setpoint_schedule: Schedule,
     publish_rng: ChaCha8Rng,
@@ -237,6 +259,8 @@ impl Simulation {
             plan.duration_s,
             &mut stream(seed, 4),
         );
+        let family = scenario.randomization.physics.clone();
+        draw_physics(airframe, &family, &mut world, &mut stream(seed, 7));
         let boot_offset_us = 10_000_000 + (rand::RngExt::random_range(&mut draw, 0..50_000_000u64));
         let dt = 1.0 / options.physics_rate_hz;
         let control_dt = dt * f64::from(options.control_divider);
@@ -274,15 +298,29 @@ impl Simulation {
         let mut position_controller = PositionController::new(gains.clone(), airframe.mass_kg);
         position_controller.preload_hover_thrust(trim.thrust_n);
         let mut rate_controller = RateController::new(gains.clone(), airframe.inertia_kg_m2);
+        let attitude_controller = match &truth.world.ardupilot {
+            Some(params) => {
+                rate_controller = rate_controller.with_style(params.rate_style());
+                AttitudeLoop::ArduPilot(Box::new(ArduPilotAttitude::new(params.clone(), &gains)))
+            }
+            None => AttitudeLoop::Px4(AttitudeController::new(gains.clone())),
+        };
         rate_controller.preload_torque(&trim.torque_n_m);
+        let hover_command = commands.iter().sum::<f64>() / n.max(1) as f64;
         Ok(Self {
             dynamics: Dynamics::new(truth.world.vehicle.clone(), body, speeds),
             sensors: Sensors::new(sensor_params.clone(), stream(seed, 1)),
             wind: Wind::new(truth.world.wind.clone(), stream(seed, 2)),
             allocator,
             position_controller,
-            attitude_controller: AttitudeController::new(gains),
+            attitude_controller,
             rate_controller,
+            family,
+            stop_rng: stream(seed, 8),
+            thrust_noise_rng: stream(seed, 9),
+            thrust_noise: vec![0.0; n],
+            hover_command,
+            drives: vec![RotorDrive::Driven; n],
             attitude_schedule: Schedule::new(
                 sensor_params.attitude_rate_hz,
                 sensor_params.timestamp_jitter_s,
@@ -357,6 +395,19 @@ impl Simulation {
         Ok(())
     }
 
+    /// Stops `motor` at `time_s` (clamped to now or later) in a way drawn from the flight's
+    /// physics family: spin-down, coast, propeller loss or brake, named in the ground truth.
+    pub fn inject_drawn_stop(&mut self, motor: usize, time_s: f64) -> Result<Fault, SimError> {
+        let (mode, brake_time_constant_s) = self.family.draw_stop(&mut self.stop_rng);
+        let fault = Fault {
+            motor,
+            time_s,
+            kind: FaultKind::stop(mode, brake_time_constant_s),
+        };
+        self.inject_fault(fault)?;
+        Ok(*self.truth.faults.last().unwrap_or(&fault))
+    }
+
     /// Clears every fault of `motor` from now on (FAILURE_TYPE_OK).
     pub fn clear_faults(&mut self, motor: usize) {
         let now = self.time_s();
@@ -417,10 +468,17 @@ impl Simulation {
             self.control(t, position_tick);
         }
         self.apply_faults(t);
-        self.dynamics.update_motors(&self.applied, self.dt);
-        let wrench = self.dynamics.rotor_wrench(&self.effectiveness);
+        let supply = self.supply(t);
+        self.dynamics.update_motors(
+            &self.applied,
+            &self.drives,
+            &self.effectiveness,
+            supply,
+            self.dt,
+        );
         let airspeed = self.dynamics.body.velocity.norm();
         let wind = self.wind.update(t, airspeed, self.dt);
+        let wrench = self.dynamics.rotor_wrench(&self.effectiveness, &wind);
         self.dynamics.integrate(&wrench, &wind, self.dt);
         self.step += 1;
     }
@@ -451,7 +509,11 @@ impl Simulation {
             );
             self.target_time_s = t;
         }
-        self.rate_sp = self.attitude_controller.update(&attitude, &self.target);
+        self.rate_sp = match &mut self.attitude_controller {
+            AttitudeLoop::Px4(c) => c.update(&attitude, &self.target),
+            AttitudeLoop::ArduPilot(c) => c.update(&attitude, &self.target, control_dt),
+        };
+        self.advance_thrust_noise(control_dt);
         let torque = self
             .rate_controller
             .update(&self.rate_sp, &gyro, &self.saturated, control_dt);
@@ -468,17 +530,53 @@ impl Simulation {
         self.publish(t);
     }
 
+    /// The share of full rotor speed the battery gives now: less as it discharges over the
+    /// flight and while the motors draw more than in the hover.
+    fn supply(&self, t: f64) -> f64 {
+        let aero = &self.truth.world.vehicle.aero;
+        if aero.battery_sag <= 0.0 && aero.battery_load_sag <= 0.0 {
+            return 1.0;
+        }
+        let n = self.commands.len().max(1) as f64;
+        let load = (self.applied.iter().sum::<f64>() / n - self.hover_command).max(0.0);
+        let discharged = (t / self.truth.plan.duration_s.max(1.0)).clamp(0.0, 1.0);
+        (1.0 - aero.battery_sag * discharged - aero.battery_load_sag * load).max(0.5)
+    }
+
+    /// Moves each rotor's thrust fluctuation on by `dt` (a first-order Gauss–Markov process).
+    fn advance_thrust_noise(&mut self, dt: f64) {
+        let sigma = self.truth.world.vehicle.aero.thrust_noise;
+        if sigma <= 0.0 {
+            return;
+        }
+        let a = (-dt / THRUST_NOISE_CORRELATION_S).exp();
+        let b = sigma * (1.0 - a * a).sqrt();
+        for x in &mut self.thrust_noise {
+            let n: f64 = rand_distr::Distribution::sample(
+                &rand_distr::StandardNormal,
+                &mut self.thrust_noise_rng,
+            );
+            *x = a * *x + b * n;
+        }
+    }
+
     fn apply_faults(&mut self, t: f64) {
         self.applied.copy_from_slice(&self.commands);
-        self.effectiveness.fill(1.0);
+        for (e, x) in self.effectiveness.iter_mut().zip(&self.thrust_noise) {
+            *e = (1.0 + x).max(0.0);
+        }
+        self.drives.fill(RotorDrive::Driven);
         let mut newly_failed = false;
         for fault in &self.truth.faults {
             let i = fault.motor - 1;
-            let (command_scale, effectiveness) = fault.effect(t);
-            self.applied[i] *= command_scale;
-            self.effectiveness[i] *= effectiveness;
+            let effect = fault.effect(t);
+            self.applied[i] *= effect.command_scale;
+            self.effectiveness[i] *= effect.effectiveness;
+            if effect.drive != RotorDrive::Driven {
+                self.drives[i] = effect.drive;
+            }
             if let Some(delay) = self.truth.options.oracle_reallocation_delay_s
-                && fault.kind == FaultKind::Stop
+                && fault.kind.is_stop()
                 && t >= fault.time_s + delay
                 && !self.reallocated[i]
             {
@@ -517,7 +615,12 @@ impl Simulation {
             } else {
                 self.truth.timestamp_us(self.target_time_s)
             };
-            let q = self.target.attitude;
+            // ArduPilot's ATTITUDE_TARGET carries the shaped target, PX4's setpoint the
+            // outer loops' own.
+            let q = match &self.attitude_controller {
+                AttitudeLoop::ArduPilot(c) => c.shaped_target().unwrap_or(self.target.attitude),
+                AttitudeLoop::Px4(_) => self.target.attitude,
+            };
             let max_thrust: f64 = self
                 .truth
                 .world

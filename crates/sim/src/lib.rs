@@ -50,12 +50,14 @@
 pub mod airframe;
 pub mod allocation;
 pub mod control;
+pub mod control_ardupilot;
 pub mod dynamics;
 pub mod effectiveness;
 pub mod faults;
 pub mod flight;
 pub mod log;
 pub mod mission;
+pub mod physics;
 pub mod randomize;
 pub mod scenario;
 pub mod sensors;
@@ -68,6 +70,7 @@ pub use airframe::{Airframe, Rotor, Spin};
 pub use effectiveness::{Effectiveness, Partition, Region};
 pub use faults::{Fault, FaultKind};
 pub use flight::{Flight, GroundTruth, Published, SimOptions, Simulation};
+pub use physics::{ControllerKind, PhysicsFamily, PhysicsMember, StopMode};
 pub use scenario::{Randomization, Range, Scenario};
 
 /// Standard gravity, m/s².

@@ -22,6 +22,8 @@ pub struct AttitudeStep {
     pub roll: f64,
     /// Pitch setpoint during the step, rad.
     pub pitch: f64,
+    /// Heading change during the step, rad.
+    pub yaw: f64,
 }
 
 /// The manoeuvre of one flight, every range drawn.
@@ -64,9 +66,11 @@ pub enum Mission {
     AttitudeSteps {
         /// The steps in time order.
         steps: Vec<AttitudeStep>,
-        /// Each change of setpoint is a linear ramp of this length, seconds (a pilot's stick
-        /// or a scripted step is fast, but not a discontinuity).
+        /// Each change of setpoint is a linear ramp of this length, seconds (0: a step).
         ramp_s: f64,
+        /// The setpoint is sampled and held every this many seconds (0: continuous), as an
+        /// offboard stream of attitude targets arrives.
+        hold_period_s: f64,
     },
 }
 
@@ -141,8 +145,13 @@ impl MissionPlan {
                 hold_s,
                 rest_s,
                 ramp_s,
+                yaw_deg,
+                hold_hz,
             } => {
                 let ramp_s = ramp_s.sample(rng);
+                // Drawn only when asked for, so the other scenarios' flights stay as they were.
+                let hold_period_s = hold_hz.map_or(0.0, |hz| 1.0 / hz.sample(rng));
+                let with_yaw = yaw_deg.bounds() != (0.0, 0.0);
                 let mut steps = Vec::new();
                 let mut t = 2.0 + rest_s.sample(rng);
                 while t < duration_s {
@@ -156,6 +165,12 @@ impl MissionPlan {
                             (sign * amplitude * 0.7, other * amplitude * 0.7)
                         }
                     };
+                    let yaw = if with_yaw {
+                        let size = yaw_deg.sample(rng).to_radians();
+                        if rng.random_bool(0.5) { size } else { -size }
+                    } else {
+                        0.0
+                    };
                     let hold = hold_s.sample(rng);
                     // A step is followed by its mirror image so the vehicle does not run away.
                     steps.push(AttitudeStep {
@@ -163,16 +178,22 @@ impl MissionPlan {
                         end_s: t + hold,
                         roll,
                         pitch,
+                        yaw,
                     });
                     steps.push(AttitudeStep {
                         start_s: t + hold,
                         end_s: t + 2.0 * hold,
                         roll: -roll,
                         pitch: -pitch,
+                        yaw: -yaw,
                     });
                     t += 2.0 * hold + rest_s.sample(rng);
                 }
-                Mission::AttitudeSteps { steps, ramp_s }
+                Mission::AttitudeSteps {
+                    steps,
+                    ramp_s,
+                    hold_period_s,
+                }
             }
         };
         Self {
@@ -315,10 +336,19 @@ impl MissionPlan {
                     yaw_rate: 0.0,
                 }
             }
-            Mission::AttitudeSteps { steps, ramp_s } => {
-                let (roll, pitch) = ramped_steps(steps, *ramp_s, t);
+            Mission::AttitudeSteps {
+                steps,
+                ramp_s,
+                hold_period_s,
+            } => {
+                let held = if *hold_period_s > 0.0 {
+                    (t / hold_period_s).floor() * hold_period_s
+                } else {
+                    t
+                };
+                let [roll, pitch, yaw] = ramped_steps(steps, *ramp_s, held);
                 Setpoint::Attitude {
-                    euler: Vector3::new(roll, pitch, self.start_yaw),
+                    euler: Vector3::new(roll, pitch, wrap_pi(self.start_yaw + yaw)),
                     down: self.start[2],
                 }
             }
@@ -381,14 +411,14 @@ fn along_polyline(
     (last, Vector3::zeros(), 0.0)
 }
 
-/// Roll and pitch of piecewise-constant steps seen through a moving average of `ramp_s`: every
-/// change of level becomes a linear ramp of that length.
-fn ramped_steps(steps: &[AttitudeStep], ramp_s: f64, t: f64) -> (f64, f64) {
+/// Roll, pitch and heading change of piecewise-constant steps seen through a moving average
+/// of `ramp_s`: every change of level becomes a linear ramp of that length.
+fn ramped_steps(steps: &[AttitudeStep], ramp_s: f64, t: f64) -> [f64; 3] {
     let level = |t: f64| {
         steps
             .iter()
             .find(|s| (s.start_s..s.end_s).contains(&t))
-            .map_or((0.0, 0.0), |s| (s.roll, s.pitch))
+            .map_or([0.0; 3], |s| [s.roll, s.pitch, s.yaw])
     };
     if ramp_s <= 0.0 {
         return level(t);
@@ -403,11 +433,12 @@ fn ramped_steps(steps: &[AttitudeStep], ramp_s: f64, t: f64) -> (f64, f64) {
             .filter(|&e| e > from && e < to),
     );
     edges.sort_by(f64::total_cmp);
-    let (mut roll, mut pitch) = (0.0, 0.0);
+    let mut mean = [0.0; 3];
     for w in edges.windows(2) {
-        let (r, p) = level(0.5 * (w[0] + w[1]));
-        roll += r * (w[1] - w[0]);
-        pitch += p * (w[1] - w[0]);
+        let l = level(0.5 * (w[0] + w[1]));
+        for (m, v) in mean.iter_mut().zip(l) {
+            *m += v * (w[1] - w[0]);
+        }
     }
-    (roll / ramp_s, pitch / ramp_s)
+    mean.map(|m| m / ramp_s)
 }

@@ -6,7 +6,12 @@ use serde::Serialize;
 
 use crate::airframe::Airframe;
 use crate::control::Gains;
+use crate::control_ardupilot::ArduPilotParams;
 use crate::dynamics::VehicleParams;
+use crate::physics::{
+    CoaxialPair, ControllerKind, DrawnAero, PhysicsFamily, coaxial_pairs, draw_aero,
+    draw_controller,
+};
 use crate::scenario::Randomization;
 use crate::sensors::SensorParams;
 use crate::wind::{WindParams, draw_gusts};
@@ -25,6 +30,10 @@ pub struct DrawnWorld {
     /// Abrupt yaw-setpoint steps, in flight time order (drawn from a stream of their own, so
     /// turning them on leaves every other draw of a seed as it was).
     pub yaw_setpoint_steps: Vec<YawSetpointStep>,
+    /// Which attitude controller flies.
+    pub controller: ControllerKind,
+    /// Its parameters, when it is ArduPilot's.
+    pub ardupilot: Option<ArduPilotParams>,
 }
 
 /// One abrupt change of the commanded heading.
@@ -107,6 +116,8 @@ pub fn draw_world(
                     .map_or(rotor.time_constant_s, |tau| tau.sample(rng))
             })
             .collect(),
+        // Set by `draw_physics`, from a stream of its own.
+        spin_down_time_constant_s: Vec::new(),
         spin_inertia_kg_m2: airframe
             .rotor
             .iter()
@@ -122,6 +133,8 @@ pub fn draw_world(
             .iter()
             .map(|rotor| rotor.spin.yaw_sign())
             .collect(),
+        coaxial: Vec::new(),
+        aero: DrawnAero::none(),
     };
     let gains = Gains::default().scaled(|| r.gain_scale.sample(rng));
     let mut bias = || {
@@ -165,5 +178,69 @@ pub fn draw_world(
         sensors,
         wind,
         yaw_setpoint_steps: Vec::new(),
+        controller: ControllerKind::Px4,
+        ardupilot: None,
+    }
+}
+
+/// Draws the structure of a flight's physics from `family` into `world` (see
+/// [`crate::physics`]): spin inertia (none at all on a share of flights), spin-down lag,
+/// reaction torque per rotor, the coaxial wake, the centre of gravity, aerodynamics and the
+/// controller. `rng` is a stream of its own, so every other draw of the seed stays as it was;
+/// the nominal family draws nothing and changes nothing.
+pub fn draw_physics(
+    airframe: &Airframe,
+    family: &PhysicsFamily,
+    world: &mut DrawnWorld,
+    rng: &mut ChaCha8Rng,
+) {
+    let v = &mut world.vehicle;
+    v.spin_down_time_constant_s = v.time_constant_s.clone();
+    if *family == PhysicsFamily::nominal() {
+        return;
+    }
+    if family.zero_spin_inertia_probability > 0.0
+        && rng.random_bool(family.zero_spin_inertia_probability)
+    {
+        v.spin_inertia_kg_m2.fill(0.0);
+    }
+    for (down, up) in v
+        .spin_down_time_constant_s
+        .iter_mut()
+        .zip(&v.time_constant_s)
+    {
+        *down = up * family.spin_down_time_constant_ratio.sample(rng);
+    }
+    for c in &mut v.yaw_moment_ratio_m {
+        *c *= family.yaw_moment_ratio_spread.sample(rng);
+    }
+    for (top, bottom) in coaxial_pairs(airframe) {
+        let file_ratio =
+            airframe.rotor[bottom].thrust_coefficient / airframe.rotor[top].thrust_coefficient;
+        let efficiency = match family.coaxial_efficiency {
+            Some(range) => {
+                let drawn = range.sample(rng);
+                v.thrust_coefficient[bottom] *= drawn / file_ratio;
+                drawn
+            }
+            None => file_ratio,
+        };
+        v.coaxial.push(CoaxialPair {
+            top,
+            bottom,
+            efficiency,
+            recovery: family.coaxial_recovery.sample(rng),
+        });
+    }
+    let aero = draw_aero(family, rng);
+    for p in &mut v.position_m {
+        for (axis, offset) in aero.cg_offset_m.iter().enumerate() {
+            p[axis] -= offset;
+        }
+    }
+    v.aero = aero;
+    world.controller = draw_controller(family, rng);
+    if world.controller == ControllerKind::ArduPilot {
+        world.ardupilot = Some(ArduPilotParams::draw(rng));
     }
 }

@@ -10,6 +10,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
+use crate::physics::PhysicsFamily;
 
 /// The most gusts per minute a scenario may ask for: one a second is already a storm.
 pub const MAX_GUSTS_PER_MINUTE: f64 = 60.0;
@@ -49,6 +50,19 @@ impl Range {
             Range::Fixed(v) => v,
             Range::Between([lo, hi]) => 0.5 * (lo + hi),
         }
+    }
+
+    /// Lowest and highest value it can draw.
+    pub fn bounds(&self) -> (f64, f64) {
+        match *self {
+            Range::Fixed(v) => (v, v),
+            Range::Between([lo, hi]) => (lo, hi),
+        }
+    }
+
+    /// Finite, and `lo <= hi`.
+    pub fn is_valid(&self) -> bool {
+        self.valid()
     }
 
     fn valid(&self) -> bool {
@@ -121,6 +135,9 @@ pub struct Randomization {
     /// does not divide the position loop's (30-58 °/s around a steady 42 °/s on an orbit), a
     /// stream the detector must tolerate from a real ArduPilot. Default 0: PX4's stamps.
     pub setpoint_stamped_at_send: f64,
+    /// The structure of the physics: stop modes, motors, coaxial wake, aerodynamics and the
+    /// controller (`[randomization.physics]`, see [`crate::physics`]).
+    pub physics: PhysicsFamily,
 }
 
 impl Default for Randomization {
@@ -150,6 +167,7 @@ impl Default for Randomization {
             yaw_setpoint_step_deg: Fixed(0.0),
             trajectory_smoothing_s: Between([0.0, 1.5]),
             setpoint_stamped_at_send: 0.0,
+            physics: PhysicsFamily::default(),
         }
     }
 }
@@ -182,6 +200,7 @@ impl Randomization {
             yaw_setpoint_step_deg: Fixed(0.0),
             trajectory_smoothing_s: Fixed(0.0),
             setpoint_stamped_at_send: 0.0,
+            physics: PhysicsFamily::nominal(),
         }
     }
 
@@ -254,6 +273,7 @@ impl Randomization {
                 self.setpoint_stamped_at_send
             ));
         }
+        self.physics.validate()?;
         if range_hi(self.drop_probability) >= 1.0 {
             return Err("randomization.drop_probability must be below 1".into());
         }
@@ -339,9 +359,17 @@ pub enum Trajectory {
         hold_s: Range,
         /// Time level between steps, seconds.
         rest_s: Range,
-        /// Duration of the ramp at each change of setpoint, seconds.
+        /// Duration of the ramp at each change of setpoint, seconds (0: unshaped steps, a
+        /// stick slammed or a scripted step).
         #[serde(default = "default_ramp")]
         ramp_s: Range,
+        /// Heading change with each step, degrees (random sign; 0 = roll and pitch only).
+        #[serde(default = "zero")]
+        yaw_deg: Range,
+        /// Rate at which the setpoint is sampled and held, Hz, as an offboard computer's
+        /// SET_ATTITUDE_TARGET stream arrives (absent: continuous).
+        #[serde(default)]
+        hold_hz: Option<Range>,
     },
 }
 
@@ -446,11 +474,26 @@ impl Scenario {
                 amplitude_deg,
                 hold_s,
                 rest_s,
-                ..
+                ramp_s,
+                yaw_deg,
+                hold_hz,
             } => {
                 positive("amplitude_deg", amplitude_deg)?;
                 positive("hold_s", hold_s)?;
                 positive("rest_s", rest_s)?;
+                if let Some(hz) = hold_hz
+                    && (!hz.valid() || range_lo(*hz) < 1.0 || range_hi(*hz) > 1000.0)
+                {
+                    return Err(format!(
+                        "trajectory.hold_hz {hz:?} must lie in [1, 1000] Hz"
+                    ));
+                }
+                if !ramp_s.valid() || range_lo(*ramp_s) < 0.0 || !yaw_deg.valid() {
+                    return Err("trajectory.ramp_s must be >= 0 and yaw_deg finite".into());
+                }
+                if range_hi(*yaw_deg).abs() > 180.0 || range_lo(*yaw_deg).abs() > 180.0 {
+                    return Err("trajectory.yaw_deg must lie within 180 degrees".into());
+                }
                 if range_hi(*amplitude_deg) > 45.0 {
                     return Err(
                         "trajectory.amplitude_deg above 45 degrees is not flyable here".into(),

@@ -53,7 +53,8 @@ pub fn trim_hover(
             .zip(&params.max_speed_rad_s)
             .map(|(u, w)| u.sqrt() * w)
             .collect();
-        let w = Dynamics::new(params.clone(), body, speeds).rotor_wrench(&vec![1.0; n]);
+        let w = Dynamics::new(params.clone(), body, speeds)
+            .rotor_wrench(&vec![1.0; n], &nalgebra::Vector3::zeros());
         Vector4::new(-w.force.z - weight_n, w.torque.x, w.torque.y, w.torque.z)
     };
     let mut demand = Vector4::new(weight_n, 0.0, 0.0, 0.0);

@@ -308,7 +308,10 @@ fn every_shipped_scenario_flies_under_randomization() {
             "hover_high",
             "hover_low",
             "hover_yaw",
+            "offboard_attitude",
             "orbit",
+            "stick_slams",
+            "takeoff_landing",
             "waypoints"
         ]
     );

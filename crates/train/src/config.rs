@@ -2,7 +2,7 @@
 //! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
 
 use rotorfdi_residual::{Feature, PipelineConfig};
-use rotorfdi_sim::{Randomization, Range};
+use rotorfdi_sim::{PhysicsMember, Randomization, Range};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -262,6 +262,14 @@ pub struct DatasetConfig {
     /// most wrong locator windows and most of the latency tail came from attitude steps.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub scenario_weights: BTreeMap<String, usize>,
+    /// Physics-family members every flight is restricted to (`rotorfdi eval --physics`);
+    /// empty: the scenarios' whole family.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub physics_only: Vec<PhysicsMember>,
+    /// Physics-family members left out of every flight (a leave-one-out training run,
+    /// `--hold-out-physics`); empty: none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub physics_held_out: Vec<PhysicsMember>,
     /// The residual pipeline's grid, exactly as the detector runs it.
     pub pipeline: PipelineConfig,
     /// Threads simulating flights. The result does not depend on it.
@@ -293,6 +301,8 @@ impl Default for DatasetConfig {
             trajectory_smoothing_s: None,
             setpoint_stamped_at_send: None,
             scenario_weights: BTreeMap::new(),
+            physics_only: Vec::new(),
+            physics_held_out: Vec::new(),
             pipeline: PipelineConfig::default(),
             threads: 2,
         }
@@ -329,6 +339,18 @@ impl DatasetConfig {
         if let Some(probability) = self.setpoint_stamped_at_send {
             randomization.setpoint_stamped_at_send = probability;
         }
+        for member in &self.physics_held_out {
+            member.exclude(
+                &mut randomization.physics,
+                &mut randomization.spin_inertia_scale,
+            );
+        }
+        for member in &self.physics_only {
+            member.restrict(
+                &mut randomization.physics,
+                &mut randomization.spin_inertia_scale,
+            );
+        }
     }
 
     /// Whether any override is set (a scenario must then be copied and changed).
@@ -336,6 +358,8 @@ impl DatasetConfig {
         self.yaw_steps.is_some()
             || self.trajectory_smoothing_s.is_some()
             || self.setpoint_stamped_at_send.is_some()
+            || !self.physics_only.is_empty()
+            || !self.physics_held_out.is_empty()
     }
 
     /// Sets the overrides from command-line values, as `rotorfdi-train` and `rotorfdi eval`
@@ -455,7 +479,7 @@ impl DatasetConfig {
         self.override_randomization(&mut overridden);
         if let Err(message) = overridden.validate() {
             return fail(format!(
-                "yaw_steps / trajectory_smoothing_s / setpoint_stamped_at_send: {message}"
+                "yaw_steps / trajectory_smoothing_s / setpoint_stamped_at_send / physics: {message}"
             ));
         }
         let split = self.split;

@@ -9,7 +9,7 @@ use rotorfdi_residual::{
     Attitude, FEATURE_COUNT, MeasuredSample, PipelineConfig, PipelineEvent, SetpointSample,
     residuals_of,
 };
-use rotorfdi_sim::{Airframe, Effectiveness, Fault, Flight, Partition, Scenario, SimOptions};
+use rotorfdi_sim::{Airframe, Effectiveness, Flight, Partition, Scenario, SimOptions};
 use rotorfdi_sim::{Simulation, flight};
 use serde::Serialize;
 
@@ -286,7 +286,7 @@ pub fn simulate_flight(
         Some(motor) => {
             let time_s = fault_time(config, duration_s, spec.seed);
             simulation
-                .inject_fault(Fault::stop(motor, time_s))
+                .inject_drawn_stop(motor, time_s)
                 .map_err(sim_error)?;
             Some((motor, time_s))
         }

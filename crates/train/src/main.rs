@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use rotorfdi_residual::Feature;
-use rotorfdi_sim::{Airframe, Scenario};
+use rotorfdi_sim::{Airframe, PhysicsMember, Scenario};
 use rotorfdi_train::{ModelCard, ModelSelection, Progress, RunConfig, train_members};
 
 /// Train the rotorfdi fault classifiers on simulated flights.
@@ -100,6 +100,11 @@ struct Args {
     /// `attitude_steps=3`); 0 leaves it out.
     #[arg(long, value_name = "NAME=N", value_parser = parse_scenario_weight)]
     scenario_weight: Vec<(String, usize)>,
+    /// Leave this member of the physics family out of every flight (repeatable; e.g. `coast`,
+    /// `ardupilot`, `no_spin_inertia`): a leave-one-out run, scored on it afterwards with
+    /// `rotorfdi eval --physics NAME`.
+    #[arg(long, value_name = "MEMBER", value_parser = PhysicsMember::parse)]
+    hold_out_physics: Vec<PhysicsMember>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -322,6 +327,10 @@ fn main() -> Result<()> {
         .dataset
         .scenario_weights
         .extend(args.scenario_weight.iter().cloned());
+    config
+        .dataset
+        .physics_held_out
+        .extend(args.hold_out_physics.iter().copied());
 
     eprintln!(
         "airframe {} ({} rotors), {} scenarios, {} fault-free + {} faulty flights, seed {}",
