@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The leave-one-out table: for each member of the physics family, a set trained without it
+# (rotorfdi-train --hold-out-physics MEMBER) scored on it alone (rotorfdi eval --physics
+# MEMBER), beside a set trained on the whole family at the same scale and scored on the same
+# flights. Reduced scale (a third of the shipped flights, hidden 32 locators, one locator per
+# region), so the table measures what the physics teaches, not capacity; ~10 min per set.
+#
+#   scripts/leave_one_out.sh [MEMBER ...]      (default: every member, then "all")
+#   scripts/loo_table.py target/loo            (the Markdown table from the eval reports)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=${LOO_DIR:-target/loo}
+EVAL_SEED=${EVAL_SEED:-1}
+export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
+MEMBERS=${*:-"all coast propeller_loss brake spin_down no_spin_inertia ardupilot px4 strong_aero full_wake_recovery"}
+FEATURES=${FEATURES:-roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate}
+cargo build --release -q -p rotorfdi -p rotorfdi-train
+for member in $MEMBERS; do
+    out="$ROOT/$member"
+    mkdir -p "$out"
+    # The shipped thresholds, with the single-locator votes of the rounds before the ensembles.
+    cat > "$out/detector.json" <<'JSON'
+{"region_every": 1, "region_confidence": 0.995, "region_consecutive": 2, "locator_confidence": 0.98, "locator_consecutive": 2, "locator_max_wait_steps": 50, "region_stream_spacing": 26, "locator_lead_votes": 1, "locator_undecided": "release"}
+JSON
+    hold=()
+    [ "$member" = all ] || hold=(--hold-out-physics "$member")
+    common=(--airframe sim/airframes/hexadecarotor.toml --scenarios sim/scenarios --out "$out"
+        --hidden-region 32 --hidden-locator 32 --threads 1 "${hold[@]}")
+    if [ ! -f "$out/locator-r4.safetensors" ]; then
+        echo "== $member: training ($(date -u +%H:%M:%S))"
+        ./target/release/rotorfdi-train "${common[@]}" --seed 8 --flights 120 \
+            --region-windows 8000 3000 --only region --region-features "$FEATURES" \
+            --yaw-steps-per-minute 0.5 3 --yaw-step-deg 10 180 \
+            --region-early-windows 0.3 0.4 --region-min-post-fault-steps 3 > "$out/train-region.log" 2>&1
+        ./target/release/rotorfdi-train "${common[@]}" --seed 1 --flights 240 \
+            --locator-windows 2400 --locator-no-fault-windows 2400 \
+            --locator-min-post-fault-steps 5 --locator-early-windows 0.3 0.5 --only locators \
+            --locator-features "$FEATURES" > "$out/train-locators.log" 2>&1
+    fi
+    targets=("$member")
+    [ "$member" = all ] && targets=(coast propeller_loss brake spin_down no_spin_inertia ardupilot px4 strong_aero full_wake_recovery)
+    for target in "${targets[@]}"; do
+        echo "== $member scored on $target ($(date -u +%H:%M:%S))"
+        ./target/release/rotorfdi eval --weights "$out" --physics "$target" --seed "$EVAL_SEED" \
+            --failure-flights 512 --fault-free-hours 10 --window-flights 0 --json \
+            > "$out/eval-$target.json" 2> "$out/eval-$target.log"
+    done
+    echo "== $member scored on the whole family ($(date -u +%H:%M:%S))"
+    ./target/release/rotorfdi eval --weights "$out" --seed "$EVAL_SEED" \
+        --failure-flights 512 --fault-free-hours 10 --window-flights 0 --json \
+        > "$out/eval-family.json" 2> "$out/eval-family.log"
+done
+echo "== done ($(date -u +%H:%M:%S))"
