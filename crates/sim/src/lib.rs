@@ -16,9 +16,15 @@
 //!   derived from the signs of `B`'s roll and pitch columns.
 //! - [`allocation`]: the algorithm: pseudo-inverse plus PX4-style sequential desaturation that
 //!   keeps roll/pitch before yaw and thrust; reallocation on `B_f` when told of a failure.
-//! - [`dynamics`], [`control`], [`sensors`], [`wind`], [`faults`]: the 6-DOF body with motor lag
-//!   (RK4 at 1 kHz), the PX4-like cascade (position → velocity → attitude → rate → torque), the
-//!   estimator/gyro model and publication schedule, turbulence and gusts, and the fault model.
+//! - [`dynamics`], [`control`], [`control_ardupilot`], [`sensors`], [`wind`], [`faults`]: the
+//!   6-DOF body with motor lag, coasting and braking rotors, rotor drag and ground effect (RK4 at
+//!   1 kHz), the PX4-like cascade (position → velocity → attitude → rate → torque) and an
+//!   ArduPilot-like attitude loop beside it, the estimator/gyro model and publication schedule,
+//!   turbulence and gusts, and the fault model.
+//! - [`physics`]: the structure of the physics as a randomized family (how a rotor stops, the
+//!   motors, the coaxial wake, aerodynamics, the controller), drawn per flight and per failure,
+//!   and its named members for leave-one-out checks: one simulator's physics is one sample, and a
+//!   detector trained on one sample learns its quirks.
 //! - [`trim`]: the trimmed hover a flight starts from, integrators included.
 //! - [`scenario`], [`mission`], [`randomize`]: flight types and domain-randomization ranges from
 //!   `sim/scenarios/`, drawn per flight.
@@ -43,8 +49,9 @@
 //!
 //! # Determinism
 //! One seed drives every draw through independent ChaCha8 streams (world, sensors, wind,
-//! publication, yaw-setpoint steps); the same seed gives the same flight and the same log bytes,
-//! and turning the yaw-setpoint steps on leaves every other draw of that seed as it was.
+//! publication, yaw-setpoint steps, the physics family, stop modes, thrust noise); the same seed
+//! gives the same flight and the same log bytes, and turning the yaw-setpoint steps or the
+//! physics family on leaves every other draw of that seed as it was.
 #![forbid(unsafe_code)]
 
 pub mod airframe;

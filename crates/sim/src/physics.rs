@@ -485,6 +485,10 @@ pub enum PhysicsMember {
     StrongAero,
     /// Full wake recovery: a stopped top rotor gives its bottom rotor all its thrust back.
     FullWakeRecovery,
+    /// The simulator before the family ([`PhysicsFamily::nominal`], spin inertia 0.5–2× the
+    /// airframe's): a preset to compare with, not a member to hold out (holding it out
+    /// changes nothing).
+    Nominal,
 }
 
 impl PhysicsMember {
@@ -513,6 +517,7 @@ impl PhysicsMember {
             PhysicsMember::Px4 => "px4",
             PhysicsMember::StrongAero => "strong_aero",
             PhysicsMember::FullWakeRecovery => "full_wake_recovery",
+            PhysicsMember::Nominal => "nominal",
         }
     }
 
@@ -520,9 +525,14 @@ impl PhysicsMember {
     pub fn parse(name: &str) -> Result<Self, String> {
         Self::ALL
             .into_iter()
+            .chain([PhysicsMember::Nominal])
             .find(|m| m.name() == name)
             .ok_or_else(|| {
-                let names: Vec<&str> = Self::ALL.iter().map(|m| m.name()).collect();
+                let names: Vec<&str> = Self::ALL
+                    .iter()
+                    .chain(&[PhysicsMember::Nominal])
+                    .map(|m| m.name())
+                    .collect();
                 format!(
                     "unknown physics member {name:?}; known: {}",
                     names.join(", ")
@@ -565,6 +575,10 @@ impl PhysicsMember {
                 family.thrust_noise = Fixed(family.thrust_noise.bounds().1.max(0.03));
             }
             PhysicsMember::FullWakeRecovery => family.coaxial_recovery = Fixed(1.0),
+            PhysicsMember::Nominal => {
+                *family = PhysicsFamily::nominal();
+                *spin_inertia_scale = Range::Between([0.5, 2.0]);
+            }
         }
     }
 
@@ -609,6 +623,7 @@ impl PhysicsMember {
                     Range::Fixed(lo.min(0.5))
                 };
             }
+            PhysicsMember::Nominal => {}
         }
     }
 
