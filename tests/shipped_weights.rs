@@ -93,3 +93,37 @@ const MIN_MOTOR_ACCURACY: f64 = 0.95;
 /// The shipped weights: 0.125 s (the single locator set before them 0.155 s, the set before
 /// that 0.168 s).
 const MAX_P50_LATENCY_S: f64 = 0.16;
+
+#[test]
+fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_physics() {
+    use rotorfdi_sim::{ControllerKind, FaultKind, PhysicsMember};
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let mut scenarios = scenarios();
+    for s in &mut scenarios {
+        let r = &mut s.randomization;
+        for member in [PhysicsMember::Coast, PhysicsMember::Ardupilot] {
+            member.restrict(&mut r.physics, &mut r.spin_inertia_scale);
+        }
+    }
+    let plan = EvalPlan {
+        failure_flights: airframe.rotor_count(),
+        fault_free_hours: 0.0,
+        seed: REGRESSION_SEED,
+        ..EvalPlan::default()
+    };
+    let results = evaluate(
+        &plan,
+        &airframe,
+        &scenarios,
+        &shipped_monitor(&weights),
+        BaselineConfig::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(results.len(), plan.failure_flights);
+    for r in &results {
+        assert_eq!(r.fault.map(|f| f.kind), Some(FaultKind::Coast), "{r:?}");
+        assert_eq!(r.controller, ControllerKind::ArduPilot);
+    }
+}

@@ -339,14 +339,16 @@ impl DatasetConfig {
         if let Some(probability) = self.setpoint_stamped_at_send {
             randomization.setpoint_stamped_at_send = probability;
         }
-        for member in &self.physics_held_out {
-            member.exclude(
+        // Restricted first, so a member also held out is always left out (and a family left
+        // with nothing to draw fails validation).
+        for member in &self.physics_only {
+            member.restrict(
                 &mut randomization.physics,
                 &mut randomization.spin_inertia_scale,
             );
         }
-        for member in &self.physics_only {
-            member.restrict(
+        for member in &self.physics_held_out {
+            member.exclude(
                 &mut randomization.physics,
                 &mut randomization.spin_inertia_scale,
             );

@@ -624,3 +624,38 @@ fn scenario_weights_fly_the_asked_mix_and_name_only_known_scenarios() {
         "{error}"
     );
 }
+
+#[test]
+fn a_held_out_physics_member_is_left_out_of_every_flight_and_a_contradiction_is_refused() {
+    use rotorfdi_sim::{PhysicsMember, Randomization};
+    let held_out = DatasetConfig {
+        physics_held_out: vec![PhysicsMember::Coast, PhysicsMember::Ardupilot],
+        ..common::tiny_config(12)
+    };
+    let mut randomization = Randomization::default();
+    held_out.override_randomization(&mut randomization);
+    assert_eq!(randomization.physics.stop_modes.coast, 0.0);
+    assert_eq!(randomization.physics.controllers.ardupilot, 0.0);
+    assert!(randomization.physics.stop_modes.spin_down > 0.0);
+    assert!(held_out.overrides_flights());
+    let (a, b) = (flights(&held_out), flights(&held_out));
+    assert_eq!(
+        a.flights, b.flights,
+        "a held-out run reproduces from its seed"
+    );
+    assert_ne!(
+        a.flights,
+        flights(&common::tiny_config(12)).flights,
+        "holding out changed no flight"
+    );
+    // Holding out the only member left is a family with nothing to draw.
+    let contradiction = DatasetConfig {
+        physics_only: vec![PhysicsMember::Coast],
+        physics_held_out: vec![PhysicsMember::Coast],
+        ..common::tiny_config(12)
+    };
+    let error = contradiction
+        .validate()
+        .expect_err("an empty family accepted");
+    assert!(error.to_string().contains("stop_modes"), "{error}");
+}
