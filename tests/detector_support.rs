@@ -343,7 +343,9 @@ pub fn time_of(k: usize) -> f64 {
 pub fn step_event(k: usize, roll: f32, pitch: f32) -> PipelineEvent {
     PipelineEvent::Step(ResidualStep {
         time_s: time_of(k),
-        features: [roll, pitch, 0.01, 0.0, -0.02, 0.0, 0.0, 0.0, 0.0],
+        features: [
+            roll, pitch, 0.01, 0.0, -0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        ],
     })
 }
 

@@ -17,7 +17,7 @@
 //!
 //! # Features
 //!
-//! Per grid step, nine numbers in [`Feature::ALL`] order: roll, pitch and yaw
+//! Per grid step, twelve numbers in [`Feature::ALL`] order: roll, pitch and yaw
 //! residuals `setpoint − measured`, each wrapped to (−π, π] (so a setpoint of
 //! 179° against a measured −179° is −2°, not 358°), and the three Euler-rate
 //! residuals `d/dt(setpoint angle) − measured Euler rate`. The measured Euler
@@ -35,6 +35,13 @@
 //! residual behind. The setpoint rate says which of the two moved, so a model
 //! may read it beside the residuals; each model names the columns it reads in
 //! its metadata, so models trained on the six residuals alone keep working.
+//!
+//! The last three columns are the angle residuals' *innovations*: what is left
+//! of each after an online fit, per flight, of how this vehicle's controller
+//! lags its own moving setpoint ([`tracking`]). Two controllers leave different
+//! residuals behind the same manoeuvre (PX4 lags the raw setpoint, ArduPilot
+//! publishes the target it already shaped); the innovation takes out what the
+//! fit explains, whichever controller flies, and keeps what a failure pushes in.
 //!
 //! **Fallback:** when a measured source carries no body rates (either of the
 //! two samples bracketing a grid point lacks them), the measured Euler rates
@@ -87,6 +94,7 @@ mod offline;
 mod pipeline;
 mod resample;
 mod ring;
+pub mod tracking;
 mod window;
 
 pub use attitude::{Attitude, AttitudeError, Quaternion};
@@ -102,7 +110,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Number of features per [`ResidualStep`].
-pub const FEATURE_COUNT: usize = 9;
+pub const FEATURE_COUNT: usize = 12;
 
 /// One residual feature. The discriminant order is the column order of
 /// [`ResidualStep::features`].
@@ -118,6 +126,9 @@ pub enum Feature {
     RollSetpointRate,
     PitchSetpointRate,
     YawSetpointRate,
+    RollInnovation,
+    PitchInnovation,
+    YawInnovation,
 }
 
 impl Feature {
@@ -132,6 +143,9 @@ impl Feature {
         Feature::RollSetpointRate,
         Feature::PitchSetpointRate,
         Feature::YawSetpointRate,
+        Feature::RollInnovation,
+        Feature::PitchInnovation,
+        Feature::YawInnovation,
     ];
 
     /// The six residuals `setpoint − measured` (angles, then Euler rates): the paper's inputs,
@@ -150,6 +164,9 @@ impl Feature {
             Feature::RollSetpointRate => "roll_setpoint_rate",
             Feature::PitchSetpointRate => "pitch_setpoint_rate",
             Feature::YawSetpointRate => "yaw_setpoint_rate",
+            Feature::RollInnovation => "roll_innovation",
+            Feature::PitchInnovation => "pitch_innovation",
+            Feature::YawInnovation => "yaw_innovation",
         }
     }
 

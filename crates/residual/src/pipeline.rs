@@ -5,6 +5,7 @@
 use crate::attitude::{Attitude, AttitudeError, wrap_angle};
 use crate::resample::{GridValue, StreamResampler, StreamSample, grid_time};
 use crate::ring::FixedRing;
+use crate::tracking::TrackingModel;
 use crate::{FEATURE_COUNT, ResidualStep};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -216,6 +217,8 @@ pub struct ResidualPipeline {
     counters: Counters,
     /// Whether a step was emitted since the last SegmentReset (or the start).
     segment_has_steps: bool,
+    /// The online fit of what the controller's tracking explains (the innovation columns).
+    tracking: TrackingModel,
 }
 
 /// Whether a setpoint's thrust says the vehicle is not flying. A non-finite thrust is not
@@ -254,6 +257,7 @@ impl ResidualPipeline {
             events: FixedRing::new(capacity + 4, filler),
             counters: Counters::default(),
             segment_has_steps: false,
+            tracking: TrackingModel::new(config.rate_hz),
         })
     }
 
@@ -312,6 +316,7 @@ impl ResidualPipeline {
         }
         self.events.clear();
         self.segment_has_steps = false;
+        self.tracking.clear();
     }
 
     fn validate(
@@ -492,15 +497,21 @@ impl ResidualPipeline {
     }
 
     fn build_step(
-        &self,
+        &mut self,
         measured: &GridValue,
         setpoint: &GridValue,
     ) -> Result<ResidualStep, ResetReason> {
         let mut features = [0.0f32; FEATURE_COUNT];
+        let mut residuals = [0.0; 3];
         for axis in 0..3 {
-            features[axis] = wrap_angle(setpoint.angles[axis] - measured.angles[axis]) as f32;
+            residuals[axis] = wrap_angle(setpoint.angles[axis] - measured.angles[axis]);
+            features[axis] = residuals[axis] as f32;
             features[axis + 3] = (setpoint.rates[axis] - measured.rates[axis]) as f32;
             features[axis + 6] = setpoint.rates[axis] as f32;
+        }
+        let innovations = self.tracking.step(residuals, setpoint.rates);
+        for (axis, innovation) in innovations.iter().enumerate() {
+            features[axis + 9] = *innovation as f32;
         }
         // The input bounds make this unreachable; it is the last line of
         // defence for the promise that every step is finite.
@@ -538,6 +549,7 @@ impl ResidualPipeline {
             stream.resampler.clear();
             stream.pending.clear();
         }
+        self.tracking.break_history();
     }
 
     fn latest_time(&self) -> f64 {
