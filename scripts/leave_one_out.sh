@@ -2,8 +2,9 @@
 # The leave-one-out table: for each member of the physics family, a set trained without it
 # (rotorfdi-train --hold-out-physics MEMBER) scored on it alone (rotorfdi eval --physics
 # MEMBER), beside a set trained on the whole family at the same scale and scored on the same
-# flights. Reduced scale (a third of the shipped flights, hidden 32 locators, one locator per
-# region), so the table measures what the physics teaches, not capacity; ~10 min per set.
+# flights. Reduced scale (half the shipped region flights, a quarter of the locators', hidden
+# 32 locators, one locator per region): the table compares what the physics teaches at equal
+# capacity; ~20 min per set on one core. FEATURES, LOO_DIR and EVAL_SEED may be set.
 #
 #   scripts/leave_one_out.sh [MEMBER ...]      (default: every member, then "all")
 #   scripts/loo_table.py target/loo            (the Markdown table from the eval reports)
@@ -18,25 +19,31 @@ cargo build --release -q -p rotorfdi -p rotorfdi-train
 for member in $MEMBERS; do
     out="$ROOT/$member"
     mkdir -p "$out"
-    # The shipped thresholds, with the single-locator votes of the rounds before the ensembles.
-    cat > "$out/detector.json" <<'JSON'
-{"region_every": 1, "region_confidence": 0.995, "region_consecutive": 2, "locator_confidence": 0.98, "locator_consecutive": 2, "locator_max_wait_steps": 50, "region_stream_spacing": 26, "locator_lead_votes": 1, "locator_undecided": "release"}
+    # One set of thresholds for every row (DETECTOR=file to use others; tuned on the whole-
+    # family set on evaluation seed 2, reported here on seed 1).
+    if [ -n "${DETECTOR:-}" ]; then
+        cp "$DETECTOR" "$out/detector.json"
+    else
+        cat > "$out/detector.json" <<'JSON'
+{"region_every": 1, "region_confidence": 0.995, "region_consecutive": 2, "locator_confidence": 0.7, "locator_consecutive": 5, "locator_max_wait_steps": 50, "region_stream_spacing": 26, "locator_lead_votes": 1, "locator_undecided": "release"}
 JSON
+    fi
     hold=()
     [ "$member" = all ] || hold=(--hold-out-physics "$member")
     common=(--airframe sim/airframes/hexadecarotor.toml --scenarios sim/scenarios --out "$out"
         --hidden-region 32 --hidden-locator 32 --threads 1 "${hold[@]}")
     if [ ! -f "$out/locator-r4.safetensors" ]; then
         echo "== $member: training ($(date -u +%H:%M:%S))"
-        ./target/release/rotorfdi-train "${common[@]}" --seed 8 --flights 120 \
-            --region-windows 8000 3000 --only region --region-features "$FEATURES" \
+        ./target/release/rotorfdi-train "${common[@]}" --seed 8 --flights 160 \
+            --region-windows 10000 4000 --only region --region-features "$FEATURES" \
             --yaw-steps-per-minute 0.5 3 --yaw-step-deg 10 180 \
             --region-early-windows 0.3 0.4 --region-min-post-fault-steps 3 > "$out/train-region.log" 2>&1
-        ./target/release/rotorfdi-train "${common[@]}" --seed 1 --flights 240 \
-            --locator-windows 2400 --locator-no-fault-windows 2400 \
+        ./target/release/rotorfdi-train "${common[@]}" --seed 1 --flights 320 \
+            --locator-windows 3200 --locator-no-fault-windows 3200 \
             --locator-min-post-fault-steps 5 --locator-early-windows 0.3 0.5 --only locators \
             --locator-features "$FEATURES" > "$out/train-locators.log" 2>&1
     fi
+    [ "${EVAL:-1}" = 0 ] && continue
     targets=("$member")
     [ "$member" = all ] && targets=(coast propeller_loss brake spin_down no_spin_inertia ardupilot px4 strong_aero full_wake_recovery)
     for target in "${targets[@]}"; do
