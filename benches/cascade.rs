@@ -173,7 +173,7 @@ fn cascade(c: &mut Criterion) {
     let step = ResidualStep {
         time_s: 0.0,
         features: [
-            0.01, -0.02, 0.003, 0.1, -0.2, 0.03, 0.05, -0.1, 0.02, 0.01, -0.02, 0.003,
+            0.01, -0.02, 0.003, 0.1, -0.2, 0.03, 0.05, -0.1, 0.02, 0.01, -0.02, 0.003, 0.0, 0.0,
         ],
     };
     let mut region = window_of(detector.region_model());

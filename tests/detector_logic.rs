@@ -404,7 +404,9 @@ fn a_non_finite_step_restarts_the_windows() {
     for bad in [f32::NAN, f32::INFINITY] {
         let step = PipelineEvent::Step(ResidualStep {
             time_s: time_of(50),
-            features: [roll, bad, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            features: [
+                roll, bad, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            ],
         });
         assert!(detector.update(&step).is_empty());
         assert_eq!(detector.status(), DetectorStatus::NoData);

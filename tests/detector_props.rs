@@ -367,7 +367,7 @@ proptest! {
     fn arbitrary_pipeline_events_never_panic_the_detector(
         events in prop::collection::vec(
             prop_oneof![
-                8 => (any::<f64>(), prop::array::uniform12(prop_oneof![
+                8 => (any::<f64>(), prop::array::uniform14(prop_oneof![
                     4 => -1.0f32..1.0,
                     1 => any::<f32>(),
                 ])).prop_map(|(time_s, features)| Some((time_s, features))),

@@ -344,7 +344,7 @@ pub fn step_event(k: usize, roll: f32, pitch: f32) -> PipelineEvent {
     PipelineEvent::Step(ResidualStep {
         time_s: time_of(k),
         features: [
-            roll, pitch, 0.01, 0.0, -0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            roll, pitch, 0.01, 0.0, -0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
         ],
     })
 }

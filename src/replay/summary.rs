@@ -358,7 +358,7 @@ mod tests {
         StepRecord {
             time_s,
             features: [
-                roll, pitch, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                roll, pitch, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
             ],
             region: None,
             locator: None,

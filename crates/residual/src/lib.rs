@@ -17,7 +17,7 @@
 //!
 //! # Features
 //!
-//! Per grid step, twelve numbers in [`Feature::ALL`] order: roll, pitch and yaw
+//! Per grid step, fourteen numbers in [`Feature::ALL`] order: roll, pitch and yaw
 //! residuals `setpoint − measured`, each wrapped to (−π, π] (so a setpoint of
 //! 179° against a measured −179° is −2°, not 358°), and the three Euler-rate
 //! residuals `d/dt(setpoint angle) − measured Euler rate`. The measured Euler
@@ -42,6 +42,14 @@
 //! residuals behind the same manoeuvre (PX4 lags the raw setpoint, ArduPilot
 //! publishes the target it already shaped); the innovation takes out what the
 //! fit explains, whichever controller flies, and keeps what a failure pushes in.
+//!
+//! Two more carry the setpoint's own roll and pitch, the tilt the vehicle is
+//! asked to hold. Rotor drag acts at each hub against the air-relative
+//! velocity, so when one rotor stops, the drag it no longer makes turns the
+//! vehicle in yaw by an amount set by the airspeed and its direction, up to
+//! several times the reaction torque the rotor took with it; the yaw that
+//! tells a rotor from its coaxial partner is read against it. Holding position
+//! in wind or flying forward, the tilt is what says where the air comes from.
 //!
 //! **Fallback:** when a measured source carries no body rates (either of the
 //! two samples bracketing a grid point lacks them), the measured Euler rates
@@ -110,7 +118,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Number of features per [`ResidualStep`].
-pub const FEATURE_COUNT: usize = 12;
+pub const FEATURE_COUNT: usize = 14;
 
 /// One residual feature. The discriminant order is the column order of
 /// [`ResidualStep::features`].
@@ -129,6 +137,8 @@ pub enum Feature {
     RollInnovation,
     PitchInnovation,
     YawInnovation,
+    RollSetpoint,
+    PitchSetpoint,
 }
 
 impl Feature {
@@ -146,6 +156,8 @@ impl Feature {
         Feature::RollInnovation,
         Feature::PitchInnovation,
         Feature::YawInnovation,
+        Feature::RollSetpoint,
+        Feature::PitchSetpoint,
     ];
 
     /// The six residuals `setpoint − measured` (angles, then Euler rates): the paper's inputs,
@@ -167,6 +179,8 @@ impl Feature {
             Feature::RollInnovation => "roll_innovation",
             Feature::PitchInnovation => "pitch_innovation",
             Feature::YawInnovation => "yaw_innovation",
+            Feature::RollSetpoint => "roll_setpoint",
+            Feature::PitchSetpoint => "pitch_setpoint",
         }
     }
 

@@ -513,6 +513,8 @@ impl ResidualPipeline {
         for (axis, innovation) in innovations.iter().enumerate() {
             features[axis + 9] = *innovation as f32;
         }
+        features[12] = wrap_angle(setpoint.angles[0]) as f32;
+        features[13] = wrap_angle(setpoint.angles[1]) as f32;
         // The input bounds make this unreachable; it is the last line of
         // defence for the promise that every step is finite.
         if features.iter().any(|f| !f.is_finite()) {
