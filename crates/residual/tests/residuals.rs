@@ -273,3 +273,55 @@ fn grid_is_aligned_to_absolute_time_not_first_sample() {
     );
     assert_contiguous(&steps, 40.0);
 }
+
+#[test]
+fn the_setpoint_tilt_columns_carry_the_asked_roll_and_pitch() {
+    let (roll, pitch) = (12f64.to_radians(), -7f64.to_radians());
+    for step in constant_pair(euler(0.0, 0.0, 0.0), euler(roll, pitch, 0.5)) {
+        assert!((step.get(Feature::RollSetpoint) as f64 - roll).abs() < 1e-6);
+        assert!((step.get(Feature::PitchSetpoint) as f64 - pitch).abs() < 1e-6);
+    }
+}
+
+/// A vehicle that follows a sinusoidal roll setpoint `lag_s` late: the steps.
+fn lagging_roll(lag_s: f64, disturbance_from_s: f64, seconds: f64) -> Vec<ResidualStep> {
+    let angle = |t: f64| 0.3 * (0.9 * t).sin() + 0.2 * (2.3 * t).sin();
+    let m: Vec<MeasuredSample> = times(0.0, seconds, 250.0, 0.0)
+        .into_iter()
+        .map(|t| {
+            let push = if t >= disturbance_from_s { 0.05 } else { 0.0 };
+            measured(t, euler(angle(t - lag_s) - push, 0.0, 0.0), None)
+        })
+        .collect();
+    let s: Vec<SetpointSample> = times(0.0, seconds, 50.0, 0.0)
+        .into_iter()
+        .map(|t| setpoint(t, euler(angle(t), 0.0, 0.0)))
+        .collect();
+    steps(&residuals_of(&m, &s, PipelineConfig::default()).unwrap())
+}
+
+#[test]
+fn the_innovation_drops_what_a_controller_lag_explains_and_keeps_a_disturbance() {
+    let steps = lagging_roll(0.12, 40.0, 41.0);
+    let late = |from: f64, to: f64, feature: Feature| {
+        steps
+            .iter()
+            .filter(|s| (from..to).contains(&s.time_s))
+            .map(|s| (s.get(feature) as f64).abs())
+            .fold(0.0, f64::max)
+    };
+    // After the fit has seen half a minute of the lag, the residual swings by tenths of a
+    // radian and its innovation by thousandths.
+    let (residual, innovation) = (
+        late(30.0, 40.0, Feature::Roll),
+        late(30.0, 40.0, Feature::RollInnovation),
+    );
+    assert!(residual > 0.03, "residual {residual}");
+    assert!(
+        innovation < 0.1 * residual,
+        "innovation {innovation} of {residual}"
+    );
+    // A 0.05 rad push the setpoint does not explain comes through nearly whole.
+    let pushed = late(40.1, 40.5, Feature::RollInnovation);
+    assert!(pushed > 0.04, "innovation after the push {pushed}");
+}

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Scores a grid of detector thresholds on one evaluation seed (default 1, the tuning seed;
+# the report is on seed 0), one Markdown row each: the thresholds go into detector.json only
+# after this, and are reported on another seed.
+#
+#   scripts/tune_thresholds.sh WEIGHTS [SEED]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+WEIGHTS=${1:?weights folder}
+SEED=${2:-1}
+FLIGHTS=${FLIGHTS:-512}
+HOURS=${HOURS:-10}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+base='"region_every": 1, "region_stream_spacing": 26, "locator_max_wait_steps": 50, "locator_lead_votes": 1, "locator_undecided": "release"'
+echo "| region | locator | accuracy | correct / wrong / missed / early | p50 / p95 | false flags |"
+echo "|---|---|---|---|---|---|"
+for region in "0.995 2" "0.999 2" "0.999 3"; do
+    set -- $region; rc=$1; rn=$2
+    for locator in "0.9 2" "0.8 3" "0.7 5" "0.6 8"; do
+        set -- $locator; lc=$1; ln=$2
+        echo "{$base, \"region_confidence\": $rc, \"region_consecutive\": $rn, \"locator_confidence\": $lc, \"locator_consecutive\": $ln}" > "$work/d.json"
+        ./target/release/rotorfdi eval --weights "$WEIGHTS" --detector-config "$work/d.json" --seed "$SEED" \
+            --failure-flights "$FLIGHTS" --fault-free-hours "$HOURS" --window-flights 0 --json 2>/dev/null > "$work/r.json"
+        python3 - "$work/r.json" "$rc × $rn" "$lc × $ln" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["cascade"]
+lat = s.get("latency") or {}
+lat = f'{lat["p50_s"]:.3f} / {lat["p95_s"]:.3f} s' if lat else "–"
+print(f'| {sys.argv[2]} | {sys.argv[3]} | {100*s["motor_accuracy"]:.2f} % | {s["correct"]} / {s["wrong_motor"]} / {s["missed"]} / {s["early_false_alarms"]} | {lat} | {s["false_flags"]} in {s["fault_free_hours"]:.1f} h |')
+PY
+    done
+done
