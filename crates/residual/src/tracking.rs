@@ -86,8 +86,9 @@ impl AxisFit {
         for i in 0..N {
             for j in 0..=i {
                 let mut sum = self.normal[i][j];
-                for k in 0..j {
-                    sum -= l[i][k] * l[j][k];
+                // The same order as the textbook loop over k < j, so results stay bit-equal.
+                for (a, b) in l[i][..j].iter().zip(&l[j][..j]) {
+                    sum -= a * b;
                 }
                 if i == j {
                     if !(sum > 0.0 && sum.is_finite()) {

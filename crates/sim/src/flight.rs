@@ -153,7 +153,7 @@ pub struct Flight {
 /// The attitude loop a flight runs: PX4's or ArduPilot's (see [`crate::physics`]).
 #[derive(Debug, Clone)]
 enum AttitudeLoop {
-    Px4(AttitudeController),
+    Px4(Box<AttitudeController>),
     ArduPilot(Box<ArduPilotAttitude>),
 }
 
@@ -303,7 +303,7 @@ impl Simulation {
                 rate_controller = rate_controller.with_style(params.rate_style());
                 AttitudeLoop::ArduPilot(Box::new(ArduPilotAttitude::new(params.clone(), &gains)))
             }
-            None => AttitudeLoop::Px4(AttitudeController::new(gains.clone())),
+            None => AttitudeLoop::Px4(Box::new(AttitudeController::new(gains.clone()))),
         };
         rate_controller.preload_torque(&trim.torque_n_m);
         let hover_command = commands.iter().sum::<f64>() / n.max(1) as f64;
