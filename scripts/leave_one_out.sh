@@ -4,7 +4,8 @@
 # MEMBER), beside a set trained on the whole family at the same scale and scored on the same
 # flights. Reduced scale (half the shipped region flights, a quarter of the locators', hidden
 # 32 locators, one locator per region): the table compares what the physics teaches at equal
-# capacity; ~20 min per set on one core. FEATURES, LOO_DIR and EVAL_SEED may be set.
+# capacity; ~35 min per set on one core. FEATURES, LOO_DIR, EVAL_SEED, EVAL_FLIGHTS,
+# EVAL_HOURS and ALL_TARGETS (the members the whole-family set is scored on) may be set.
 #
 #   scripts/leave_one_out.sh [MEMBER ...]      (default: every member, then "all")
 #   scripts/loo_table.py target/loo            (the Markdown table from the eval reports)
@@ -12,9 +13,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=${LOO_DIR:-target/loo}
 EVAL_SEED=${EVAL_SEED:-1}
+EVAL_FLIGHTS=${EVAL_FLIGHTS:-512}
+EVAL_HOURS=${EVAL_HOURS:-10}
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 MEMBERS=${*:-"all coast propeller_loss brake spin_down no_spin_inertia ardupilot px4 strong_aero full_wake_recovery"}
-FEATURES=${FEATURES:-roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate}
+FEATURES=${FEATURES:-roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint}
 cargo build --release -q -p rotorfdi -p rotorfdi-train
 for member in $MEMBERS; do
     out="$ROOT/$member"
@@ -45,16 +48,17 @@ JSON
     fi
     [ "${EVAL:-1}" = 0 ] && continue
     targets=("$member")
-    [ "$member" = all ] && targets=(coast propeller_loss brake spin_down no_spin_inertia ardupilot px4 strong_aero full_wake_recovery)
+    # shellcheck disable=SC2206
+    [ "$member" = all ] && targets=(${ALL_TARGETS:-coast propeller_loss brake spin_down no_spin_inertia ardupilot px4 strong_aero full_wake_recovery})
     for target in "${targets[@]}"; do
         echo "== $member scored on $target ($(date -u +%H:%M:%S))"
         ./target/release/rotorfdi eval --weights "$out" --physics "$target" --seed "$EVAL_SEED" \
-            --failure-flights 512 --fault-free-hours 10 --window-flights 0 --json \
+            --failure-flights "$EVAL_FLIGHTS" --fault-free-hours "$EVAL_HOURS" --window-flights 0 --json \
             > "$out/eval-$target.json" 2> "$out/eval-$target.log"
     done
     echo "== $member scored on the whole family ($(date -u +%H:%M:%S))"
     ./target/release/rotorfdi eval --weights "$out" --seed "$EVAL_SEED" \
-        --failure-flights 512 --fault-free-hours 10 --window-flights 0 --json \
+        --failure-flights "$EVAL_FLIGHTS" --fault-free-hours "$EVAL_HOURS" --window-flights 0 --json \
         > "$out/eval-family.json" 2> "$out/eval-family.log"
 done
 echo "== done ($(date -u +%H:%M:%S))"

@@ -45,7 +45,9 @@ def main():
     print("| member | trained on the whole family | trained without it (held out) |")
     print("|---|---|---|")
     for m in MEMBERS:
-        print(f"| {m} | {cell(root / 'all' / f'eval-{m}.json')} | {cell(root / m / f'eval-{m}.json')} |")
+        cells = cell(root / "all" / f"eval-{m}.json"), cell(root / m / f"eval-{m}.json")
+        if cells != ("–", "–"):  # members not run (yet) are left out, not printed empty
+            print(f"| {m} | {cells[0]} | {cells[1]} |")
     print(f"| whole family | {cell(root / 'all' / 'eval-family.json')} | |")
     print("\n(motor accuracy, wrong motors (of which the coaxial partner) / missed, latency"
           " p50 / p95, false flags on fault-free flights and before failures)")

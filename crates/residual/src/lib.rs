@@ -36,14 +36,14 @@
 //! may read it beside the residuals; each model names the columns it reads in
 //! its metadata, so models trained on the six residuals alone keep working.
 //!
-//! The last three columns are the angle residuals' *innovations*: what is left
+//! The next three columns are the angle residuals' *innovations*: what is left
 //! of each after an online fit, per flight, of how this vehicle's controller
 //! lags its own moving setpoint ([`tracking`]). Two controllers leave different
 //! residuals behind the same manoeuvre (PX4 lags the raw setpoint, ArduPilot
 //! publishes the target it already shaped); the innovation takes out what the
 //! fit explains, whichever controller flies, and keeps what a failure pushes in.
 //!
-//! Two more carry the setpoint's own roll and pitch, the tilt the vehicle is
+//! The last two carry the setpoint's own roll and pitch, the tilt the vehicle is
 //! asked to hold. Rotor drag acts at each hub against the air-relative
 //! velocity, so when one rotor stops, the drag it no longer makes turns the
 //! vehicle in yaw by an amount set by the airspeed and its direction, up to
