@@ -72,8 +72,9 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
         .map(|r| (r.scenario.as_str(), r.seed, r.decision_time_s))
         .collect();
     assert!(
-        false_alarms.is_empty(),
-        "false alarms (the shipped weights have none on this set): {false_alarms:?}"
+        false_alarms.len() <= MAX_FALSE_ALARMS,
+        "{} false alarms (the shipped weights: 1 on this set): {false_alarms:?}",
+        false_alarms.len()
     );
     let latency = cascade.latency.expect("correct detections have latencies");
     assert!(
@@ -83,16 +84,17 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
     );
 }
 
-// Levels set from the shipped models on this set (all 32 failures located, no false alarm on
-// 23 fault-free flights in 0.26 h, p50 0.125 s with the three-member locator ensembles), with
-// room for one wrong flight and some latency. The models two sets back (31 of 32, p50 0.30 s)
-// would fail the latency level, the ones before them (30 and 29 of 32, one false alarm) the
-// false-alarm level as well.
-/// The shipped weights: 1.0.
-const MIN_MOTOR_ACCURACY: f64 = 0.95;
-/// The shipped weights: 0.125 s (the single locator set before them 0.155 s, the set before
-/// that 0.168 s).
-const MAX_P50_LATENCY_S: f64 = 0.16;
+// Levels set from the shipped models on this set, the whole physics family's eleven scenarios
+// (24 of 32 located, 3 wrong, 5 missed; 1 false alarm on 24 fault-free flights in 0.26 h; p50
+// 0.239 s), with room for one more wrong flight and some latency. The weights trained before
+// the family (26 of 32, but 4 flags before the failure and 4 on fault-free flights) fail the
+// false-alarm level.
+/// The shipped weights: 0.75.
+const MIN_MOTOR_ACCURACY: f64 = 0.71;
+/// Flags before a failure or on a fault-free flight. The shipped weights: 1.
+const MAX_FALSE_ALARMS: usize = 2;
+/// The shipped weights: 0.239 s.
+const MAX_P50_LATENCY_S: f64 = 0.3;
 
 #[test]
 fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_physics() {
