@@ -343,9 +343,13 @@ pub fn time_of(k: usize) -> f64 {
 pub fn step_event(k: usize, roll: f32, pitch: f32) -> PipelineEvent {
     PipelineEvent::Step(ResidualStep {
         time_s: time_of(k),
-        features: [
-            roll, pitch, 0.01, 0.0, -0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-        ],
+        // The columns after the six residuals stay 0, however many there are.
+        features: std::array::from_fn(|i| {
+            [roll, pitch, 0.01, 0.0, -0.02]
+                .get(i)
+                .copied()
+                .unwrap_or(0.0)
+        }),
     })
 }
 

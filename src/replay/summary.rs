@@ -357,9 +357,7 @@ mod tests {
     fn step(time_s: f64, roll: f32, pitch: f32) -> StepRecord {
         StepRecord {
             time_s,
-            features: [
-                roll, pitch, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-            ],
+            features: std::array::from_fn(|i| [roll, pitch].get(i).copied().unwrap_or(0.0)),
             region: None,
             locator: None,
             status: DetectorStatus::Ready,

@@ -6,7 +6,7 @@ use crate::attitude::{Attitude, AttitudeError, wrap_angle};
 use crate::resample::{GridValue, StreamResampler, StreamSample, grid_time};
 use crate::ring::FixedRing;
 use crate::tracking::TrackingModel;
-use crate::{FEATURE_COUNT, ResidualStep};
+use crate::{FEATURE_COUNT, Feature, ResidualStep};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -511,10 +511,10 @@ impl ResidualPipeline {
         }
         let innovations = self.tracking.step(residuals, setpoint.rates);
         for (axis, innovation) in innovations.iter().enumerate() {
-            features[axis + 9] = *innovation as f32;
+            features[Feature::RollInnovation.index() + axis] = *innovation as f32;
         }
-        features[12] = wrap_angle(setpoint.angles[0]) as f32;
-        features[13] = wrap_angle(setpoint.angles[1]) as f32;
+        features[Feature::RollSetpoint.index()] = wrap_angle(setpoint.angles[0]) as f32;
+        features[Feature::PitchSetpoint.index()] = wrap_angle(setpoint.angles[1]) as f32;
         // The input bounds make this unreachable; it is the last line of
         // defence for the promise that every step is finite.
         if features.iter().any(|f| !f.is_finite()) {

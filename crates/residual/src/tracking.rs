@@ -154,13 +154,9 @@ impl TrackingModel {
         }
     }
 
-    /// Forgets everything (a new vehicle or flight).
+    /// Forgets everything (a new vehicle or flight); the grid, and so the forgetting, stays.
     pub fn clear(&mut self) {
-        *self = Self::new(self.rate_hz());
-    }
-
-    fn rate_hz(&self) -> f64 {
-        -1.0 / (FORGETTING_S * self.lambda.ln())
+        self.axes = [AxisFit::new(), AxisFit::new(), AxisFit::new()];
     }
 }
 
