@@ -28,14 +28,15 @@ run family --scenarios sim/scenarios
 python3 - "$OUT" <<'PY'
 import json, sys
 from pathlib import Path
+sys.path.insert(0, "scripts")
+from loo_table import partners
 out = Path(sys.argv[1])
 print("| physics | motor accuracy | wrong (coaxial partner) / missed | latency p50 / p95 | false flags |")
 print("|---|---|---|---|---|")
 for path in sorted(out.glob("*.json"), key=lambda p: (p.stem != "nominal", p.stem == "family", p.stem)):
     r = json.loads(path.read_text())
     s = r["cascade"]
-    partner = sum(1 for f in r["flights"] if f["cascade"]["kind"] == "wrong_motor"
-                  and f["fault"] and abs(f["fault"]["motor"] - f["cascade"]["motor"]) == 8)
+    partner = partners(r["flights"])
     lat = s.get("latency") or {}
     lat = f'{lat["p50_s"]:.3f} / {lat["p95_s"]:.3f} s' if lat else "–"
     false = s["false_flags"] + s["early_false_alarms"]
