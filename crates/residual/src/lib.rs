@@ -98,6 +98,7 @@
 //! always one contiguous, oldest-first slice for the model, at O(1) per push.
 
 pub mod attitude;
+pub mod commands;
 mod offline;
 mod pipeline;
 mod resample;
@@ -106,24 +107,26 @@ pub mod tracking;
 mod window;
 
 pub use attitude::{Attitude, AttitudeError, Quaternion};
-pub use offline::{residuals_of, residuals_with_counters};
+pub use commands::{CommandColumns, CommandError, CommandSample, MAX_COMMANDS};
+pub use offline::{residuals_of, residuals_with_commands, residuals_with_counters};
 pub use pipeline::{
     ConfigError, Counters, MAX_BODY_RATE_RAD_S, MAX_BUFFER_GRID_POINTS, MAX_GRID_INDEX,
     MAX_RATE_HZ, MeasuredSample, PipelineConfig, PipelineEvent, ResetReason, ResidualPipeline,
     SetpointSample, Stream,
 };
-pub use window::{SpecError, Window, WindowSpec};
+pub use window::{SpecError, Window, WindowSpec, reads_commands};
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Number of features per [`ResidualStep`].
+/// Number of attitude features per [`ResidualStep`] ([`Feature::ALL`]).
 pub const FEATURE_COUNT: usize = 14;
 
-/// One residual feature. The discriminant order is the column order of
-/// [`ResidualStep::features`].
+/// One model input column. The attitude features' discriminant order is the column order of
+/// [`ResidualStep::features`]; the command columns ([`commands`]) name a rotor (0-based here,
+/// 1-based in their names, like the motor numbering).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(try_from = "String", into = "String")]
 pub enum Feature {
     Roll,
     Pitch,
@@ -139,10 +142,14 @@ pub enum Feature {
     YawInnovation,
     RollSetpoint,
     PitchSetpoint,
+    /// `command_N`: rotor N's command spread, `(c − c̄) / c̄`.
+    Command(u8),
+    /// `command_change_N`: rotor N's spread minus its recent average.
+    CommandChange(u8),
 }
 
 impl Feature {
-    /// All features in [`ResidualStep::features`] order.
+    /// The attitude features in [`ResidualStep::features`] order.
     pub const ALL: [Feature; FEATURE_COUNT] = [
         Feature::Roll,
         Feature::Pitch,
@@ -164,9 +171,26 @@ impl Feature {
     /// the first six of [`Feature::ALL`].
     pub const RESIDUALS: [Feature; 6] = *Feature::ALL.first_chunk::<6>().unwrap();
 
-    /// The name used in model metadata and logs.
-    pub const fn name(self) -> &'static str {
+    /// The command columns of an airframe with `rotors` rotors: every spread, then every change.
+    pub fn commands(rotors: usize) -> Vec<Feature> {
+        let rotors = rotors.min(MAX_COMMANDS) as u8;
+        (0..rotors)
+            .map(Feature::Command)
+            .chain((0..rotors).map(Feature::CommandChange))
+            .collect()
+    }
+
+    /// The rotor (0-based) a command column reads, `None` for the attitude features.
+    pub const fn rotor(self) -> Option<usize> {
         match self {
+            Feature::Command(i) | Feature::CommandChange(i) => Some(i as usize),
+            _ => None,
+        }
+    }
+
+    /// The name used in model metadata and logs.
+    pub fn name(self) -> std::borrow::Cow<'static, str> {
+        let fixed = match self {
             Feature::Roll => "roll",
             Feature::Pitch => "pitch",
             Feature::Yaw => "yaw",
@@ -181,11 +205,27 @@ impl Feature {
             Feature::YawInnovation => "yaw_innovation",
             Feature::RollSetpoint => "roll_setpoint",
             Feature::PitchSetpoint => "pitch_setpoint",
-        }
+            Feature::Command(i) => return format!("command_{}", i as usize + 1).into(),
+            Feature::CommandChange(i) => {
+                return format!("command_change_{}", i as usize + 1).into();
+            }
+        };
+        fixed.into()
     }
 
     /// Inverse of [`Feature::name`].
     pub fn from_name(name: &str) -> Option<Feature> {
+        let rotor = |digits: &str| {
+            let n: usize = digits.parse().ok()?;
+            // No leading zeros or signs: exactly one spelling per column.
+            (digits == n.to_string() && (1..=MAX_COMMANDS).contains(&n)).then(|| (n - 1) as u8)
+        };
+        if let Some(digits) = name.strip_prefix("command_change_") {
+            return rotor(digits).map(Feature::CommandChange);
+        }
+        if let Some(digits) = name.strip_prefix("command_") {
+            return rotor(digits).map(Feature::Command);
+        }
         Feature::ALL.into_iter().find(|f| f.name() == name)
     }
 
@@ -195,20 +235,70 @@ impl Feature {
         Feature::from_name(name).ok_or_else(|| SpecError::UnknownFeature(name.to_owned()))
     }
 
-    /// Every feature name, comma-separated, in [`Feature::ALL`] order.
+    /// Every feature name, comma-separated, in [`Feature::ALL`] order, then the command columns.
     pub fn known_names() -> String {
-        Feature::ALL.map(Feature::name).join(", ")
+        let mut names: Vec<String> = Feature::ALL.iter().map(|f| f.name().into_owned()).collect();
+        names.push(format!(
+            "command_N, command_change_N (N = 1..={MAX_COMMANDS})"
+        ));
+        names.join(", ")
     }
 
-    /// Column of this feature in [`ResidualStep::features`].
-    pub const fn index(self) -> usize {
-        self as usize
+    /// Column of an attitude feature in [`ResidualStep::features`]; `None` for command columns.
+    pub const fn index(self) -> Option<usize> {
+        match self {
+            Feature::Command(_) | Feature::CommandChange(_) => None,
+            // Fieldless variants come first, so the discriminant is the column.
+            Feature::Roll => Some(0),
+            Feature::Pitch => Some(1),
+            Feature::Yaw => Some(2),
+            Feature::RollRate => Some(3),
+            Feature::PitchRate => Some(4),
+            Feature::YawRate => Some(5),
+            Feature::RollSetpointRate => Some(6),
+            Feature::PitchSetpointRate => Some(7),
+            Feature::YawSetpointRate => Some(8),
+            Feature::RollInnovation => Some(9),
+            Feature::PitchInnovation => Some(10),
+            Feature::YawInnovation => Some(11),
+            Feature::RollSetpoint => Some(12),
+            Feature::PitchSetpoint => Some(13),
+        }
+    }
+
+    /// The flat column of this feature in [`ResidualStep::columns`]: the attitude features,
+    /// then [`MAX_COMMANDS`] spreads, then as many changes.
+    pub const fn column(self) -> usize {
+        match self {
+            Feature::Command(i) => FEATURE_COUNT + i as usize,
+            Feature::CommandChange(i) => FEATURE_COUNT + MAX_COMMANDS + i as usize,
+            other => match other.index() {
+                Some(i) => i,
+                None => 0,
+            },
+        }
+    }
+}
+
+/// Width of [`ResidualStep::columns`].
+pub const COLUMN_COUNT: usize = FEATURE_COUNT + 2 * MAX_COMMANDS;
+
+impl TryFrom<String> for Feature {
+    type Error = SpecError;
+    fn try_from(name: String) -> Result<Self, SpecError> {
+        Feature::parse(&name)
+    }
+}
+
+impl From<Feature> for String {
+    fn from(feature: Feature) -> String {
+        feature.name().into_owned()
     }
 }
 
 impl fmt::Display for Feature {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.write_str(&self.name())
     }
 }
 
@@ -220,11 +310,46 @@ pub struct ResidualStep {
     /// Values in [`Feature::ALL`] order: radians, then rad/s (rate residuals, then the
     /// setpoint's Euler rates).
     pub features: [f32; FEATURE_COUNT],
+    /// The motor-command columns, when the step carries commands.
+    #[serde(default)]
+    pub commands: CommandColumns,
 }
 
 impl ResidualStep {
+    /// A step without commands.
+    pub fn new(time_s: f64, features: [f32; FEATURE_COUNT]) -> ResidualStep {
+        ResidualStep {
+            time_s,
+            features,
+            commands: CommandColumns::NONE,
+        }
+    }
+
+    /// One column's value; a command column beyond the step's rotors is 0.
     pub fn get(&self, feature: Feature) -> f32 {
-        self.features[feature.index()]
+        let command = |values: &[f32; MAX_COMMANDS], i: u8| {
+            if i < self.commands.count {
+                values[i as usize]
+            } else {
+                0.0
+            }
+        };
+        match feature {
+            Feature::Command(i) => command(&self.commands.spread, i),
+            Feature::CommandChange(i) => command(&self.commands.change, i),
+            other => other.index().map_or(0.0, |i| self.features[i]),
+        }
+    }
+
+    /// Every column flat, in [`Feature::column`] order (what training stores per step).
+    pub fn columns(&self) -> [f32; COLUMN_COUNT] {
+        let mut out = [0.0; COLUMN_COUNT];
+        out[..FEATURE_COUNT].copy_from_slice(&self.features);
+        let n = self.commands.count as usize;
+        out[FEATURE_COUNT..FEATURE_COUNT + n].copy_from_slice(&self.commands.spread[..n]);
+        out[FEATURE_COUNT + MAX_COMMANDS..FEATURE_COUNT + MAX_COMMANDS + n]
+            .copy_from_slice(&self.commands.change[..n]);
+        out
     }
 }
 
@@ -235,11 +360,51 @@ mod tests {
     #[test]
     fn feature_names_round_trip_and_match_indices() {
         for (i, feature) in Feature::ALL.into_iter().enumerate() {
-            assert_eq!(feature.index(), i);
-            assert_eq!(Feature::from_name(feature.name()), Some(feature));
+            assert_eq!(feature.index(), Some(i));
+            assert_eq!(feature.column(), i);
+            assert_eq!(Feature::from_name(&feature.name()), Some(feature));
             assert_eq!(feature.to_string(), feature.name());
         }
         assert_eq!(Feature::from_name("Roll"), None);
         assert_eq!(Feature::YawRate.name(), "yaw_rate");
+    }
+
+    #[test]
+    fn command_columns_are_named_by_one_based_rotor_with_one_spelling() {
+        for feature in Feature::commands(MAX_COMMANDS) {
+            assert_eq!(Feature::from_name(&feature.name()), Some(feature));
+            assert!(feature.column() >= FEATURE_COUNT && feature.column() < COLUMN_COUNT);
+        }
+        assert_eq!(Feature::from_name("command_1"), Some(Feature::Command(0)));
+        assert_eq!(
+            Feature::from_name("command_change_16"),
+            Some(Feature::CommandChange(15))
+        );
+        for bad in [
+            "command_0",
+            "command_01",
+            "command_33",
+            "command_+1",
+            "command_",
+        ] {
+            assert_eq!(Feature::from_name(bad), None, "{bad}");
+        }
+        let json = serde_json_like(Feature::Command(2));
+        assert_eq!(json, "command_3");
+    }
+
+    fn serde_json_like(feature: Feature) -> String {
+        String::from(feature)
+    }
+
+    #[test]
+    fn a_step_reads_command_columns_only_up_to_its_rotor_count() {
+        let mut step = ResidualStep::new(0.0, [1.0; FEATURE_COUNT]);
+        step.commands.spread[3] = 0.5;
+        assert_eq!(step.get(Feature::Command(3)), 0.0, "count 0: no commands");
+        step.commands.count = 4;
+        assert_eq!(step.get(Feature::Command(3)), 0.5);
+        assert_eq!(step.columns()[Feature::Command(3).column()], 0.5);
+        assert_eq!(step.get(Feature::Roll), 1.0);
     }
 }

@@ -1,6 +1,7 @@
 //! Offline convenience for training and replay: recorded streams pushed
 //! through the very same [`ResidualPipeline`] the live daemon runs.
 
+use crate::commands::CommandSample;
 use crate::pipeline::{
     ConfigError, Counters, MAX_GRID_INDEX, MeasuredSample, PipelineConfig, PipelineEvent,
     ResidualPipeline, SetpointSample,
@@ -32,39 +33,51 @@ pub fn residuals_with_counters(
     setpoints: &[SetpointSample],
     config: PipelineConfig,
 ) -> Result<(Vec<PipelineEvent>, Counters), ConfigError> {
+    residuals_with_commands(measured, setpoints, &[], config)
+}
+
+/// [`residuals_with_counters`] with the optional motor-command stream merged in as well
+/// (epoch by epoch like the others; on equal times measured, then setpoint, then commands,
+/// the order an autopilot publishes them in one control cycle).
+pub fn residuals_with_commands(
+    measured: &[MeasuredSample],
+    setpoints: &[SetpointSample],
+    commands: &[CommandSample],
+    config: PipelineConfig,
+) -> Result<(Vec<PipelineEvent>, Counters), ConfigError> {
     let mut pipeline = ResidualPipeline::new(config)?;
     let mut events = Vec::new();
-    let measured_times: Vec<f64> = measured.iter().map(|s| s.time_s).collect();
-    let setpoint_times: Vec<f64> = setpoints.iter().map(|s| s.time_s).collect();
-    let (mut measured_start, mut setpoint_start) = (0, 0);
-    while measured_start < measured.len() || setpoint_start < setpoints.len() {
-        let measured_epoch = next_epoch(&measured_times, measured_start, &config);
-        let setpoint_epoch = next_epoch(&setpoint_times, setpoint_start, &config);
-        measured_start = measured_epoch.end;
-        setpoint_start = setpoint_epoch.end;
-        let mut next_measured = measured
-            .get(measured_epoch)
-            .unwrap_or(&[])
-            .iter()
-            .peekable();
-        let mut next_setpoint = setpoints
-            .get(setpoint_epoch)
-            .unwrap_or(&[])
-            .iter()
-            .peekable();
+    let times: [Vec<f64>; 3] = [
+        measured.iter().map(|s| s.time_s).collect(),
+        setpoints.iter().map(|s| s.time_s).collect(),
+        commands.iter().map(|s| s.time_s).collect(),
+    ];
+    let mut starts = [0usize; 3];
+    while (0..3).any(|i| starts[i] < times[i].len()) {
+        let epochs: [Range<usize>; 3] =
+            std::array::from_fn(|i| next_epoch(&times[i], starts[i], &config));
+        for i in 0..3 {
+            starts[i] = epochs[i].end;
+        }
+        let mut next = epochs.clone().map(|e| e.start);
         loop {
-            let take_measured = match (next_measured.peek(), next_setpoint.peek()) {
-                (Some(m), Some(s)) => m.time_s.total_cmp(&s.time_s).is_le(),
-                (Some(_), None) => true,
-                (None, Some(_)) => false,
-                (None, None) => break,
-            };
-            if take_measured {
-                if let Some(m) = next_measured.next() {
-                    pipeline.push_measured(m);
+            // The stream whose next sample is earliest; lower stream index first on ties.
+            let mut pick: Option<(usize, f64)> = None;
+            for i in 0..3 {
+                if next[i] < epochs[i].end {
+                    let t = times[i][next[i]];
+                    if pick.is_none_or(|(_, best)| t.total_cmp(&best).is_lt()) {
+                        pick = Some((i, t));
+                    }
                 }
-            } else if let Some(s) = next_setpoint.next() {
-                pipeline.push_setpoint(s);
+            }
+            let Some((stream, _)) = pick else { break };
+            let index = next[stream];
+            next[stream] += 1;
+            match stream {
+                0 => pipeline.push_measured(&measured[index]),
+                1 => pipeline.push_setpoint(&setpoints[index]),
+                _ => pipeline.push_commands(&commands[index]),
             }
             while let Some(event) = pipeline.poll() {
                 events.push(event);

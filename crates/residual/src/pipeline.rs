@@ -3,6 +3,7 @@
 //! [`ResidualStep`]s on the grid.
 
 use crate::attitude::{Attitude, AttitudeError, wrap_angle};
+use crate::commands::{CommandColumns, CommandSample, CommandTracker};
 use crate::resample::{GridValue, StreamResampler, StreamSample, grid_time};
 use crate::ring::FixedRing;
 use crate::tracking::TrackingModel;
@@ -196,6 +197,16 @@ pub struct Counters {
     pub events_dropped: u64,
     /// Setpoints dropped because their thrust said the vehicle was not flying.
     pub not_flying: u64,
+    /// Motor-command samples pushed (all of them, valid or not).
+    #[serde(default)]
+    pub command_samples: u64,
+    /// Command samples rejected (a non-finite time or command, or one outside the normalised
+    /// range); each also drops the held commands.
+    #[serde(default)]
+    pub invalid_commands: u64,
+    /// Steps emitted with command columns.
+    #[serde(default)]
+    pub command_steps: u64,
 }
 
 #[derive(Debug, Clone)]
@@ -219,6 +230,8 @@ pub struct ResidualPipeline {
     segment_has_steps: bool,
     /// The online fit of what the controller's tracking explains (the innovation columns).
     tracking: TrackingModel,
+    /// The held motor commands (the command columns).
+    commands: CommandTracker,
 }
 
 /// Whether a setpoint's thrust says the vehicle is not flying. A non-finite thrust is not
@@ -245,10 +258,7 @@ impl ResidualPipeline {
             pending: FixedRing::new(capacity, GridValue::default()),
             last_time: None,
         };
-        let filler = PipelineEvent::Step(ResidualStep {
-            time_s: 0.0,
-            features: [0.0; FEATURE_COUNT],
-        });
+        let filler = PipelineEvent::Step(ResidualStep::new(0.0, [0.0; FEATURE_COUNT]));
         Ok(Self {
             config,
             streams: [stream.clone(), stream],
@@ -258,6 +268,7 @@ impl ResidualPipeline {
             counters: Counters::default(),
             segment_has_steps: false,
             tracking: TrackingModel::new(config.rate_hz),
+            commands: CommandTracker::new(config.rate_hz),
         })
     }
 
@@ -296,6 +307,16 @@ impl ResidualPipeline {
         self.push(Stream::Setpoint, sample.time_s, &sample.attitude, None);
     }
 
+    /// Feed one motor-command sample (same clock as the attitude streams). Optional: steps
+    /// carry command columns only while commands arrive (see [`crate::commands`]). A bad
+    /// sample is counted and drops the held commands; it never ends a segment.
+    pub fn push_commands(&mut self, sample: &CommandSample) {
+        self.counters.command_samples += 1;
+        if !self.commands.push(sample) {
+            self.counters.invalid_commands += 1;
+        }
+    }
+
     /// Drain events made computable by the pushes so far (call in a loop until
     /// `None`, ideally after every push). Never allocates.
     pub fn poll(&mut self) -> Option<PipelineEvent> {
@@ -317,6 +338,7 @@ impl ResidualPipeline {
         self.events.clear();
         self.segment_has_steps = false;
         self.tracking.clear();
+        self.commands.clear();
     }
 
     fn validate(
@@ -511,10 +533,10 @@ impl ResidualPipeline {
         }
         let innovations = self.tracking.step(residuals, setpoint.rates);
         for (axis, innovation) in innovations.iter().enumerate() {
-            features[Feature::RollInnovation.index() + axis] = *innovation as f32;
+            features[Feature::RollInnovation.column() + axis] = *innovation as f32;
         }
-        features[Feature::RollSetpoint.index()] = wrap_angle(setpoint.angles[0]) as f32;
-        features[Feature::PitchSetpoint.index()] = wrap_angle(setpoint.angles[1]) as f32;
+        features[Feature::RollSetpoint.column()] = wrap_angle(setpoint.angles[0]) as f32;
+        features[Feature::PitchSetpoint.column()] = wrap_angle(setpoint.angles[1]) as f32;
         // The input bounds make this unreachable; it is the last line of
         // defence for the promise that every step is finite.
         if features.iter().any(|f| !f.is_finite()) {
@@ -522,9 +544,15 @@ impl ResidualPipeline {
                 stream: Stream::Measured,
             });
         }
+        let time_s = grid_time(measured.index, self.config.rate_hz);
+        let commands: CommandColumns = self.commands.columns_at(time_s, self.config.max_gap_s);
+        if commands.count > 0 {
+            self.counters.command_steps += 1;
+        }
         Ok(ResidualStep {
-            time_s: grid_time(measured.index, self.config.rate_hz),
+            time_s,
             features,
+            commands,
         })
     }
 
@@ -552,6 +580,7 @@ impl ResidualPipeline {
             stream.pending.clear();
         }
         self.tracking.break_history();
+        self.commands.break_history();
     }
 
     fn latest_time(&self) -> f64 {

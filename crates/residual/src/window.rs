@@ -6,6 +6,11 @@
 //! copy, and a push stays O(1) with no allocation.
 
 use crate::{FEATURE_COUNT, Feature, ResidualStep};
+
+/// Whether a spec reads motor-command columns (and so needs steps that carry them).
+pub fn reads_commands(features: &[Feature]) -> bool {
+    features.iter().any(|f| f.rotor().is_some())
+}
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -117,8 +122,8 @@ impl WindowSpec {
 #[derive(Debug, Clone)]
 pub struct Window {
     spec: WindowSpec,
-    /// Index into [`ResidualStep::features`] per column.
-    columns: Vec<usize>,
+    /// The feature of each column (read with [`ResidualStep::get`]).
+    columns: Vec<Feature>,
     /// `2 × length` rows of `width` values.
     buffer: Vec<f32>,
     /// Row (in `0..length`) the next push writes; once full, also the oldest.
@@ -130,7 +135,7 @@ impl Window {
     /// Validate `spec` and allocate the window's storage (the only allocation).
     pub fn new(spec: WindowSpec) -> Result<Self, SpecError> {
         spec.validate()?;
-        let columns = spec.features.iter().map(|f| f.index()).collect();
+        let columns = spec.features.clone();
         let buffer = vec![0.0; 2 * spec.length * spec.width()];
         Ok(Self {
             spec,
@@ -155,7 +160,7 @@ impl Window {
             .zip(&self.spec.std)
             .enumerate()
         {
-            let raw = step.features.get(feature).copied().unwrap_or(0.0);
+            let raw = step.get(feature);
             let value = (raw - mean) / std;
             if let Some(slot) = self.buffer.get_mut(first + column) {
                 *slot = value;
@@ -223,10 +228,7 @@ mod tests {
     use super::*;
 
     fn step(time_s: f64, base: f32) -> ResidualStep {
-        ResidualStep {
-            time_s,
-            features: std::array::from_fn(|i| base + i as f32 * 0.1),
-        }
+        ResidualStep::new(time_s, std::array::from_fn(|i| base + i as f32 * 0.1))
     }
 
     fn names(list: &[&str]) -> Vec<String> {
