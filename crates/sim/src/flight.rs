@@ -254,6 +254,16 @@ impl Simulation {
         let stamped_at_send = scenario.randomization.setpoint_stamped_at_send;
         world.sensors.setpoint_stamped_at_send = stamped_at_send > 0.0
             && rand::RngExt::random_bool(&mut stream(seed, 6), stamped_at_send.min(1.0));
+        // The published commands' thrust curve and quantisation: a stream of their own, and
+        // what is drawn changes only what is published, never the flight.
+        let mut command_draw = stream(seed, 8);
+        world.sensors.command_thrust_expo = scenario
+            .randomization
+            .command_thrust_expo
+            .sample(&mut command_draw);
+        let pwm = scenario.randomization.command_pwm_probability;
+        world.sensors.command_pwm_quantized =
+            pwm > 0.0 && rand::RngExt::random_bool(&mut command_draw, pwm.min(1.0));
         world.yaw_setpoint_steps = draw_yaw_setpoint_steps(
             &scenario.randomization,
             plan.duration_s,
@@ -636,9 +646,14 @@ impl Simulation {
                 rates: [self.rate_sp.x, self.rate_sp.y, self.rate_sp.z],
                 thrust_body: [0.0, 0.0, -self.target.thrust_n / max_thrust],
             }));
+            let sensors = &self.truth.world.sensors;
             self.outbox.push(Published::Motors(MotorSample {
                 timestamp_us,
-                commands: self.commands.clone(),
+                commands: self
+                    .thrusts
+                    .iter()
+                    .map(|&u| sensors.published_command(u))
+                    .collect(),
             }));
         }
     }

@@ -157,6 +157,8 @@ pub fn draw_world(
         drop_probability: r.drop_probability.sample(rng),
         // Drawn by the simulation from a stream of its own (see `Simulation::new`).
         setpoint_stamped_at_send: false,
+        command_thrust_expo: 1.0,
+        command_pwm_quantized: false,
     };
     let speed = r.wind_mean_m_s.sample(rng);
     let heading: f64 = rng.random_range(0.0..std::f64::consts::TAU);

@@ -135,6 +135,14 @@ pub struct Randomization {
     /// does not divide the position loop's (30-58 °/s around a steady 42 °/s on an orbit), a
     /// stream the detector must tolerate from a real ArduPilot. Default 0: PX4's stamps.
     pub setpoint_stamped_at_send: f64,
+    /// The thrust curve of the published motor commands: the command `c` of a rotor asked for
+    /// thrust share `u` solves `u = (1 − e)·c + e·c²` (ArduPilot's `MOT_THST_EXPO`; PX4's
+    /// `actuator_motors` are thrust, e = 0; e = 1 is rotor speed, what this simulator's
+    /// motors take). Drawn per flight, default 0–1, so no model learns one autopilot's curve.
+    pub command_thrust_expo: Range,
+    /// Probability that a flight's published commands are PWM-quantised (1000 steps over the
+    /// range, what `SERVO_OUTPUT_RAW` and `actuator_outputs` carry). Default 0.5.
+    pub command_pwm_probability: f64,
     /// The structure of the physics: stop modes, motors, coaxial wake, aerodynamics and the
     /// controller (`[randomization.physics]`, see [`crate::physics`]).
     pub physics: PhysicsFamily,
@@ -167,6 +175,8 @@ impl Default for Randomization {
             yaw_setpoint_step_deg: Fixed(0.0),
             trajectory_smoothing_s: Between([0.0, 1.5]),
             setpoint_stamped_at_send: 0.0,
+            command_thrust_expo: Between([0.0, 1.0]),
+            command_pwm_probability: 0.5,
             physics: PhysicsFamily::default(),
         }
     }
@@ -200,6 +210,8 @@ impl Randomization {
             yaw_setpoint_step_deg: Fixed(0.0),
             trajectory_smoothing_s: Fixed(0.0),
             setpoint_stamped_at_send: 0.0,
+            command_thrust_expo: Fixed(1.0),
+            command_pwm_probability: 0.0,
             physics: PhysicsFamily::nominal(),
         }
     }
@@ -271,6 +283,21 @@ impl Randomization {
             return Err(format!(
                 "randomization.setpoint_stamped_at_send: {} is not a probability in [0, 1]",
                 self.setpoint_stamped_at_send
+            ));
+        }
+        if !self.command_thrust_expo.valid()
+            || range_lo(self.command_thrust_expo) < 0.0
+            || range_hi(self.command_thrust_expo) > 1.0
+        {
+            return Err(format!(
+                "randomization.command_thrust_expo: {:?} must lie in [0, 1]",
+                self.command_thrust_expo
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.command_pwm_probability) {
+            return Err(format!(
+                "randomization.command_pwm_probability: {} is not a probability in [0, 1]",
+                self.command_pwm_probability
             ));
         }
         self.physics.validate()?;

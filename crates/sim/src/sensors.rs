@@ -36,6 +36,30 @@ pub struct SensorParams {
     /// instead of stamping it when the position loop computed it and sending each once (a PX4
     /// uORB topic). Drawn per flight from [`crate::Randomization::setpoint_stamped_at_send`].
     pub setpoint_stamped_at_send: bool,
+    /// Thrust curve of the published commands ([`crate::Randomization::command_thrust_expo`]).
+    pub command_thrust_expo: f64,
+    /// Whether the published commands are PWM-quantised (1000 steps).
+    pub command_pwm_quantized: bool,
+}
+
+impl SensorParams {
+    /// The command an autopilot with this flight's thrust curve publishes for thrust share
+    /// `thrust` (0–1): the root of `u = (1 − e)·c + e·c²`, PWM-quantised where drawn so.
+    pub fn published_command(&self, thrust: f64) -> f64 {
+        let u = thrust.clamp(0.0, 1.0);
+        let e = self.command_thrust_expo.clamp(0.0, 1.0);
+        let c = if e < 1e-9 {
+            u
+        } else {
+            let b = 1.0 - e;
+            (-b + (b * b + 4.0 * e * u).sqrt()) / (2.0 * e)
+        };
+        if self.command_pwm_quantized {
+            (c * 1000.0).round() / 1000.0
+        } else {
+            c
+        }
+    }
 }
 
 /// The attitude estimator and gyro.
