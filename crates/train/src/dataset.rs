@@ -409,7 +409,7 @@ fn build(
         }
     }
 
-    let columns: Vec<usize> = task.features.iter().map(|f| f.index()).collect();
+    let columns: Vec<usize> = task.features.iter().map(|f| f.column()).collect();
     let mut splits = Split::ALL.map(|_| Dataset::empty(task.window, columns.len()));
     let mut summary = Split::ALL.map(|_| SplitSummary {
         candidates: vec![0; num_classes],

@@ -22,7 +22,11 @@ pub fn model_meta(
         role: task.role.clone(),
         airframe: airframe.to_owned(),
         rotor_count,
-        features: task.features.iter().map(|f| f.name().to_owned()).collect(),
+        features: task
+            .features
+            .iter()
+            .map(|f| f.name().into_owned())
+            .collect(),
         mean: task.mean.clone(),
         std: task.std.clone(),
         window: task.window,

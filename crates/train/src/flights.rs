@@ -6,8 +6,8 @@ use std::sync::Mutex;
 use indicatif::ProgressBar;
 use rand::RngExt;
 use rotorfdi_residual::{
-    Attitude, FEATURE_COUNT, MeasuredSample, PipelineConfig, PipelineEvent, SetpointSample,
-    residuals_of,
+    Attitude, COLUMN_COUNT, CommandSample, MeasuredSample, PipelineConfig, PipelineEvent,
+    SetpointSample, residuals_with_commands,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, Flight, Partition, Scenario, SimOptions};
 use rotorfdi_sim::{Simulation, flight};
@@ -55,8 +55,9 @@ pub struct FaultTiming {
 pub struct Segment {
     /// Grid time of each step, vehicle clock seconds.
     pub times_s: Vec<f64>,
-    /// Features of each step, in `Feature::ALL` order.
-    pub steps: Vec<[f32; FEATURE_COUNT]>,
+    /// Every column of each step, in `Feature::column` order (the command columns are 0 on
+    /// steps without commands).
+    pub steps: Vec<[f32; COLUMN_COUNT]>,
 }
 
 /// One simulated flight reduced to what dataset building needs.
@@ -352,11 +353,17 @@ pub fn flight_segments(
         times_s: Vec::new(),
         steps: Vec::new(),
     };
-    for event in residuals_of(&measured, &setpoints, pipeline)? {
+    let commands: Vec<CommandSample> = flight
+        .motors
+        .iter()
+        .filter_map(|m| CommandSample::new(clock_seconds(m.timestamp_us), &m.commands).ok())
+        .collect();
+    let (events, _) = residuals_with_commands(&measured, &setpoints, &commands, pipeline)?;
+    for event in events {
         match event {
             PipelineEvent::Step(step) => {
                 current.times_s.push(step.time_s);
-                current.steps.push(step.features);
+                current.steps.push(step.columns());
             }
             PipelineEvent::SegmentReset { .. } => {
                 if !current.steps.is_empty() {

@@ -58,7 +58,7 @@ pub(crate) fn choose_with_hard_negatives(
     let rows_of =
         |w: &WindowRef| &set.flights[w.flight].segments[w.segment].steps[w.start..][..window];
     let Some(miner) = miner else {
-        let (roll, pitch) = (Feature::Roll.index(), Feature::Pitch.index());
+        let (roll, pitch) = (Feature::Roll.column(), Feature::Pitch.column());
         let energy = |w: &WindowRef| -> f64 {
             rows_of(w)
                 .iter()
@@ -140,7 +140,7 @@ impl Miner {
             .iter()
             .map(|name| {
                 Feature::parse(name)
-                    .map(Feature::index)
+                    .map(Feature::column)
                     .map_err(|e| format!("has an input of another kind: {e}"))
             })
             .collect::<Result<Vec<_>, _>>()?;

@@ -328,7 +328,11 @@ fn train_and_export(
         file,
         role: task.role.clone(),
         labels: task.classes.iter().map(|c| c.label.clone()).collect(),
-        features: task.features.iter().map(|f| f.name().to_owned()).collect(),
+        features: task
+            .features
+            .iter()
+            .map(|f| f.name().into_owned())
+            .collect(),
         window: task.window,
         dataset_seed: set.seed,
         dataset: DatasetSizes {

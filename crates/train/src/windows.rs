@@ -152,7 +152,7 @@ mod tests {
     fn windows_stay_inside_segments_and_after_warmup() {
         let segment = |first: usize, n: usize| Segment {
             times_s: (first..first + n).map(|k| k as f64 / RATE).collect(),
-            steps: vec![[0.0; rotorfdi_residual::FEATURE_COUNT]; n],
+            steps: vec![[0.0; rotorfdi_residual::COLUMN_COUNT]; n],
         };
         let flight = FlightFeatures {
             spec: FlightSpec {

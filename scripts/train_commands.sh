@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Trains the with-commands set into weights/commands/ (or $OUT): a region model and four
+# locators that read the fourteen attitude columns plus every rotor's motor-command spread and
+# its change (`command_N`, `command_change_N`, see crates/residual/src/commands.rs), on the
+# scenarios' whole physics family with the published commands' thrust curve and PWM
+# quantisation randomized. Smaller than train_shipped.sh: the commands make the task easier
+# and the set was trained within one session (flights and windows at about 60 %).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:-weights/commands}
+ROTORS=${ROTORS:-16}
+mkdir -p "$OUT"
+export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
+ATTITUDE=roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint
+COMMANDS=$(for i in $(seq 1 "$ROTORS"); do printf ",command_%d" "$i"; done)$(for i in $(seq 1 "$ROTORS"); do printf ",command_change_%d" "$i"; done)
+FEATURES=${FEATURES:-$ATTITUDE$COMMANDS}
+TRAIN="cargo run --release -q -p rotorfdi-train -- --airframe sim/airframes/hexadecarotor.toml --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"
+step() { echo "== $* ($(date -u +%H:%M:%S))"; }
+
+if [ "${SKIP_REGION:-0}" = 1 ]; then step "region kept ($OUT/region.safetensors)"; else
+step region
+$TRAIN --seed 18 --flights 320 --region-windows 10000 4000 --only region \
+    --region-features "$FEATURES" --yaw-steps-per-minute 0.5 3 --yaw-step-deg 10 180 \
+    --region-early-windows 0.3 0.4 --region-min-post-fault-steps 3
+fi
+step locators
+$TRAIN --seed 11 --flights 800 --locator-windows 3000 --locator-no-fault-windows 3000 \
+    --locator-min-post-fault-steps 5 --locator-early-windows 0.3 0.5 --only locators \
+    --locator-features "$FEATURES"
+step done
