@@ -71,6 +71,7 @@ fn push_sample(pipeline: &mut ResidualPipeline, sample: &Sample) {
     match sample {
         Sample::Measured(m) => pipeline.push_measured(m),
         Sample::Setpoint(s) => pipeline.push_setpoint(s),
+        Sample::Commands(c) => pipeline.push_commands(c),
     }
 }
 
@@ -175,6 +176,7 @@ fn cascade(c: &mut Criterion) {
         features: [
             0.01, -0.02, 0.003, 0.1, -0.2, 0.03, 0.05, -0.1, 0.02, 0.01, -0.02, 0.003, 0.0, 0.0,
         ],
+        commands: Default::default(),
     };
     let mut region = window_of(detector.region_model());
     group.bench_function("push_region", |b| {

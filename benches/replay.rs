@@ -173,6 +173,7 @@ fn pipeline_events(monitor: &Monitor, samples: &[Sample]) -> Vec<PipelineEvent> 
         match sample {
             Sample::Measured(m) => pipeline.push_measured(m),
             Sample::Setpoint(s) => pipeline.push_setpoint(s),
+            Sample::Commands(c) => pipeline.push_commands(c),
         }
         events.extend(std::iter::from_fn(|| pipeline.poll()));
     }

@@ -4,7 +4,7 @@
 //! sequence of measured and setpoint samples on the vehicle clock; [`drive`] pushes such a
 //! sequence through a monitor exactly as the live daemon pushes decoded packets.
 
-use rotorfdi_residual::{Attitude, MeasuredSample, SetpointSample};
+use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, SetpointSample};
 use rotorfdi_sim::Flight;
 
 use crate::{Monitor, MonitorEvent};
@@ -16,6 +16,8 @@ pub enum Sample {
     Measured(MeasuredSample),
     /// Attitude setpoint.
     Setpoint(SetpointSample),
+    /// Motor commands, rotor 1 first (optional; see [`Monitor::with_commands`]).
+    Commands(CommandSample),
 }
 
 impl Sample {
@@ -24,6 +26,7 @@ impl Sample {
         match self {
             Sample::Measured(m) => m.time_s,
             Sample::Setpoint(s) => s.time_s,
+            Sample::Commands(c) => c.time_s,
         }
     }
 }
@@ -33,8 +36,19 @@ pub fn seconds(timestamp_us: u64) -> f64 {
     timestamp_us as f64 * 1e-6
 }
 
-/// The samples a simulated flight published, merged in time order (measured first on ties,
-/// as an estimator publishes before the controller that consumes it).
+/// The samples a simulated flight published, motor commands included, merged in time order
+/// (measured, then setpoint, then commands on ties: the order of one control cycle).
+pub fn sim_samples_with_commands(flight: &Flight) -> Vec<Sample> {
+    let commands = flight.motors.iter().filter_map(|m| {
+        CommandSample::new(seconds(m.timestamp_us), &m.commands)
+            .ok()
+            .map(Sample::Commands)
+    });
+    merge(sim_samples(flight), commands.collect())
+}
+
+/// The attitude and setpoint samples a simulated flight published, merged in time order
+/// (measured first on ties, as an estimator publishes before the controller that consumes it).
 pub fn sim_samples(flight: &Flight) -> Vec<Sample> {
     let measured = flight.attitude.iter().map(|a| {
         Sample::Measured(MeasuredSample {
@@ -74,6 +88,7 @@ pub fn push(monitor: &mut Monitor, sample: &Sample, mut on_event: impl FnMut(Mon
     match sample {
         Sample::Measured(m) => monitor.push_measured(m),
         Sample::Setpoint(s) => monitor.push_setpoint(s),
+        Sample::Commands(c) => monitor.push_commands(c),
     }
     while let Some(event) = monitor.poll() {
         on_event(event);

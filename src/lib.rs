@@ -13,6 +13,7 @@
 //! replay is the decision the daemon would have made.
 #![forbid(unsafe_code)]
 
+pub mod autopilot_checks;
 pub mod baseline;
 pub mod detector;
 pub mod eval;
@@ -20,5 +21,6 @@ pub mod feed;
 pub mod link;
 pub mod replay;
 pub use detector::{
-    Detector, DetectorConfig, DetectorError, FaultDecision, FaultFlags, Monitor, MonitorEvent,
+    Detector, DetectorConfig, DetectorError, FaultDecision, FaultFlags, InputSet, Monitor,
+    MonitorEvent,
 };

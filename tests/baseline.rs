@@ -35,6 +35,7 @@ fn residual_events(motor: Option<usize>) -> Vec<PipelineEvent> {
         match s {
             rotorfdi::feed::Sample::Measured(m) => measured.push(m),
             rotorfdi::feed::Sample::Setpoint(p) => setpoint.push(p),
+            rotorfdi::feed::Sample::Commands(_) => {}
         }
     }
     residuals_of(&measured, &setpoint, PipelineConfig::default()).unwrap()

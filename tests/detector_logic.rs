@@ -407,6 +407,7 @@ fn a_non_finite_step_restarts_the_windows() {
             features: [
                 roll, bad, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
             ],
+            commands: Default::default(),
         });
         assert!(detector.update(&step).is_empty());
         assert_eq!(detector.status(), DetectorStatus::NoData);
@@ -414,6 +415,7 @@ fn a_non_finite_step_restarts_the_windows() {
     let bad_time = PipelineEvent::Step(ResidualStep {
         time_s: f64::NAN,
         features: [roll; rotorfdi_residual::FEATURE_COUNT],
+        commands: Default::default(),
     });
     assert!(detector.update(&bad_time).is_empty());
     assert_eq!(detector.counters().invalid_steps, 3);

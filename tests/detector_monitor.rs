@@ -196,6 +196,7 @@ fn step_events_come_first_and_see_the_state_after_their_step() {
                     assert_eq!(d.motor, motor);
                 }
                 MonitorEvent::RegionConfirmed { time_s, .. }
+                | MonitorEvent::InputsChanged { time_s, .. }
                 | MonitorEvent::RegionReleased { time_s, .. } => {
                     assert_eq!(Some(time_s), last_step_time);
                 }

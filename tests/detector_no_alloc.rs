@@ -13,7 +13,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use rotorfdi::detector::{Detector, DetectorConfig, Monitor, MonitorEvent};
-use rotorfdi_residual::{Attitude, MeasuredSample, PipelineConfig, SetpointSample};
+use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, PipelineConfig, SetpointSample};
 use support::*;
 
 struct CountingAllocator;
@@ -110,6 +110,7 @@ struct Seen {
     confirmations: usize,
     releases: usize,
     decisions: usize,
+    input_changes: usize,
 }
 
 fn drive(monitor: &mut Monitor, samples: &[(MeasuredSample, SetpointSample)], seen: &mut Seen) {
@@ -121,6 +122,7 @@ fn drive(monitor: &mut Monitor, samples: &[(MeasuredSample, SetpointSample)], se
                 MonitorEvent::Step(_) => seen.steps += 1,
                 MonitorEvent::SegmentReset { .. } => seen.resets += 1,
                 MonitorEvent::Ready { .. } => seen.ready += 1,
+                MonitorEvent::InputsChanged { .. } => seen.input_changes += 1,
                 MonitorEvent::RegionConfirmed { .. } => seen.confirmations += 1,
                 MonitorEvent::RegionReleased { .. } => seen.releases += 1,
                 MonitorEvent::FaultDetected(_) => seen.decisions += 1,
@@ -220,4 +222,62 @@ fn only_the_decision_allocates_and_latched_steps_do_not() {
     let latched = allocations_during(|| drive(&mut monitor, &samples[60..], &mut seen));
     assert_eq!(latched, 0);
     assert!(monitor.flags().is_failed(motor));
+}
+
+#[test]
+fn the_with_commands_path_never_allocates_either() {
+    let attitude = Rig::hexadecarotor();
+    let commands = Rig::reading("hexadecarotor", "command_1", "command_2");
+    let never_decide = DetectorConfig {
+        locator_confidence: 1.0,
+        locator_max_wait_steps: u32::MAX,
+        ..DetectorConfig::default()
+    };
+    let mut monitor = Monitor::new(attitude.detector(never_decide), PipelineConfig::default())
+        .unwrap()
+        .with_commands(commands.detector(never_decide))
+        .unwrap();
+    monitor.set_step_events(true);
+    let motor = 9;
+    // Rotor 1's spread votes for motor 9's region, rotor 2's for motor 9 itself.
+    let (s1, s2) = (
+        commands.roll_for(Some(commands.region_of(motor))),
+        commands.pitch_for(motor),
+    );
+    let rest = -(f64::from(s1) + f64::from(s2)) / 14.0;
+    let mut failed = vec![0.5 * (1.0 + rest); 16];
+    failed[0] = 0.5 * (1.0 + f64::from(s1));
+    failed[1] = 0.5 * (1.0 + f64::from(s2));
+    let quiet = attitude.roll_for(None);
+    let samples = flight(&[(60, quiet, 0.0, 0.0), (60, quiet, 0.0, 0.0)]);
+    let commands: Vec<Option<CommandSample>> = samples
+        .iter()
+        .enumerate()
+        // Commands for the first 80 steps, then none: the inputs switch both ways.
+        .map(|(i, (m, _))| (i < 80).then(|| CommandSample::new(m.time_s, &failed).unwrap()))
+        .collect();
+    let mut seen = Seen::default();
+    let allocations = allocations_during(|| {
+        for ((measured, setpoint), commands) in samples.iter().zip(&commands) {
+            monitor.push_measured(measured);
+            monitor.push_setpoint(setpoint);
+            if let Some(c) = commands {
+                monitor.push_commands(c);
+            }
+            while let Some(event) = monitor.poll() {
+                match event {
+                    MonitorEvent::InputsChanged { .. } => seen.input_changes += 1,
+                    MonitorEvent::RegionConfirmed { .. } => seen.confirmations += 1,
+                    MonitorEvent::FaultDetected(_) => seen.decisions += 1,
+                    _ => seen.steps += 1,
+                }
+            }
+        }
+    });
+    assert_eq!(allocations, 0, "{seen:?}");
+    assert_eq!((seen.input_changes, seen.decisions), (2, 0), "{seen:?}");
+    assert!(
+        seen.confirmations >= 1,
+        "the commands set located: {seen:?}"
+    );
 }

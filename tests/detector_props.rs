@@ -230,6 +230,9 @@ fn check_event(
             prop_assert!(tracker.ready_at.is_none(), "Ready twice in one segment");
             tracker.ready_at = Some(*time_s);
         }
+        MonitorEvent::InputsChanged { .. } => {
+            prop_assert!(false, "no commands are pushed, so the inputs never change");
+        }
         MonitorEvent::RegionConfirmed {
             first_evidence_time_s,
             time_s,
@@ -388,7 +391,7 @@ proptest! {
                 Some((time_s, features)) => {
                     // Mostly a sane clock, so windows do fill.
                     let time_s = if i % 7 == 0 { time_s } else { i as f64 * 0.02 };
-                    PipelineEvent::Step(ResidualStep { time_s, features })
+                    PipelineEvent::Step(ResidualStep::new(time_s, features))
                 }
                 None => PipelineEvent::SegmentReset {
                     time_s: i as f64 * 0.02,

@@ -178,13 +178,20 @@ pub struct Rig {
 
 impl Rig {
     pub fn new(airframe: &str) -> Rig {
+        Rig::reading(airframe, "roll", "pitch")
+    }
+
+    /// A rig whose region model reads `region_feature` and whose locators read
+    /// `locator_feature` (with the same normalisation and classes as [`Rig::new`]'s), e.g. a
+    /// with-commands set reading `command_1` and `command_2`.
+    pub fn reading(airframe: &str, region_feature: &str, locator_feature: &str) -> Rig {
         let partition = partition_of(airframe);
         let rotors = partition.rotor_count;
         let region = region_model_with(meta(
             ModelRole::Region,
             airframe,
             rotors,
-            "roll",
+            region_feature,
             (REGION_MEAN, REGION_STD, REGION_WINDOW),
             region_targets(&partition),
         ));
@@ -198,7 +205,7 @@ impl Rig {
                     },
                     airframe,
                     rotors,
-                    "pitch",
+                    locator_feature,
                     (LOCATOR_MEAN, LOCATOR_STD, LOCATOR_WINDOW),
                     locator_targets(&r.motors),
                 ))
@@ -350,6 +357,7 @@ pub fn step_event(k: usize, roll: f32, pitch: f32) -> PipelineEvent {
                 .copied()
                 .unwrap_or(0.0)
         }),
+        commands: Default::default(),
     })
 }
 

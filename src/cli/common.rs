@@ -33,3 +33,9 @@ pub fn load_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor> {
     rotorfdi::detector::load_monitor(dir, airframe)
         .with_context(|| format!("loading the detector from {}", dir.display()))
 }
+
+/// [`load_monitor`] without the with-commands set (`weights/commands/`): attitude only.
+pub fn load_attitude_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor> {
+    rotorfdi::detector::load_attitude_monitor(dir, airframe)
+        .with_context(|| format!("loading the detector from {}", dir.display()))
+}

@@ -161,6 +161,14 @@ pub fn run(args: DemoArgs) -> Result<ExitCode> {
                 "windows full, detector watching".into(),
                 String::new(),
             )),
+            ReplayEvent::InputsChanged {
+                vehicle_time_s,
+                inputs,
+            } => timeline.push((
+                *vehicle_time_s,
+                format!("deciding from {}", inputs.name()),
+                String::new(),
+            )),
             ReplayEvent::RegionConfirmed {
                 region,
                 first_evidence_time_s,

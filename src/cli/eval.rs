@@ -8,13 +8,13 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
 use rotorfdi::eval::{
-    EvalPlan, WindowLabelling, check_targets, evaluate, markdown, stage_latencies, summarize,
-    targets_markdown, window_markdown, window_tables,
+    EvalPlan, WindowLabelling, check_targets, detector_rows, evaluate, markdown, stage_latencies,
+    summarize, targets_markdown, window_markdown, window_tables,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, PhysicsMember, Scenario};
 use rotorfdi_train::DatasetConfig;
 
-use super::common::{load_monitor, scenario_files};
+use super::common::{load_attitude_monitor, load_monitor, scenario_files};
 use rotorfdi::DetectorConfig;
 
 /// Arguments of `rotorfdi eval`.
@@ -56,6 +56,10 @@ pub struct EvalArgs {
     /// weights: for tuning them on a seed of their own before the report run.
     #[arg(long)]
     pub detector_config: Option<PathBuf>,
+    /// Leave the with-commands set (`WEIGHTS/commands/`) out: the cascade decides from the
+    /// attitude alone, as on a link that carries no motor outputs.
+    #[arg(long)]
+    pub attitude_only: bool,
     /// Stress test: put abrupt yaw-setpoint steps into every flight at this many per minute
     /// (drawn per flight between the two values), overriding the scenarios'. Either yaw-step
     /// flag turns them on; the other keeps the training default (0.5-3 per minute, 10-180°).
@@ -116,7 +120,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     for scenario in &mut scenarios {
         stress.override_randomization(&mut scenario.randomization);
     }
-    let mut monitor = load_monitor(&args.weights, &airframe)?;
+    let mut monitor = if args.attitude_only {
+        load_attitude_monitor(&args.weights, &airframe)?
+    } else {
+        load_monitor(&args.weights, &airframe)?
+    };
     if let Some(path) = &args.detector_config {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
@@ -181,6 +189,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "physics": stress.physics_only,
             "detector_config": detector_config, "windows": tables,
             "cascade": cascade, "cascade_stages": cascade_stages, "baseline": baseline,
+            "detectors": detector_rows(&results).into_iter().collect::<Vec<_>>(),
+            "inputs": if monitor.commands_detector().is_some() { "attitude + motor commands" } else { "attitude only" },
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
         });
         value[extra.0] = extra.1;
@@ -233,8 +243,6 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "{}",
             markdown(
                 &results,
-                &cascade,
-                &baseline,
                 Effectiveness::from_airframe(&airframe).rotor_count(),
                 &rotorfdi_sim::physics::coaxial_pairs(&airframe)
                     .iter()
@@ -246,14 +254,16 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The same detector with other thresholds (validated by the detector).
-fn rebuild_with(monitor: rotorfdi::Monitor, config: DetectorConfig) -> Result<rotorfdi::Monitor> {
-    let pipeline = *monitor.pipeline_config();
-    let mut detector = monitor.into_detector();
-    detector
-        .set_config(config)
+/// The same detector with other thresholds for its attitude-only set (validated by the
+/// detector); a with-commands set keeps its own.
+fn rebuild_with(
+    mut monitor: rotorfdi::Monitor,
+    config: DetectorConfig,
+) -> Result<rotorfdi::Monitor> {
+    monitor
+        .set_detector_config(config)
         .context("the --detector-config thresholds")?;
-    Ok(rotorfdi::Monitor::new(detector, pipeline)?)
+    Ok(monitor)
 }
 
 /// Puts `evaluation` into the weights' model card, keeping everything else as it is.

@@ -237,6 +237,9 @@ fn print_events(name: &str, done: &FileReplay, json: bool) {
         let t = event.vehicle_time_s() - origin;
         let text = match event {
             ReplayEvent::Ready { .. } => "windows full, detector watching".to_string(),
+            ReplayEvent::InputsChanged { inputs, .. } => {
+                format!("deciding from {}", inputs.name())
+            }
             ReplayEvent::Reset { reason, .. } => {
                 resets += 1;
                 if resets > TIMELINE_RESETS {

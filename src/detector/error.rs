@@ -64,6 +64,9 @@ pub enum DetectorError {
         /// The airframe in the model's metadata.
         found: String,
     },
+    /// The with-commands model set is for another vehicle than the attitude-only set.
+    #[error("{0}")]
+    SetMismatch(String),
     /// A model was trained for another rotor count.
     #[error("{model}: trained for {found} rotors, but the airframe has {expected}")]
     RotorCountMismatch {

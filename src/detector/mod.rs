@@ -146,5 +146,7 @@ pub use files::{
     REGION_FILE, locator_file_name, locator_member_file_name, region_member_file_name,
 };
 pub use flags::{FaultFlags, MAX_ROTORS};
-pub use monitor::{Monitor, MonitorCounters, MonitorEvent};
-pub use shipped::{THRESHOLDS_FILE, load_monitor, shipped_config};
+pub use monitor::{InputSet, Monitor, MonitorCounters, MonitorEvent};
+pub use shipped::{
+    COMMANDS_DIR, THRESHOLDS_FILE, load_attitude_monitor, load_monitor, shipped_config,
+};

@@ -3,8 +3,8 @@
 use std::collections::VecDeque;
 
 use rotorfdi_residual::{
-    Counters, MeasuredSample, PipelineConfig, PipelineEvent, ResetReason, ResidualPipeline,
-    ResidualStep, SetpointSample,
+    CommandSample, Counters, MeasuredSample, PipelineConfig, PipelineEvent, ResetReason,
+    ResidualPipeline, ResidualStep, SetpointSample,
 };
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +55,34 @@ pub enum MonitorEvent {
     },
     /// A fault was decided; the detector is latched.
     FaultDetected(FaultDecision),
+    /// The model set that decides changed: to the with-commands set once its windows are
+    /// full of steps carrying motor commands, back to attitude only when the commands stop
+    /// (or stop covering every rotor). Evidence of one set never carries over to the other.
+    InputsChanged {
+        /// Time of the step from which `inputs` decide.
+        time_s: f64,
+        /// The set that decides from this step on.
+        inputs: InputSet,
+    },
+}
+
+/// Which model set decides ([`Monitor::with_commands`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputSet {
+    /// The attitude-only models: the default, and the fallback whenever commands are missing.
+    Attitude,
+    /// The models that also read the motor commands.
+    Commands,
+}
+
+impl InputSet {
+    pub fn name(self) -> &'static str {
+        match self {
+            InputSet::Attitude => "attitude only",
+            InputSet::Commands => "attitude + motor commands",
+        }
+    }
 }
 
 impl From<DetectorEvent> for MonitorEvent {
@@ -97,7 +125,17 @@ pub struct MonitorCounters {
 #[derive(Debug, Clone)]
 pub struct Monitor {
     pipeline: ResidualPipeline,
+    /// The attitude-only cascade: fed every step, so it is warm whenever it must take over.
     detector: Detector,
+    /// The with-commands cascade, fed only steps whose commands cover every rotor; any other
+    /// step restarts its windows, so none of its windows mixes the two kinds of step.
+    commands: Option<Detector>,
+    /// Whether the with-commands cascade holds steps since its last restart.
+    commands_fed: bool,
+    /// The set whose events are handed out and whose flags count.
+    active: InputSet,
+    /// Once a set has decided, it stays the one (its flags are the monitor's).
+    latched: bool,
     /// Events of the pipeline event being handed out. Refilled only when empty, so it never
     /// holds more than one pipeline event's worth and never grows past its initial capacity.
     pending: VecDeque<MonitorEvent>,
@@ -119,10 +157,61 @@ impl Monitor {
         Ok(Monitor {
             pipeline,
             detector,
-            // A step event plus whatever the detector made of that step.
-            pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 1),
+            commands: None,
+            commands_fed: false,
+            active: InputSet::Attitude,
+            latched: false,
+            // A step event, an inputs change and whatever the deciding set made of that step.
+            pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 2),
             step_events: false,
         })
+    }
+
+    /// Adds the with-commands model set: it decides whenever its windows are full of steps
+    /// that carry motor commands for every rotor, the attitude-only set otherwise. It must be
+    /// for the same airframe, regions and grid rate.
+    pub fn with_commands(mut self, commands: Detector) -> Result<Monitor, DetectorError> {
+        let same = commands.airframe() == self.detector.airframe()
+            && commands.partition() == self.detector.partition();
+        if !same {
+            return Err(DetectorError::SetMismatch(format!(
+                "the with-commands models are for {} with {} regions, the attitude models for {} with {}",
+                commands.airframe(),
+                commands.partition().regions.len(),
+                self.detector.airframe(),
+                self.detector.partition().regions.len()
+            )));
+        }
+        if !rates_match(commands.rate_hz(), self.detector.rate_hz()) {
+            return Err(DetectorError::RateMismatch {
+                model: "the with-commands models".to_string(),
+                found_hz: commands.rate_hz(),
+                reference: "the attitude models".to_string(),
+                expected_hz: self.detector.rate_hz(),
+            });
+        }
+        self.commands = Some(commands);
+        Ok(self)
+    }
+
+    /// The with-commands set, if the monitor has one.
+    pub fn commands_detector(&self) -> Option<&Detector> {
+        self.commands.as_ref()
+    }
+
+    /// The set that decides now.
+    pub fn inputs(&self) -> InputSet {
+        self.active
+    }
+
+    /// Replaces the attitude-only set's thresholds (see [`Detector::set_config`]) and resets.
+    pub fn set_detector_config(
+        &mut self,
+        config: super::DetectorConfig,
+    ) -> Result<(), DetectorError> {
+        self.detector.set_config(config)?;
+        self.reset();
+        Ok(())
     }
 
     /// Whether [`Monitor::poll`] also returns every residual step (off by default). Meant for
@@ -140,6 +229,11 @@ impl Monitor {
     /// Feeds one attitude-setpoint sample (same clock as the measured samples).
     pub fn push_setpoint(&mut self, sample: &SetpointSample) {
         self.pipeline.push_setpoint(sample);
+    }
+
+    /// Feeds one motor-command sample (same clock). Optional: see [`Monitor::with_commands`].
+    pub fn push_commands(&mut self, sample: &CommandSample) {
+        self.pipeline.push_commands(sample);
     }
 
     /// The next event, or `None` once everything pushed so far has been handled.
@@ -161,9 +255,69 @@ impl Monitor {
                 }
                 PipelineEvent::Step(_) => {}
             }
-            for detected in self.detector.update(&event) {
+            self.dispatch(&event);
+        }
+    }
+
+    /// Runs both sets on one pipeline event and queues the events of the set that decides.
+    fn dispatch(&mut self, event: &PipelineEvent) {
+        let attitude = self.detector.update(event);
+        let Some(commands) = self.commands.as_mut() else {
+            for detected in attitude {
                 self.pending.push_back(detected.into());
             }
+            return;
+        };
+        let rotors = commands.partition().rotor_count;
+        let with_commands = match event {
+            PipelineEvent::Step(step) if step.commands.covers(rotors) => {
+                self.commands_fed = true;
+                Some(commands.update(event))
+            }
+            PipelineEvent::Step(step) if self.commands_fed => {
+                // Commands stopped: its windows restart, so none mixes the two kinds of step.
+                self.commands_fed = false;
+                let reset = PipelineEvent::SegmentReset {
+                    time_s: step.time_s,
+                    reason: ResetReason::NonFinite {
+                        stream: rotorfdi_residual::Stream::Setpoint,
+                    },
+                };
+                commands.update(&reset);
+                None
+            }
+            PipelineEvent::SegmentReset { .. } => {
+                self.commands_fed = false;
+                Some(commands.update(event))
+            }
+            PipelineEvent::Step(_) => None,
+        };
+        if !self.latched {
+            let ready = commands.status() != DetectorStatus::NoData;
+            let next = if ready {
+                InputSet::Commands
+            } else {
+                InputSet::Attitude
+            };
+            if next != self.active {
+                self.active = next;
+                if let PipelineEvent::Step(step) = event {
+                    self.pending.push_back(MonitorEvent::InputsChanged {
+                        time_s: step.time_s,
+                        inputs: next,
+                    });
+                }
+            }
+        }
+        let chosen = match self.active {
+            InputSet::Attitude => Some(attitude),
+            InputSet::Commands => with_commands,
+        };
+        for detected in chosen.into_iter().flatten() {
+            if matches!(detected, DetectorEvent::FaultDetected(_)) {
+                self.latched = true;
+            }
+            self.pending.push_back(detected.into());
         }
     }
 
@@ -172,19 +326,34 @@ impl Monitor {
     pub fn reset(&mut self) {
         self.pipeline.reset();
         self.detector.reset();
+        if let Some(commands) = self.commands.as_mut() {
+            commands.reset();
+        }
+        self.commands_fed = false;
+        self.active = InputSet::Attitude;
+        self.latched = false;
         self.pending.clear();
     }
 
-    /// The fault flags.
+    /// The fault flags (of the set that decided, once one has).
     pub fn flags(&self) -> &FaultFlags {
-        self.detector.flags()
+        self.detector().flags()
     }
 
     pub fn status(&self) -> DetectorStatus {
-        self.detector.status()
+        self.detector().status()
     }
 
+    /// The set that decides now ([`Monitor::inputs`]): its probabilities, thresholds, flags.
     pub fn detector(&self) -> &Detector {
+        match (self.active, self.commands.as_ref()) {
+            (InputSet::Commands, Some(commands)) => commands,
+            _ => &self.detector,
+        }
+    }
+
+    /// The attitude-only set, whichever decides.
+    pub fn attitude_detector(&self) -> &Detector {
         &self.detector
     }
 
@@ -195,7 +364,7 @@ impl Monitor {
     pub fn counters(&self) -> MonitorCounters {
         MonitorCounters {
             pipeline: *self.pipeline.counters(),
-            detector: *self.detector.counters(),
+            detector: *self.detector().counters(),
         }
     }
 

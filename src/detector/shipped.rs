@@ -11,6 +11,10 @@ use super::{Detector, DetectorConfig, DetectorError, Monitor};
 /// File next to the weights that holds the tuned [`DetectorConfig`].
 pub const THRESHOLDS_FILE: &str = "detector.json";
 
+/// Folder inside a weights folder that holds the with-commands model set (its own models and
+/// `detector.json`); optional.
+pub const COMMANDS_DIR: &str = "commands";
+
 /// The thresholds shipped in `dir` ([`THRESHOLDS_FILE`]), or the defaults when there is none.
 pub fn shipped_config(dir: &Path) -> Result<DetectorConfig, DetectorError> {
     let path = dir.join(THRESHOLDS_FILE);
@@ -29,8 +33,26 @@ pub fn shipped_config(dir: &Path) -> Result<DetectorConfig, DetectorError> {
 
 /// The detector for `airframe` from the weights in `dir` with their shipped thresholds, in a
 /// monitor with the default pipeline at the models' rate: what the daemon, replay, eval and
-/// the demo all run.
+/// the demo all run. When `dir` holds a [`COMMANDS_DIR`] set, the monitor carries it too and
+/// decides from it whenever the stream delivers motor commands ([`Monitor::with_commands`]).
 pub fn load_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor, DetectorError> {
+    let monitor = load_attitude_monitor(dir, airframe)?;
+    let commands_dir = dir.join(COMMANDS_DIR);
+    if !commands_dir.is_dir() {
+        return Ok(monitor);
+    }
+    let partition = Effectiveness::from_airframe(airframe).partition();
+    let commands = Detector::load_dir(
+        &commands_dir,
+        &partition,
+        &airframe.name,
+        shipped_config(&commands_dir)?,
+    )?;
+    monitor.with_commands(commands)
+}
+
+/// [`load_monitor`] without the with-commands set: attitude only, whatever the stream carries.
+pub fn load_attitude_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor, DetectorError> {
     let partition = Effectiveness::from_airframe(airframe).partition();
     let detector = Detector::load_dir(dir, &partition, &airframe.name, shipped_config(dir)?)?;
     let pipeline = PipelineConfig {

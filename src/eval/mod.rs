@@ -29,11 +29,14 @@ use rotorfdi_sim::{
 };
 use serde::Serialize;
 
+use crate::autopilot_checks::{
+    ArduPilotCheckConfig, ArduPilotMotorCheck, Px4AttitudeCheck, Px4CheckConfig,
+};
 use crate::baseline::{Baseline, BaselineConfig};
-use crate::feed::{drive, seconds, sim_samples};
+use crate::feed::{Sample, drive, seconds, sim_samples, sim_samples_with_commands};
 use crate::{Monitor, MonitorEvent};
 
-pub use report::{markdown, stop_mode_name};
+pub use report::{detector_rows, markdown, stop_mode_name};
 pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
 pub use windows::{WindowLabelling, WindowTable, window_markdown, window_tables};
@@ -79,6 +82,8 @@ pub enum OutcomeKind {
     WrongMotor,
     /// Nothing was flagged after the failure.
     Missed,
+    /// A failure was flagged after it happened, but no motor named (PX4's attitude check).
+    Unlocated,
     /// A flag before the failure, or on a fault-free flight.
     FalseAlarm,
     /// Fault-free flight, nothing flagged.
@@ -113,6 +118,14 @@ pub struct FlightResult {
     pub cascade: Outcome,
     /// The baseline's verdict.
     pub baseline: Outcome,
+    /// The cascade on attitude alone, on the same flight, when the cascade has a
+    /// with-commands set (then `cascade` is the verdict with the commands streamed).
+    pub attitude_only: Option<Outcome>,
+    /// ArduPilot's `check_for_failed_motor` on the flight's motor commands.
+    pub ardupilot_check: Outcome,
+    /// PX4's attitude-failure trigger (names no motor: a flag after the failure counts as
+    /// [`OutcomeKind::Unlocated`]).
+    pub px4_check: Outcome,
     /// Vehicle times of every cascade decision event (the first decides the outcome).
     pub decision_time_s: Option<f64>,
     /// When the cascade's decision stages came after the failure (failure flights flagged
@@ -278,28 +291,61 @@ fn fly_one(
     let controller = sim.truth().world.controller;
     let flight = sim.run();
     let fault_time = fault.map(|f| seconds(flight.truth.timestamp_us(f.time_s)));
+    let with_commands = prototype.commands_detector().is_some();
+    let samples = if with_commands {
+        sim_samples_with_commands(&flight)
+    } else {
+        sim_samples(&flight)
+    };
     let mut monitor = prototype.clone();
     monitor.reset();
     monitor.set_step_events(true);
     let mut baseline = Baseline::new(b, baseline_config);
+    let mut px4 = Px4AttitudeCheck::new(Px4CheckConfig::default());
     let mut cascade_decision = None;
     let mut baseline_decision = None;
-    drive(&mut monitor, &sim_samples(&flight), |event| match event {
+    let mut px4_decision = None;
+    drive(&mut monitor, &samples, |event| match event {
         MonitorEvent::Step(step) => {
             if let Some(d) = baseline.update(&PipelineEvent::Step(step)) {
                 baseline_decision.get_or_insert((d.motor, d.decision_time_s));
             }
+            if let Some(t) = px4.update(&step) {
+                px4_decision.get_or_insert(t);
+            }
         }
         MonitorEvent::SegmentReset { time_s, reason } => {
             baseline.update(&PipelineEvent::SegmentReset { time_s, reason });
+            px4.restart();
         }
         MonitorEvent::FaultDetected(d) => {
             cascade_decision.get_or_insert(d);
         }
         MonitorEvent::Ready { .. }
+        | MonitorEvent::InputsChanged { .. }
         | MonitorEvent::RegionConfirmed { .. }
         | MonitorEvent::RegionReleased { .. } => {}
     });
+    let attitude_decision = with_commands.then(|| {
+        let mut monitor = prototype.clone();
+        monitor.reset();
+        let mut decision = None;
+        drive(&mut monitor, &sim_samples(&flight), |event| {
+            if let MonitorEvent::FaultDetected(d) = event {
+                decision.get_or_insert((d.motor, d.decision_time_s));
+            }
+        });
+        decision
+    });
+    // ArduPilot's check reads the commands the flight published, whether or not the cascade
+    // is given them (the samples' copy, so it sees exactly what the cascade saw).
+    let mut ardupilot = ArduPilotMotorCheck::new(b.rotor_count(), ArduPilotCheckConfig::default());
+    let ardupilot_decision = sim_samples_with_commands(&flight)
+        .iter()
+        .find_map(|s| match s {
+            Sample::Commands(c) => ardupilot.update(c.time_s, c.commands()),
+            _ => None,
+        });
     let judge =
         |decision: Option<(usize, f64)>| judge(fault.map(|f| f.motor), fault_time, decision);
     Ok(FlightResult {
@@ -314,6 +360,18 @@ fn fly_one(
                 .map(|d| (d.motor, d.decision_time_s)),
         ),
         baseline: judge(baseline_decision),
+        attitude_only: attitude_decision.map(judge),
+        ardupilot_check: judge(ardupilot_decision),
+        px4_check: {
+            // Motor 0 names no rotor, so a flag after the failure judges as a wrong motor with
+            // its latency; it is an unlocated detection.
+            let mut outcome = judge(px4_decision.map(|t| (0, t)));
+            if outcome.kind == OutcomeKind::WrongMotor {
+                outcome.kind = OutcomeKind::Unlocated;
+                outcome.motor = None;
+            }
+            outcome
+        },
         decision_time_s: cascade_decision.as_ref().map(|d| d.decision_time_s),
         cascade_stages: fault_time
             .zip(cascade_decision)

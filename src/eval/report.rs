@@ -12,10 +12,11 @@ fn row(out: &mut String, name: &str, s: &DetectorSummary) {
     });
     let _ = writeln!(
         out,
-        "| {name} | {} | {} | {} | {} | {} | {:.2} % | {latency} | {} | {:.2} | {} | {:.2} |",
+        "| {name} | {} | {} | {} | {} | {} | {} | {:.2} % | {latency} | {} | {:.2} | {} | {:.2} |",
         s.failure_flights,
         s.correct,
         s.wrong_motor,
+        s.unlocated,
         s.missed,
         s.early_false_alarms,
         100.0 * s.motor_accuracy,
@@ -92,12 +93,45 @@ fn breakdown(
     }
 }
 
-/// The end-to-end section: cascade and baseline side by side, the cascade by stop mode and by
-/// controller, then per-motor accuracy. `coaxial` lists the airframe's coaxial pairs (1-based).
+/// The rows of the end-to-end table, every detector on the same flights: the cascade (with
+/// the motor commands when it has a with-commands set, and then on attitude alone too), our
+/// sign baseline, and the autopilots' own checks.
+pub fn detector_rows(results: &[FlightResult]) -> Vec<(&'static str, DetectorSummary)> {
+    let with_commands = results.iter().any(|r| r.attitude_only.is_some());
+    let mut rows = vec![(
+        if with_commands {
+            "LSTM cascade, attitude + motor commands"
+        } else {
+            "LSTM cascade"
+        },
+        summarize(results, |r| r.cascade),
+    )];
+    if with_commands {
+        rows.push((
+            "LSTM cascade, attitude only",
+            summarize(results, |r| r.attitude_only.unwrap_or(r.cascade)),
+        ));
+    }
+    rows.push((
+        "baseline (sign thresholds + B alignment)",
+        summarize(results, |r| r.baseline),
+    ));
+    rows.push((
+        "ArduPilot check_for_failed_motor (commands)",
+        summarize(results, |r| r.ardupilot_check),
+    ));
+    rows.push((
+        "PX4 attitude failure trigger (FD_FAIL_R/P)",
+        summarize(results, |r| r.px4_check),
+    ));
+    rows
+}
+
+/// The end-to-end section: every detector of [`detector_rows`] side by side, the cascade by
+/// stop mode and by controller, then per-motor accuracy. `coaxial` lists the airframe's
+/// coaxial pairs (1-based).
 pub fn markdown(
     results: &[FlightResult],
-    cascade: &DetectorSummary,
-    baseline: &DetectorSummary,
     rotor_count: usize,
     coaxial: &[(usize, usize)],
 ) -> String {
@@ -105,14 +139,15 @@ pub fn markdown(
     let _ = writeln!(out, "### End to end (streaming, vehicle clock)\n");
     let _ = writeln!(
         out,
-        "| detector | failure flights | correct motor | wrong motor | missed | flagged before failure | motor accuracy | latency p50 / p95 / max (s) | fault-free flights | hours | false flags | per hour |"
+        "| detector | failure flights | correct motor | wrong motor | flagged, no motor | missed | flagged before failure | motor accuracy | latency p50 / p95 / max (s) | fault-free flights | hours | false flags | per hour |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-    row(&mut out, "LSTM cascade", cascade);
-    row(
-        &mut out,
-        "baseline (sign thresholds + B alignment)",
-        baseline,
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (name, summary) in detector_rows(results) {
+        row(&mut out, name, &summary);
+    }
+    let _ = writeln!(
+        out,
+        "\nLatency of a check that names no motor is to its first flag after the failure."
     );
     if let Some(stages) = stage_latencies(results) {
         let show = |l: Latency| format!("{:.3} / {:.3} / {:.3} s", l.p50_s, l.p95_s, l.max_s);

@@ -26,6 +26,8 @@ pub struct DetectorSummary {
     pub wrong_motor: usize,
     /// Nothing flagged after the failure.
     pub missed: usize,
+    /// Flagged after the failure without naming a motor (PX4's attitude check).
+    pub unlocated: usize,
     /// Failure flights flagged before the failure happened.
     pub early_false_alarms: usize,
     /// `correct / failure_flights`.
@@ -97,9 +99,12 @@ pub fn summarize(
     let (failures, fault_free): (Vec<&FlightResult>, Vec<&FlightResult>) =
         results.iter().partition(|r| r.fault.is_some());
     let count = |set: &[&FlightResult], kind| set.iter().filter(|r| pick(r).kind == kind).count();
+    // A check that names no motor is timed on its unlocated flags: how soon it would have
+    // told the pilot that something failed.
+    let timed = |kind: OutcomeKind| kind == OutcomeKind::Correct || kind == OutcomeKind::Unlocated;
     let mut latencies: Vec<f64> = failures
         .iter()
-        .filter(|r| pick(r).kind == OutcomeKind::Correct)
+        .filter(|r| timed(pick(r).kind))
         .filter_map(|r| pick(r).latency_s)
         .collect();
     latencies.sort_by(f64::total_cmp);
@@ -113,6 +118,7 @@ pub fn summarize(
         correct,
         wrong_motor: count(&failures, OutcomeKind::WrongMotor),
         missed: count(&failures, OutcomeKind::Missed),
+        unlocated: count(&failures, OutcomeKind::Unlocated),
         early_false_alarms: count(&failures, OutcomeKind::FalseAlarm),
         motor_accuracy: if failures.is_empty() {
             0.0
@@ -158,6 +164,9 @@ mod tests {
             controller: rotorfdi_sim::ControllerKind::Px4,
             cascade: outcome,
             baseline: outcome,
+            attitude_only: None,
+            ardupilot_check: outcome,
+            px4_check: outcome,
             decision_time_s: stages.map(|s| 10.0 + s.2),
             cascade_stages: stages.map(|(first, confirmed, decided)| super::super::StageTimes {
                 first_evidence_s: first,

@@ -122,6 +122,7 @@ mod tests {
             correct,
             wrong_motor: flights - correct,
             missed: 0,
+            unlocated: 0,
             early_false_alarms: 0,
             motor_accuracy: correct as f64 / flights as f64,
             latency: Some(Latency {

@@ -138,6 +138,15 @@ pub enum DaemonEvent {
         /// Vehicle time of the step that filled them.
         vehicle_time_s: f64,
     },
+    /// The model set that decides changed (the motor commands started or stopped arriving).
+    InputsChanged {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Vehicle time of the first step the set decides.
+        vehicle_time_s: f64,
+        /// `attitude` or `commands`.
+        inputs: crate::InputSet,
+    },
     /// A region was confirmed; its locator runs.
     RegionConfirmed {
         /// Wall clock.

@@ -86,10 +86,13 @@ fn write_step<W: Write + Seek>(
     let mut residual = Map::new();
     residual.insert("timestamp_us".into(), json!(time_us));
     for feature in Feature::ALL {
-        residual.insert(feature.name().into(), json!(step.features[feature.index()]));
+        residual.insert(
+            feature.name().into(),
+            json!(step.features[feature.column()]),
+        );
     }
     for feature in [Feature::Roll, Feature::Pitch, Feature::Yaw] {
-        let degrees = f64::from(step.features[feature.index()]).to_degrees();
+        let degrees = f64::from(step.features[feature.column()]).to_degrees();
         residual.insert(format!("{}_deg", feature.name()), json!(degrees));
     }
     writer.json(

@@ -235,6 +235,7 @@ pub fn replay(prototype: &Monitor, samples: &[Sample]) -> Replay {
         match sample {
             Sample::Measured(m) => monitor.push_measured(m),
             Sample::Setpoint(s) => monitor.push_setpoint(s),
+            Sample::Commands(c) => monitor.push_commands(c),
         }
         while let Some(event) = monitor.poll() {
             match &event {

@@ -17,6 +17,13 @@ pub enum ReplayEvent {
         /// Vehicle time of the step that filled them.
         vehicle_time_s: f64,
     },
+    /// The model set that decides changed (the motor commands started or stopped).
+    InputsChanged {
+        /// Vehicle time of the first step the set decides.
+        vehicle_time_s: f64,
+        /// `attitude` or `commands`.
+        inputs: crate::InputSet,
+    },
     /// A region was confirmed; its locator runs.
     RegionConfirmed {
         /// Region number.
@@ -81,6 +88,10 @@ impl ReplayEvent {
             MonitorEvent::Ready { time_s } => ReplayEvent::Ready {
                 vehicle_time_s: *time_s,
             },
+            MonitorEvent::InputsChanged { time_s, inputs } => ReplayEvent::InputsChanged {
+                vehicle_time_s: *time_s,
+                inputs: *inputs,
+            },
             MonitorEvent::RegionConfirmed {
                 region,
                 first_evidence_time_s,
@@ -113,6 +124,7 @@ impl ReplayEvent {
     pub fn vehicle_time_s(&self) -> f64 {
         match self {
             ReplayEvent::Ready { vehicle_time_s }
+            | ReplayEvent::InputsChanged { vehicle_time_s, .. }
             | ReplayEvent::RegionConfirmed { vehicle_time_s, .. }
             | ReplayEvent::RegionReleased { vehicle_time_s, .. }
             | ReplayEvent::Reset { vehicle_time_s, .. } => *vehicle_time_s,
@@ -126,6 +138,7 @@ impl ReplayEvent {
     pub fn kind(&self) -> &'static str {
         match self {
             ReplayEvent::Ready { .. } => "ready",
+            ReplayEvent::InputsChanged { .. } => "inputs_changed",
             ReplayEvent::RegionConfirmed { .. } => "region_confirmed",
             ReplayEvent::RegionReleased { .. } => "region_released",
             ReplayEvent::FaultDetected { .. } => "fault_detected",

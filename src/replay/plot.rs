@@ -120,7 +120,9 @@ fn vertical_lines(replay: &Replay, markers: &[MarkerSummary], origin_s: f64) -> 
                 DECISION,
                 format!("decision: motor {motor}"),
             ),
-            ReplayEvent::Ready { .. } | ReplayEvent::Reset { .. } => continue,
+            ReplayEvent::Ready { .. }
+            | ReplayEvent::Reset { .. }
+            | ReplayEvent::InputsChanged { .. } => continue,
         };
         lines.push(Marker {
             time: time_s - origin_s,
@@ -219,7 +221,7 @@ fn residual_panel(
         .map(|s| {
             (
                 s.time_s - origin,
-                f64::from(s.features[feature.index()]).to_degrees(),
+                f64::from(s.features[feature.column()]).to_degrees(),
             )
         })
         .collect();

@@ -206,6 +206,7 @@ impl FileSummary {
                         decision_time_s: *decision_time_s,
                     }),
                     ReplayEvent::Ready { .. }
+                    | ReplayEvent::InputsChanged { .. }
                     | ReplayEvent::RegionConfirmed { .. }
                     | ReplayEvent::RegionReleased { .. } => {}
                 }
@@ -342,8 +343,8 @@ pub fn mean_abs_roll_pitch_deg(steps: &[StepRecord], from: f64, to: f64) -> Opti
     }
     let mut sums = [0.0_f64; 2];
     for step in window {
-        sums[0] += f64::from(step.features[Feature::Roll.index()]).abs();
-        sums[1] += f64::from(step.features[Feature::Pitch.index()]).abs();
+        sums[0] += f64::from(step.features[Feature::Roll.column()]).abs();
+        sums[1] += f64::from(step.features[Feature::Pitch.column()]).abs();
     }
     let n = window.len() as f64;
     Some(sums.map(|s| (s / n).to_degrees()))

@@ -225,6 +225,11 @@ impl DaemonCore {
                 wall_time_s,
                 vehicle_time_s: time_s,
             },
+            MonitorEvent::InputsChanged { time_s, inputs } => DaemonEvent::InputsChanged {
+                wall_time_s,
+                vehicle_time_s: time_s,
+                inputs,
+            },
             MonitorEvent::RegionConfirmed {
                 region,
                 first_evidence_time_s,

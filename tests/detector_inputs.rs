@@ -1,0 +1,262 @@
+//! The monitor with two model sets: the with-commands set decides while every step carries
+//! motor commands for every rotor, the attitude-only set otherwise, and the switch is an event.
+//!
+//! The attitude rig's models read the roll and pitch residuals, the commands rig's read the
+//! spreads of rotors 1 and 2 (`command_1`, `command_2`), so a test can make the two sets
+//! disagree and see which one decided.
+
+#[path = "detector_support.rs"]
+mod support;
+
+use rotorfdi::detector::{DetectorConfig, InputSet, Monitor, MonitorEvent};
+use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, PipelineConfig, SetpointSample};
+use support::*;
+
+const ROTORS: usize = 16;
+
+fn rigs() -> (Rig, Rig) {
+    (
+        Rig::hexadecarotor(),
+        Rig::reading("hexadecarotor", "command_1", "command_2"),
+    )
+}
+
+fn monitor(attitude: &Rig, commands: &Rig) -> Monitor {
+    Monitor::new(
+        attitude.detector(DetectorConfig::default()),
+        PipelineConfig::default(),
+    )
+    .unwrap()
+    .with_commands(commands.detector(DetectorConfig::default()))
+    .unwrap()
+}
+
+/// Commands whose spreads are `s1` for rotor 1, `s2` for rotor 2 and the rest share what keeps
+/// the mean of all spreads 0 (so the mean command is exactly 0.5).
+fn commands_with_spreads(s1: f32, s2: f32) -> Vec<f64> {
+    let rest = -(f64::from(s1) + f64::from(s2)) / (ROTORS - 2) as f64;
+    let mut c = vec![0.5 * (1.0 + rest); ROTORS];
+    c[0] = 0.5 * (1.0 + f64::from(s1));
+    c[1] = 0.5 * (1.0 + f64::from(s2));
+    c
+}
+
+/// One grid step's samples: level measured attitude, a setpoint tilted by the attitude
+/// residuals, and (optionally) the commands.
+fn push_step(monitor: &mut Monitor, k: usize, (roll, pitch): (f32, f32), commands: Option<&[f64]>) {
+    let time_s = k as f64 / RATE_HZ;
+    monitor.push_measured(&MeasuredSample {
+        time_s,
+        attitude: Attitude::Euler {
+            roll: 0.0,
+            pitch: 0.0,
+            yaw: 0.3,
+        },
+        body_rates: Some([0.0; 3]),
+    });
+    monitor.push_setpoint(&SetpointSample {
+        time_s,
+        attitude: Attitude::Euler {
+            roll: f64::from(roll),
+            pitch: f64::from(pitch),
+            yaw: 0.3,
+        },
+        thrust: None,
+    });
+    if let Some(c) = commands {
+        monitor.push_commands(&CommandSample::new(time_s, c).unwrap());
+    }
+}
+
+fn drain(monitor: &mut Monitor, events: &mut Vec<MonitorEvent>) {
+    while let Some(event) = monitor.poll() {
+        events.push(event);
+    }
+}
+
+fn decided(events: &[MonitorEvent]) -> Vec<usize> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            MonitorEvent::FaultDetected(d) => Some(d.motor),
+            _ => None,
+        })
+        .collect()
+}
+
+fn input_changes(events: &[MonitorEvent]) -> Vec<InputSet> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            MonitorEvent::InputsChanged { inputs, .. } => Some(*inputs),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn commands_decide_while_they_arrive_even_against_a_quiet_attitude() {
+    let (attitude, commands) = rigs();
+    let mut monitor = monitor(&attitude, &commands);
+    let quiet = (attitude.roll_for(None), 0.0);
+    let motor = 7;
+    let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
+    let failed = commands_with_spreads(
+        commands.roll_for(Some(commands.region_of(motor))),
+        commands.pitch_for(motor),
+    );
+    let mut events = Vec::new();
+    for k in 0..40 {
+        push_step(&mut monitor, k, quiet, Some(&healthy));
+        drain(&mut monitor, &mut events);
+    }
+    assert_eq!(input_changes(&events), [InputSet::Commands]);
+    assert_eq!(monitor.inputs(), InputSet::Commands);
+    assert!(decided(&events).is_empty(), "healthy commands flag nothing");
+    for k in 40..80 {
+        push_step(&mut monitor, k, quiet, Some(&failed));
+        drain(&mut monitor, &mut events);
+    }
+    assert_eq!(decided(&events), [motor], "the commands named the motor");
+    assert!(monitor.flags().is_failed(motor));
+}
+
+#[test]
+fn attitude_takes_over_with_an_event_when_the_commands_stop() {
+    let (attitude, commands) = rigs();
+    let mut monitor = monitor(&attitude, &commands);
+    let quiet = (attitude.roll_for(None), 0.0);
+    let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
+    let mut events = Vec::new();
+    for k in 0..40 {
+        push_step(&mut monitor, k, quiet, Some(&healthy));
+        drain(&mut monitor, &mut events);
+    }
+    // The commands stop; the attitude says motor 12 failed.
+    let motor = 12;
+    for k in 40..80 {
+        push_step(&mut monitor, k, attitude.failure_of(motor), None);
+        drain(&mut monitor, &mut events);
+    }
+    assert_eq!(
+        input_changes(&events),
+        [InputSet::Commands, InputSet::Attitude]
+    );
+    let back = events
+        .iter()
+        .find_map(|e| match e {
+            MonitorEvent::InputsChanged {
+                time_s,
+                inputs: InputSet::Attitude,
+            } => Some(*time_s),
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        (back - 40.0 / RATE_HZ).abs() < 0.1,
+        "falls back within max_gap of the last command: {back}"
+    );
+    assert_eq!(decided(&events), [motor], "the warm attitude set decided");
+}
+
+#[test]
+fn a_window_never_mixes_steps_with_and_without_commands() {
+    let (attitude, commands) = rigs();
+    let mut monitor = monitor(&attitude, &commands);
+    let quiet = (attitude.roll_for(None), 0.0);
+    let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
+    let motor = 3;
+    let failed = commands_with_spreads(
+        commands.roll_for(Some(commands.region_of(motor))),
+        commands.pitch_for(motor),
+    );
+    let mut events = Vec::new();
+    for k in 0..100 {
+        let sent = match k {
+            0..40 => Some(healthy.as_slice()),
+            40..60 => None,
+            _ => Some(failed.as_slice()),
+        };
+        push_step(&mut monitor, k, quiet, sent);
+        drain(&mut monitor, &mut events);
+    }
+    let changes: Vec<(f64, InputSet)> = events
+        .iter()
+        .filter_map(|e| match e {
+            MonitorEvent::InputsChanged { time_s, inputs } => Some((*time_s, *inputs)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(changes.len(), 3, "{changes:?}");
+    // Back on commands only once a whole window holds steps sent after the gap: none of the
+    // held-over healthy steps before it counts. Step 60 is out before the commands of its
+    // cycle arrive (they are pushed after its attitude), so step 61 is the first to carry them.
+    let resumed = changes[2];
+    assert_eq!(resumed.1, InputSet::Commands);
+    let first_new = 61.0 / RATE_HZ;
+    let full = first_new + (LOCATOR_WINDOW - 1) as f64 / RATE_HZ;
+    assert!((resumed.0 - full).abs() < 1e-9, "{resumed:?}");
+    assert_eq!(decided(&events), [motor]);
+}
+
+#[test]
+fn commands_that_do_not_cover_every_rotor_are_no_commands() {
+    let (attitude, commands) = rigs();
+    let mut monitor = monitor(&attitude, &commands);
+    let quiet = (attitude.roll_for(None), 0.0);
+    let mut short = commands_with_spreads(
+        commands.roll_for(Some(commands.region_of(3))),
+        commands.pitch_for(3),
+    );
+    short.pop();
+    let mut events = Vec::new();
+    for k in 0..100 {
+        push_step(&mut monitor, k, quiet, Some(&short));
+        drain(&mut monitor, &mut events);
+    }
+    assert!(input_changes(&events).is_empty() && decided(&events).is_empty());
+    assert_eq!(monitor.inputs(), InputSet::Attitude);
+}
+
+#[test]
+fn without_commands_the_monitor_is_the_attitude_cascade() {
+    let (attitude, commands) = rigs();
+    let mut dual = monitor(&attitude, &commands);
+    let mut single = Monitor::new(
+        attitude.detector(DetectorConfig::default()),
+        PipelineConfig::default(),
+    )
+    .unwrap();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for k in 0..60 {
+        let residuals = if k < 30 {
+            (attitude.roll_for(None), 0.0)
+        } else {
+            attitude.failure_of(9)
+        };
+        push_step(&mut dual, k, residuals, None);
+        push_step(&mut single, k, residuals, None);
+        drain(&mut dual, &mut a);
+        drain(&mut single, &mut b);
+    }
+    assert_eq!(a, b);
+    assert_eq!(decided(&a), [9]);
+}
+
+#[test]
+fn a_commands_set_for_another_airframe_is_refused() {
+    let attitude = Rig::hexadecarotor();
+    let other = all_airframes()
+        .into_iter()
+        .find(|name| name != "hexadecarotor")
+        .expect("a second airframe");
+    let commands = Rig::reading(&other, "command_1", "command_2");
+    let err = Monitor::new(
+        attitude.detector(DetectorConfig::default()),
+        PipelineConfig::default(),
+    )
+    .unwrap()
+    .with_commands(commands.detector(DetectorConfig::default()))
+    .unwrap_err();
+    assert!(err.to_string().contains(&other), "{err}");
+}
