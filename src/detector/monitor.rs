@@ -136,6 +136,9 @@ pub struct Monitor {
     active: InputSet,
     /// Once a set has decided, it stays the one (its flags are the monitor's).
     latched: bool,
+    /// Which autopilot output drives which rotor: how front ends turn an output stream into
+    /// per-rotor commands for this airframe.
+    output_map: rotorfdi_sim::OutputMap,
     /// Events of the pipeline event being handed out. Refilled only when empty, so it never
     /// holds more than one pipeline event's worth and never grows past its initial capacity.
     pending: VecDeque<MonitorEvent>,
@@ -161,6 +164,7 @@ impl Monitor {
             commands_fed: false,
             active: InputSet::Attitude,
             latched: false,
+            output_map: rotorfdi_sim::OutputMap::default(),
             // A step event, an inputs change and whatever the deciding set made of that step.
             pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 2),
             step_events: false,
@@ -192,6 +196,17 @@ impl Monitor {
         }
         self.commands = Some(commands);
         Ok(self)
+    }
+
+    /// Sets the airframe's output wiring ([`Monitor::output_map`]; default: motor i on output i).
+    pub fn with_output_map(mut self, map: rotorfdi_sim::OutputMap) -> Monitor {
+        self.output_map = map;
+        self
+    }
+
+    /// The airframe's output wiring, for front ends that map output streams to rotors.
+    pub fn output_map(&self) -> &rotorfdi_sim::OutputMap {
+        &self.output_map
     }
 
     /// The with-commands set, if the monitor has one.

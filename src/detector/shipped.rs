@@ -59,7 +59,7 @@ pub fn load_attitude_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor,
         rate_hz: detector.rate_hz(),
         ..PipelineConfig::default()
     };
-    Monitor::new(detector, pipeline)
+    Ok(Monitor::new(detector, pipeline)?.with_output_map(airframe.outputs.clone()))
 }
 
 #[cfg(test)]

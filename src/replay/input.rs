@@ -1,8 +1,9 @@
 //! A [`FlightData`] as the monitor's input: measured and setpoint samples on the vehicle clock.
 
-use rotorfdi_flightlog::{AttitudeRecord, FlightData, SetpointRecord};
+use rotorfdi_flightlog::{AttitudeRecord, FlightData, OutputStream, OutputUnit, SetpointRecord};
 use rotorfdi_residual::attitude::{quaternion_to_euler, wrap_angle};
-use rotorfdi_residual::{Attitude, MeasuredSample, SetpointSample};
+use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, SetpointSample};
+use rotorfdi_sim::OutputMap;
 use serde::{Deserialize, Serialize};
 
 use crate::feed::{Sample, merge, seconds};
@@ -30,6 +31,18 @@ pub struct InputStats {
     pub with_body_rates: usize,
     /// Euler setpoints whose yaw was missing (NaN) and was replaced by the measured yaw.
     pub yaw_substituted: usize,
+    /// Motor commands (samples: those that mapped onto every rotor).
+    #[serde(default)]
+    pub commands: StreamStats,
+}
+
+/// Where the commands came from and how many records mapped.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CommandsUsed {
+    /// The output stream used, e.g. `actuator_motors (control)`.
+    pub source: Option<String>,
+    /// Records of that stream that did not map onto every rotor (a channel missing or NaN).
+    pub unmapped: usize,
 }
 
 /// The merged sample stream of a flight and what the conversion saw.
@@ -40,6 +53,8 @@ pub struct FlightSamples {
     pub samples: Vec<Sample>,
     /// Counts and rates.
     pub stats: InputStats,
+    /// The output stream the commands came from, when they were asked for.
+    pub commands: CommandsUsed,
 }
 
 /// Converts a flight log's records into monitor samples.
@@ -89,7 +104,64 @@ pub fn flight_samples(flight: &FlightData) -> FlightSamples {
     FlightSamples {
         samples: merge(measured, setpoint),
         stats,
+        commands: CommandsUsed::default(),
     }
+}
+
+/// [`flight_samples`] plus the motor commands of `rotors` rotors, mapped through the airframe's
+/// `map` from the first of the log's output streams that covers every rotor on most of its
+/// records (normalised motor commands before raw outputs, as the readers order them).
+pub fn flight_samples_with_commands(
+    flight: &FlightData,
+    map: &OutputMap,
+    rotors: usize,
+) -> FlightSamples {
+    let mut converted = flight_samples(flight);
+    let mut buffer = vec![0.0; rotors];
+    for stream in &flight.outputs {
+        let (commands, unmapped) = stream_commands(stream, map, &mut buffer);
+        if commands.len() > unmapped {
+            converted.stats.commands = StreamStats {
+                samples: commands.len(),
+                without_attitude: 0,
+                rate_hz: median_rate_hz(stream.records.iter().map(|r| r.time_us)),
+            };
+            converted.commands = CommandsUsed {
+                source: Some(stream.source.clone()),
+                unmapped,
+            };
+            let samples = std::mem::take(&mut converted.samples);
+            converted.samples = merge(samples, commands);
+            break;
+        }
+    }
+    converted
+}
+
+/// The stream's records as command samples (those that map), and how many did not.
+fn stream_commands(
+    stream: &OutputStream,
+    map: &OutputMap,
+    out: &mut [f64],
+) -> (Vec<Sample>, usize) {
+    let pwm = match stream.unit {
+        OutputUnit::Normalized => Some(false),
+        OutputUnit::Pwm => Some(true),
+        OutputUnit::Detect => None,
+    };
+    let mut unmapped = 0;
+    let mut samples = Vec::with_capacity(stream.records.len());
+    for record in &stream.records {
+        let sample = map
+            .commands(&record.values, pwm, out)
+            .then(|| CommandSample::new(seconds(record.time_us), out).ok())
+            .flatten();
+        match sample {
+            Some(c) => samples.push(Sample::Commands(c)),
+            None => unmapped += 1,
+        }
+    }
+    (samples, unmapped)
 }
 
 fn quaternion(q: [f32; 4]) -> Attitude {

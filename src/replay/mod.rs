@@ -51,7 +51,10 @@ pub use annotate::{
 };
 pub use engine::{LocatorOutput, ModelOutput, Replay, ReplayCounters, StepRecord, Trace, replay};
 pub use events::ReplayEvent;
-pub use input::{FlightSamples, InputStats, StreamStats, flight_samples, median_rate_hz};
+pub use input::{
+    CommandsUsed, FlightSamples, InputStats, StreamStats, flight_samples,
+    flight_samples_with_commands, median_rate_hz,
+};
 pub use plot::{PlotOptions, plot_png};
 pub use summary::{
     DetectedFault, FileStatus, FileSummary, MARKER_WINDOW_S, MarkerSummary, ResetNote,
@@ -109,7 +112,16 @@ pub fn replay_flight(name: &str, flight: FlightData, monitor: &Monitor) -> FileR
             summary,
         };
     }
-    let converted = flight_samples(&flight);
+    // Commands only where a set reads them: an attitude-only replay stays what it was.
+    let converted = if monitor.commands_detector().is_some() {
+        flight_samples_with_commands(
+            &flight,
+            monitor.output_map(),
+            monitor.detector().partition().rotor_count,
+        )
+    } else {
+        flight_samples(&flight)
+    };
     let result = replay(monitor, &converted.samples);
     let summary = FileSummary::of_flight(name, &flight, Some(&converted.stats), Some(&result));
     FileReplay {

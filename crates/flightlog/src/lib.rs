@@ -93,8 +93,9 @@ mod writer;
 pub use error::LogError;
 pub use flight::from_mcap::FAULT_EVENTS_TOPIC;
 pub use flight::{
-    AttitudeRecord, FaultMarker, FlightData, LogDetails, LogFormat, RATE_MAX_AGE_US,
-    SetpointRecord, ULOG_MAGIC, detect_format, read_flight, thrust_norm,
+    AttitudeRecord, FaultMarker, FlightData, LogDetails, LogFormat, OutputRecord, OutputStream,
+    OutputUnit, RATE_MAX_AGE_US, SetpointRecord, ULOG_MAGIC, detect_format, read_flight,
+    thrust_norm,
 };
 pub use msgs::{
     ACTUATOR_MOTORS_NUM_CONTROLS, ACTUATOR_MOTORS_SCHEMA, ACTUATOR_OUTPUTS_NUM_OUTPUTS,

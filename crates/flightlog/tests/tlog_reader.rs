@@ -247,3 +247,57 @@ fn no_valid_record_is_an_error() {
         Err(LogError::NotTlog { .. })
     ));
 }
+
+#[test]
+fn actuator_status_then_servo_outputs_merged_over_ports() {
+    use mavlink::dialects::common::{ACTUATOR_OUTPUT_STATUS_DATA, SERVO_OUTPUT_RAW_DATA};
+    let mut b = TlogBuilder::default();
+    let px4 = heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, MavType::MAV_TYPE_QUADROTOR);
+    b.record(T0_US, Version::V2, 1, 1, &px4);
+    for i in 0..10_u32 {
+        let t = T0_US + 20_000 * u64::from(i);
+        b.record(t, Version::V2, 1, 1, &attitude(20 * i, 0.0, 0.0, 0.0));
+        let mut actuator = [0.0f32; 32];
+        actuator[..16].fill(1500.0);
+        let status = MavMessage::ACTUATOR_OUTPUT_STATUS(ACTUATOR_OUTPUT_STATUS_DATA {
+            time_usec: 20_000 * u64::from(i),
+            active: 0xffff,
+            actuator,
+        });
+        b.record(t, Version::V2, 1, 1, &status);
+        for port in 0..2u8 {
+            let pwm = 1100 + 100 * u16::from(port);
+            let servo = MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+                time_usec: 20_000 * i,
+                port,
+                servo1_raw: pwm,
+                servo2_raw: pwm,
+                servo3_raw: pwm,
+                servo4_raw: pwm,
+                servo5_raw: pwm,
+                servo6_raw: pwm,
+                servo7_raw: pwm,
+                servo8_raw: 0,
+            });
+            b.record(t, Version::V2, 1, 1, &servo);
+        }
+    }
+    let data = read_tlog(&b.bytes).unwrap();
+    assert_eq!(data.outputs.len(), 2, "{:?}", data.warnings);
+    let status = &data.outputs[0];
+    assert_eq!(status.source, "ACTUATOR_OUTPUT_STATUS (actuator)");
+    assert_eq!(status.records.len(), 10);
+    assert_eq!(status.records[0].values[15], 1500.0);
+    assert!(status.records[0].values[16].is_nan(), "inactive");
+    let servo = &data.outputs[1];
+    assert_eq!(servo.unit, rotorfdi_flightlog::OutputUnit::Pwm);
+    assert_eq!(
+        servo.records.len(),
+        10,
+        "both ports of one instant in one record"
+    );
+    let values = &servo.records[4].values;
+    assert_eq!((values[0], values[8]), (1100.0, 1200.0));
+    assert!(values[7].is_nan() && values[15].is_nan(), "0 is unused");
+    assert_eq!(servo.records[4].time_us, 80_000);
+}

@@ -264,3 +264,47 @@ fn header_problems_are_errors() {
         "no attitude and no attitude setpoint: ULog file has no messages"
     );
 }
+
+#[test]
+fn motor_outputs_come_as_logged_actuator_motors_first() {
+    let mut b = UlogBuilder::new(1_000_000);
+    b.format(ATTITUDE_FORMAT)
+        .format(SETPOINT_FORMAT)
+        .format("actuator_motors:uint64_t timestamp;uint64_t timestamp_sample;uint16_t reversible_flags;float[12] control;uint8_t[2] _padding0;")
+        .format("actuator_outputs:uint64_t timestamp;uint32_t noutputs;float[16] output;uint8_t[4] _padding0;")
+        .subscribe(0, 1, "vehicle_attitude")
+        .subscribe(0, 2, "vehicle_attitude_setpoint")
+        .subscribe(0, 3, "actuator_motors")
+        .subscribe(0, 4, "actuator_outputs");
+    for i in 0..10u64 {
+        let t = 2_000_000 + i * 20_000;
+        b.data(1, attitude_payload(t, yaw_q(0.0)));
+        b.data(2, setpoint_payload(t, yaw_q(0.0)));
+        let mut control = [f32::NAN; 12];
+        control[..8].fill(0.5 + 0.01 * i as f32);
+        let mut motors = Payload::default().u64(t).u64(t).0;
+        motors.extend_from_slice(&0u16.to_le_bytes());
+        b.data(3, Payload(motors).f32s(&control).u8(0).u8(0));
+        let pwm: Vec<f32> = (0..16).map(|c| 1100.0 + c as f32).collect();
+        b.data(4, Payload::default().u64(t).u32(8).f32s(&pwm).u32(0));
+    }
+    let data = read_flight(&b.bytes).unwrap();
+    assert_eq!(data.outputs.len(), 2, "{:?}", data.warnings);
+    let motors = &data.outputs[0];
+    assert_eq!(motors.source, "actuator_motors (control)");
+    assert_eq!(motors.unit, rotorfdi_flightlog::OutputUnit::Normalized);
+    assert_eq!(motors.records.len(), 10);
+    assert_eq!(motors.records[3].values.len(), 12);
+    assert_eq!(motors.records[3].values[7], 0.53);
+    assert!(
+        motors.records[3].values[8].is_nan(),
+        "disarmed motors stay NaN"
+    );
+    let outputs = &data.outputs[1];
+    assert_eq!(outputs.source, "actuator_outputs (output)");
+    assert_eq!(outputs.records[0].values[7], 1107.0);
+    assert!(
+        outputs.records[0].values[8].is_nan(),
+        "beyond noutputs is no value"
+    );
+}

@@ -80,6 +80,9 @@ pub struct Airframe {
     pub drag_n_per_m_s: [f64; 3],
     /// The rotors; motor `i` (1-based) is `rotor[i - 1]`.
     pub rotor: Vec<Rotor>,
+    /// Which autopilot output drives which rotor (`[outputs]`, optional).
+    #[serde(default)]
+    pub outputs: crate::OutputMap,
 }
 
 impl Airframe {
@@ -120,6 +123,9 @@ impl Airframe {
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if self.rotor.is_empty() {
             return bad("has no [[rotor]] entries".into());
+        }
+        if let Err(reason) = self.outputs.validate(self.rotor.len()) {
+            return bad(reason);
         }
         if !positive(self.mass_kg) {
             return bad(format!("mass_kg must be positive, found {}", self.mass_kg));

@@ -64,6 +64,7 @@ pub mod faults;
 pub mod flight;
 pub mod log;
 pub mod mission;
+pub mod outputs;
 pub mod physics;
 pub mod randomize;
 pub mod scenario;
@@ -77,6 +78,7 @@ pub use airframe::{Airframe, Rotor, Spin};
 pub use effectiveness::{Effectiveness, Partition, Region};
 pub use faults::{Fault, FaultKind};
 pub use flight::{Flight, GroundTruth, Published, SimOptions, Simulation};
+pub use outputs::OutputMap;
 pub use physics::{ControllerKind, PhysicsFamily, PhysicsMember, StopMode};
 pub use scenario::{Randomization, Range, Scenario};
 

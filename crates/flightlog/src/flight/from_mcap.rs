@@ -101,7 +101,58 @@ pub(super) fn read(bytes: &[u8]) -> Result<FlightData, LogError> {
     }
 
     data.fault_markers = fault_markers(&log);
+    data.outputs = outputs(&log, &topic_of);
     Ok(data.finish())
+}
+
+/// The motor outputs: `ActuatorMotors` (normalised, up to 12 motors) first, then
+/// `ActuatorOutputs` (raw outputs, up to 16; PWM on a real PX4, 0–1 from our simulator).
+fn outputs(
+    log: &Px4Log,
+    topic_of: &dyn Fn(Px4Message) -> Option<String>,
+) -> Vec<super::OutputStream> {
+    use super::{OutputRecord, OutputStream, OutputUnit};
+    let mut streams = Vec::new();
+    if !log.actuator_motors.is_empty() {
+        streams.push(OutputStream {
+            source: format!(
+                "{} (control)",
+                topic_of(Px4Message::ActuatorMotors).unwrap_or_default()
+            ),
+            unit: OutputUnit::Normalized,
+            records: log
+                .actuator_motors
+                .iter()
+                .map(|m| OutputRecord {
+                    time_us: m.timestamp,
+                    values: m.control.to_vec(),
+                })
+                .collect(),
+        });
+    }
+    if !log.actuator_outputs.is_empty() {
+        streams.push(OutputStream {
+            source: format!(
+                "{} (output)",
+                topic_of(Px4Message::ActuatorOutputs).unwrap_or_default()
+            ),
+            unit: OutputUnit::Detect,
+            records: log
+                .actuator_outputs
+                .iter()
+                .map(|m| {
+                    let n = (m.noutputs as usize).min(m.output.len());
+                    let mut values = m.output.to_vec();
+                    values[n..].fill(f32::NAN);
+                    OutputRecord {
+                        time_us: m.timestamp,
+                        values,
+                    }
+                })
+                .collect(),
+        });
+    }
+    streams
 }
 
 /// Messages on [`FAULT_EVENTS_TOPIC`], at their `timestamp_us` field (else the log time).

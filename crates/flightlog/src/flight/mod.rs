@@ -105,6 +105,41 @@ pub fn thrust_norm(thrust_body: [f32; 3]) -> Option<f32> {
     norm.is_finite().then_some(norm)
 }
 
+/// What an output stream's values are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputUnit {
+    /// Normalised 0–1 (PX4 `actuator_motors`; NaN for a motor that is off).
+    Normalized,
+    /// PWM pulse width, µs (`SERVO_OUTPUT_RAW`).
+    Pwm,
+    /// Either, told per value by its size: PX4's `actuator_outputs` and
+    /// `ACTUATOR_OUTPUT_STATUS` carry PWM for PWM outputs and 0–1 elsewhere (our simulator).
+    Detect,
+}
+
+/// One sample of an output stream: the value of every output channel, channel 1 first; NaN
+/// where the source carries no value for a channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputRecord {
+    /// Vehicle clock (time since boot), µs.
+    pub time_us: u64,
+    /// Per output channel.
+    pub values: Vec<f32>,
+}
+
+/// The motor outputs as one source carries them, before any airframe mapping (which output
+/// drives which rotor is the airframe's business, see `rotorfdi_sim::OutputMap`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputStream {
+    /// Where they came from, e.g. `actuator_motors (control)`, `SERVO_OUTPUT_RAW`.
+    pub source: String,
+    /// What the values are.
+    pub unit: OutputUnit,
+    /// Sorted by time, one per timestamp.
+    pub records: Vec<OutputRecord>,
+}
+
 /// A ground-truth fault instant recorded in the log itself.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FaultMarker {
@@ -144,6 +179,8 @@ pub struct FlightData {
     pub available: Vec<String>,
     /// Ground-truth fault instants found in the log, sorted by time.
     pub fault_markers: Vec<FaultMarker>,
+    /// Motor-output streams, best first (normalised motor commands before raw outputs).
+    pub outputs: Vec<OutputStream>,
     /// tlog: the system id taken as the vehicle.
     pub system_id: Option<u8>,
     /// tlog: the component id of the vehicle's autopilot.
@@ -175,6 +212,7 @@ impl FlightData {
             setpoint_source: None,
             available: Vec::new(),
             fault_markers: Vec::new(),
+            outputs: Vec::new(),
             system_id: None,
             component_id: None,
             log_start_us: None,
@@ -212,6 +250,11 @@ impl FlightData {
         self.attitude.sort_by_key(|r| r.time_us);
         self.setpoint.sort_by_key(|r| r.time_us);
         self.fault_markers.sort_by_key(|m| m.time_us);
+        for stream in &mut self.outputs {
+            stream.records.sort_by_key(|r| r.time_us);
+            stream.records.dedup_by_key(|r| r.time_us);
+        }
+        self.outputs.retain(|stream| !stream.records.is_empty());
         let before = (self.attitude.len(), self.setpoint.len());
         self.attitude.dedup_by_key(|r| r.time_us);
         self.setpoint.dedup_by_key(|r| r.time_us);

@@ -30,13 +30,15 @@
 //! instant. Bracketing also survives vehicle reboots and ground-station clock drift.
 
 mod frames;
+mod outputs;
 
 use std::collections::BTreeMap;
 
 use mavlink::Message;
 use mavlink::dialects::common::{
-    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA, AttitudeTargetTypemask,
-    MavAutopilot, MavMessage, NAV_CONTROLLER_OUTPUT_DATA,
+    ACTUATOR_OUTPUT_STATUS_DATA, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA,
+    AttitudeTargetTypemask, MavAutopilot, MavMessage, NAV_CONTROLLER_OUTPUT_DATA,
+    SERVO_OUTPUT_RAW_DATA,
 };
 
 use crate::error::LogError;
@@ -69,6 +71,8 @@ struct Collected {
     quaternion: Vec<Sent<ATTITUDE_QUATERNION_DATA>>,
     target: Vec<Sent<ATTITUDE_TARGET_DATA>>,
     nav: Vec<Sent<NAV_CONTROLLER_OUTPUT_DATA>>,
+    actuator_status: Vec<Sent<ACTUATOR_OUTPUT_STATUS_DATA>>,
+    servo: Vec<Sent<SERVO_OUTPUT_RAW_DATA>>,
     first_record_us: Option<u64>,
     last_record_us: u64,
     decoded: u64,
@@ -110,6 +114,18 @@ impl Collected {
                 message,
             }),
             MavMessage::NAV_CONTROLLER_OUTPUT(message) => self.nav.push(Sent {
+                seq,
+                record_us,
+                sender,
+                message,
+            }),
+            MavMessage::ACTUATOR_OUTPUT_STATUS(message) => self.actuator_status.push(Sent {
+                seq,
+                record_us,
+                sender,
+                message,
+            }),
+            MavMessage::SERVO_OUTPUT_RAW(message) => self.servo.push(Sent {
                 seq,
                 record_us,
                 sender,
@@ -218,6 +234,17 @@ pub fn read_tlog(bytes: &[u8]) -> Result<FlightData, LogError> {
         }
         let clock = attitude(&collected, vehicle, &mut data);
         setpoint(&collected, vehicle, &clock, &mut data);
+        let status: Vec<_> = collected
+            .actuator_status
+            .iter()
+            .filter(|s| s.sender == vehicle)
+            .collect();
+        let servo: Vec<_> = collected
+            .servo
+            .iter()
+            .filter(|s| s.sender == vehicle)
+            .collect();
+        outputs::read_outputs(&status, &servo, &clock, &mut data);
     }
     data.details = LogDetails::Tlog(stats);
     Ok(data.finish())

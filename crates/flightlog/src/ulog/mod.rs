@@ -26,6 +26,7 @@
 //! since boot).
 
 mod layout;
+mod outputs;
 mod parse;
 
 use std::collections::BTreeMap;
@@ -78,6 +79,7 @@ pub fn read_ulog(bytes: &[u8]) -> Result<FlightData, LogError> {
     });
     read_attitude(&file, &mut data);
     read_setpoint(&file, &mut data);
+    outputs::read_outputs(&file, &mut data);
     data.fault_markers = rfly_markers(&file, &mut data);
     data.details = LogDetails::Ulog(UlogStats {
         logged_strings: file.logged_strings,
