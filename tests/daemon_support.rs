@@ -110,7 +110,13 @@ pub struct Harness {
 impl Harness {
     pub fn new(config: DaemonConfig) -> Harness {
         let rig = Rig::hexadecarotor();
-        let core = DaemonCore::new(monitor(&rig), config).unwrap();
+        let monitor = monitor(&rig);
+        Harness::with_monitor(config, rig, monitor)
+    }
+
+    /// A harness around `monitor` (e.g. one with a with-commands set); `rig` is its attitude set.
+    pub fn with_monitor(config: DaemonConfig, rig: Rig, monitor: Monitor) -> Harness {
+        let core = DaemonCore::new(monitor, config).unwrap();
         let mut harness = Harness {
             core,
             rig,

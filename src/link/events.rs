@@ -71,6 +71,12 @@ pub enum DaemonEvent {
         setpoint_hz: f64,
         /// Which attitude message is used (`ATTITUDE` or `ATTITUDE_QUATERNION`).
         attitude_message: String,
+        /// Motor-command rate over the window, Hz, when the detector reads commands.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        commands_hz: Option<f64>,
+        /// Which output message feeds them (`ACTUATOR_OUTPUT_STATUS`, `SERVO_OUTPUT_RAW`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        commands_message: Option<String>,
     },
     /// A stream arrives slower than the models need; intervals are requested again.
     RateLow {
@@ -227,6 +233,9 @@ pub struct DaemonCounters {
     pub attitude_samples: u64,
     /// Setpoint samples fed to the detector.
     pub setpoint_samples: u64,
+    /// Motor-command samples pushed (mapped onto every rotor), when the detector reads them.
+    #[serde(default)]
+    pub command_samples: u64,
     /// Attitude messages of the other kind (ATTITUDE vs ATTITUDE_QUATERNION), not used.
     pub unused_attitude_messages: u64,
     /// Frames we sent.

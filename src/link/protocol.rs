@@ -13,6 +13,11 @@ pub const ATTITUDE_ID: u32 = ATTITUDE_DATA::ID;
 pub const ATTITUDE_QUATERNION_ID: u32 = ATTITUDE_QUATERNION_DATA::ID;
 /// `ATTITUDE_TARGET` message id.
 pub const ATTITUDE_TARGET_ID: u32 = ATTITUDE_TARGET_DATA::ID;
+/// `ACTUATOR_OUTPUT_STATUS` message id.
+pub const ACTUATOR_OUTPUT_STATUS_ID: u32 =
+    mavlink::dialects::common::ACTUATOR_OUTPUT_STATUS_DATA::ID;
+/// `SERVO_OUTPUT_RAW` message id.
+pub const SERVO_OUTPUT_RAW_ID: u32 = mavlink::dialects::common::SERVO_OUTPUT_RAW_DATA::ID;
 /// Name of the `NAMED_VALUE_INT` carrying the fault mask.
 pub const FDI_MASK_NAME: &str = "FDI_MASK";
 /// `MAVLINK_VERSION` as sent in heartbeats.

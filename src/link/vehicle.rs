@@ -7,6 +7,7 @@ use mavlink::dialects::common::HEARTBEAT_DATA;
 use mavlink::dialects::common::{
     ACTUATOR_OUTPUT_STATUS_DATA, ATTITUDE_DATA, ATTITUDE_TARGET_DATA, AttitudeTargetTypemask,
     COMMAND_LONG_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavResult, MavState, MavType,
+    SERVO_OUTPUT_RAW_DATA,
 };
 use rotorfdi_residual::attitude::quaternion_to_euler;
 use rotorfdi_sim::flight::{AttitudeSample, MotorSample, SetpointSample};
@@ -181,7 +182,7 @@ pub struct SimVehicle {
     parser: FrameParser,
     encoder: FrameEncoder,
     mav_type: MavType,
-    streams: [Stream; 3],
+    streams: [Stream; 4],
     next_heartbeat_s: f64,
     next_status_s: f64,
     max_error_deg: f64,
@@ -229,6 +230,7 @@ impl SimVehicle {
                 Stream::new(ATTITUDE_DATA::ID, DEFAULT_ATTITUDE_HZ),
                 Stream::new(ATTITUDE_TARGET_DATA::ID, DEFAULT_ATTITUDE_TARGET_HZ),
                 Stream::new(ACTUATOR_OUTPUT_STATUS_DATA::ID, DEFAULT_ACTUATOR_OUTPUT_HZ),
+                Stream::new(SERVO_OUTPUT_RAW_DATA::ID, DEFAULT_ACTUATOR_OUTPUT_HZ),
             ],
             next_heartbeat_s: 0.0,
             next_status_s: 1.0,
@@ -402,6 +404,30 @@ impl SimVehicle {
     }
 
     fn on_motors(&mut self, m: &MotorSample) {
+        if self.stream_due(SERVO_OUTPUT_RAW_DATA::ID, m.timestamp_us) {
+            // PWM 1000–2000 µs, eight outputs per port, as ArduPilot and PX4 report them.
+            let pwm: Vec<u16> = m
+                .commands
+                .iter()
+                .map(|c| (1000.0 + 1000.0 * c.clamp(0.0, 1.0)).round() as u16)
+                .collect();
+            for (port, chunk) in pwm.chunks(8).enumerate() {
+                let at = |i: usize| chunk.get(i).copied().unwrap_or(0);
+                self.send(&MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+                    // 32 bits of µs since boot, wrapping as the message's does.
+                    time_usec: m.timestamp_us as u32,
+                    port: port as u8,
+                    servo1_raw: at(0),
+                    servo2_raw: at(1),
+                    servo3_raw: at(2),
+                    servo4_raw: at(3),
+                    servo5_raw: at(4),
+                    servo6_raw: at(5),
+                    servo7_raw: at(6),
+                    servo8_raw: at(7),
+                }));
+            }
+        }
         if !self.stream_due(ACTUATOR_OUTPUT_STATUS_DATA::ID, m.timestamp_us) {
             return;
         }

@@ -3,6 +3,7 @@
 //! monitor, `streams` keeps the link healthy.
 
 mod config;
+mod outputs;
 mod samples;
 mod streams;
 
@@ -69,6 +70,10 @@ pub struct DaemonCore {
     last_setpoint_at: Option<f64>,
     attitude_rate: RateMeter,
     setpoint_rate: RateMeter,
+    /// Motor-command samples pushed (see `outputs.rs`).
+    commands_rate: RateMeter,
+    output_source: Option<outputs::OutputSource>,
+    outputs: outputs::OutputAssembly,
     rate_state: RateState,
     judge_rates_at: f64,
     last_request_at: f64,
@@ -120,6 +125,9 @@ impl DaemonCore {
             last_setpoint_at: None,
             attitude_rate: RateMeter::new(),
             setpoint_rate: RateMeter::new(),
+            commands_rate: RateMeter::new(),
+            output_source: None,
+            outputs: outputs::OutputAssembly::new(),
             rate_state: RateState::Unknown,
             judge_rates_at: f64::INFINITY,
             last_request_at: f64::NEG_INFINITY,
@@ -403,6 +411,8 @@ impl DaemonCore {
             MavMessage::ATTITUDE(a) => self.on_attitude_euler(now, &a),
             MavMessage::ATTITUDE_QUATERNION(a) => self.on_attitude_quaternion(now, &a),
             MavMessage::ATTITUDE_TARGET(t) => self.on_target(now, &t),
+            MavMessage::ACTUATOR_OUTPUT_STATUS(m) => self.on_actuator_status(now, &m),
+            MavMessage::SERVO_OUTPUT_RAW(m) => self.on_servo_output(now, &m),
             MavMessage::COMMAND_ACK(ack) => self.on_ack(now, &ack),
             _ => {}
         }

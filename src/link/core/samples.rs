@@ -177,6 +177,9 @@ impl DaemonCore {
                 self.last_setpoint_at = None;
                 self.attitude_rate.clear();
                 self.setpoint_rate.clear();
+                self.commands_rate.clear();
+                self.output_source = None;
+                self.outputs = super::outputs::OutputAssembly::new();
                 self.rate_state = RateState::Unknown;
                 self.latest_vehicle_ms = Some(time_boot_ms);
                 self.request_intervals(now);

@@ -38,7 +38,19 @@ impl DaemonCore {
             .attitude_source
             .unwrap_or(AttitudeSource::Euler)
             .message_id();
-        for message_id in [attitude, protocol::ATTITUDE_TARGET_ID] {
+        // The motor outputs too, when a model set reads them.
+        let outputs: &[u32] = if self.monitor.commands_detector().is_some() {
+            &[
+                protocol::ACTUATOR_OUTPUT_STATUS_ID,
+                protocol::SERVO_OUTPUT_RAW_ID,
+            ]
+        } else {
+            &[]
+        };
+        for &message_id in [attitude, protocol::ATTITUDE_TARGET_ID]
+            .iter()
+            .chain(outputs)
+        {
             self.send(&protocol::set_message_interval(
                 vehicle.system_id,
                 vehicle.component_id,
@@ -150,6 +162,11 @@ impl DaemonCore {
                         .unwrap_or(AttitudeSource::Euler)
                         .name()
                         .to_string(),
+                    commands_hz: self
+                        .monitor
+                        .commands_detector()
+                        .map(|_| self.commands_rate.rate_hz(now, window)),
+                    commands_message: self.output_source.map(|s| s.name().to_string()),
                 });
             }
             return;

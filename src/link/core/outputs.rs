@@ -1,0 +1,150 @@
+//! The motor outputs on the live link: `ACTUATOR_OUTPUT_STATUS` (PX4, up to 32) or
+//! `SERVO_OUTPUT_RAW` (eight per port), mapped through the airframe's `[outputs]` table into
+//! per-rotor commands for the monitor's with-commands set. Only requested, and only read,
+//! when the monitor has such a set.
+//!
+//! `SERVO_OUTPUT_RAW` carries eight outputs per message; a sample is pushed once every rotor's
+//! channel of the same instant has arrived (ports of one instant share `time_usec`).
+//! Its `time_usec` is 32 bits of µs since boot and wraps every 71 minutes: it is placed at
+//! the wrap nearest the vehicle clock the attitude stream keeps. `ACTUATOR_OUTPUT_STATUS`
+//! wins once seen (it is complete in one message), as `ATTITUDE_QUATERNION` wins over
+//! `ATTITUDE`.
+
+use mavlink::dialects::common::{ACTUATOR_OUTPUT_STATUS_DATA, SERVO_OUTPUT_RAW_DATA};
+use rotorfdi_residual::{CommandSample, MAX_COMMANDS};
+
+use super::DaemonCore;
+
+/// Which output message feeds the commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum OutputSource {
+    /// `ACTUATOR_OUTPUT_STATUS`.
+    ActuatorStatus,
+    /// `SERVO_OUTPUT_RAW`.
+    ServoRaw,
+}
+
+impl OutputSource {
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            OutputSource::ActuatorStatus => "ACTUATOR_OUTPUT_STATUS",
+            OutputSource::ServoRaw => "SERVO_OUTPUT_RAW",
+        }
+    }
+}
+
+/// `SERVO_OUTPUT_RAW` outputs per port.
+const SERVOS_PER_PORT: usize = 8;
+
+/// The outputs of one instant being assembled, fixed-size (the hot path does not allocate).
+#[derive(Debug, Clone)]
+pub(super) struct OutputAssembly {
+    time_us: Option<u64>,
+    values: [f32; MAX_COMMANDS],
+    commands: [f64; MAX_COMMANDS],
+}
+
+impl OutputAssembly {
+    pub(super) fn new() -> Self {
+        Self {
+            time_us: None,
+            values: [f32::NAN; MAX_COMMANDS],
+            commands: [0.0; MAX_COMMANDS],
+        }
+    }
+}
+
+impl DaemonCore {
+    pub(super) fn on_actuator_status(&mut self, now: f64, m: &ACTUATOR_OUTPUT_STATUS_DATA) {
+        if self.monitor.commands_detector().is_none() {
+            return;
+        }
+        self.output_source = Some(OutputSource::ActuatorStatus);
+        let assembly = &mut self.outputs;
+        for (i, (slot, &v)) in assembly.values.iter_mut().zip(&m.actuator).enumerate() {
+            *slot = if m.active & (1 << i) != 0 {
+                v
+            } else {
+                f32::NAN
+            };
+        }
+        assembly.time_us = Some(m.time_usec);
+        self.push_outputs(now, m.time_usec, None);
+    }
+
+    pub(super) fn on_servo_output(&mut self, now: f64, m: &SERVO_OUTPUT_RAW_DATA) {
+        if self.monitor.commands_detector().is_none()
+            || self.output_source == Some(OutputSource::ActuatorStatus)
+        {
+            return;
+        }
+        self.output_source = Some(OutputSource::ServoRaw);
+        let base = usize::from(m.port) * SERVOS_PER_PORT;
+        if base + SERVOS_PER_PORT > MAX_COMMANDS {
+            return;
+        }
+        let estimate_us = self.latest_vehicle_ms.map(|ms| u64::from(ms) * 1000);
+        let time_us = unwrap_u32(m.time_usec, estimate_us);
+        let assembly = &mut self.outputs;
+        if assembly.time_us != Some(time_us) {
+            assembly.values.fill(f32::NAN);
+            assembly.time_us = Some(time_us);
+        }
+        let raw = [
+            m.servo1_raw,
+            m.servo2_raw,
+            m.servo3_raw,
+            m.servo4_raw,
+            m.servo5_raw,
+            m.servo6_raw,
+            m.servo7_raw,
+            m.servo8_raw,
+        ];
+        for (i, pwm) in raw.into_iter().enumerate() {
+            assembly.values[base + i] = if pwm == 0 { f32::NAN } else { f32::from(pwm) };
+        }
+        self.push_outputs(now, time_us, Some(true));
+    }
+
+    /// Maps the assembled outputs onto the rotors and pushes them once every rotor has one.
+    fn push_outputs(&mut self, now: f64, time_us: u64, pwm: Option<bool>) {
+        let rotors = self.monitor.detector().partition().rotor_count;
+        let assembly = &mut self.outputs;
+        let out = &mut assembly.commands[..rotors.min(MAX_COMMANDS)];
+        if !self
+            .monitor
+            .output_map()
+            .commands(&assembly.values, pwm, out)
+        {
+            return;
+        }
+        let Ok(sample) = CommandSample::new(time_us as f64 * 1e-6, out) else {
+            return;
+        };
+        // One instant is pushed once, whatever arrives for it later.
+        assembly.time_us = None;
+        assembly.values.fill(f32::NAN);
+        self.counters.command_samples += 1;
+        self.commands_rate.record(now);
+        self.monitor.push_commands(&sample);
+        self.after_sample(now);
+    }
+}
+
+/// The 64-bit time of a wrapping 32-bit µs stamp: the wrap nearest `estimate_us`.
+fn unwrap_u32(stamp: u32, estimate_us: Option<u64>) -> u64 {
+    let Some(estimate) = estimate_us else {
+        return u64::from(stamp);
+    };
+    let period = 1u64 << 32;
+    let base = estimate - estimate % period + u64::from(stamp);
+    [
+        base.checked_sub(period),
+        Some(base),
+        base.checked_add(period),
+    ]
+    .into_iter()
+    .flatten()
+    .min_by_key(|t| t.abs_diff(estimate))
+    .unwrap_or(base)
+}
