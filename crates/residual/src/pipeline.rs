@@ -162,6 +162,9 @@ pub enum ResetReason {
 }
 
 /// What [`ResidualPipeline::poll`] hands out.
+// A step carries its command columns inline: boxing them would allocate on every step, and
+// events live in a ring sized at construction.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum PipelineEvent {
     Step(ResidualStep),
