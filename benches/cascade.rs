@@ -7,7 +7,10 @@
 //!   (motor 8 stops at 15 s) the locator runs once the region is confirmed, until the decision
 //!   latches the detector, after which nothing is classified. Throughput is in residual steps.
 //!   The `_window` variants are the same detector with `region_stream_spacing` 0 (the whole
-//!   region window re-run on every step) beside the shipped staggered streams.
+//!   region window re-run on every step) beside the shipped staggered streams. The `_commands`
+//!   variants stream the flight's motor commands too: the with-commands set (`weights/commands`)
+//!   decides, while the attitude set keeps running beside it as the fallback, so they cost
+//!   both sets (their counts are the deciding set's).
 //! * `pipeline/resample`: the residual pipeline alone (resampling to the 50 Hz grid, residuals)
 //!   over the fault-free flight.
 //! * `window/push_region`, `window/push_locator`: one step into a model-input window.
@@ -78,12 +81,18 @@ fn push_sample(pipeline: &mut ResidualPipeline, sample: &Sample) {
 struct Flights {
     fault_free: FlightInput,
     failure: FlightInput,
+    fault_free_commands: FlightInput,
+    failure_commands: FlightInput,
 }
 
 fn flights() -> Flights {
+    let fault_free = orbit_flight(vec![], 11);
+    let failure = orbit_flight(vec![Fault::stop(FAULT_MOTOR, FAULT_S)], 12);
     Flights {
-        fault_free: FlightInput::of(&orbit_flight(vec![], 11)),
-        failure: FlightInput::of(&orbit_flight(vec![Fault::stop(FAULT_MOTOR, FAULT_S)], 12)),
+        fault_free: FlightInput::of(&fault_free),
+        failure: FlightInput::of(&failure),
+        fault_free_commands: FlightInput::with_commands(&fault_free),
+        failure_commands: FlightInput::with_commands(&failure),
     }
 }
 
@@ -103,13 +112,18 @@ fn monitor_cases<'a>(
     shipped: &'a Monitor,
     window: &'a Monitor,
     flights: &'a Flights,
-) -> [(&'static str, &'a FlightInput, &'a Monitor); 4] {
-    [
+) -> Vec<(&'static str, &'a FlightInput, &'a Monitor)> {
+    let mut cases = vec![
         ("fault_free", &flights.fault_free, shipped),
         ("fault_free_window", &flights.fault_free, window),
         ("motor8_failure", &flights.failure, shipped),
         ("motor8_failure_window", &flights.failure, window),
-    ]
+    ];
+    if shipped.commands_detector().is_some() {
+        cases.push(("fault_free_commands", &flights.fault_free_commands, shipped));
+        cases.push(("motor8_failure_commands", &flights.failure_commands, shipped));
+    }
+    cases
 }
 
 fn cascade(c: &mut Criterion) {

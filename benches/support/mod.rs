@@ -64,7 +64,15 @@ pub struct FlightInput {
 
 impl FlightInput {
     pub fn of(flight: &Flight) -> FlightInput {
-        let samples = sim_samples(flight);
+        FlightInput::from_samples(sim_samples(flight))
+    }
+
+    /// The flight's samples with its motor commands.
+    pub fn with_commands(flight: &Flight) -> FlightInput {
+        FlightInput::from_samples(rotorfdi::feed::sim_samples_with_commands(flight))
+    }
+
+    fn from_samples(samples: Vec<Sample>) -> FlightInput {
         let span_s = match (samples.first(), samples.last()) {
             (Some(a), Some(b)) => b.time_s() - a.time_s(),
             _ => 0.0,

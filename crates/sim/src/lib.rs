@@ -11,6 +11,9 @@
 //! # Layers, as in PX4's control allocator
 //! - [`airframe`]: the vehicle as data (TOML in `sim/airframes/`). Nothing else in the code
 //!   assumes a rotor count.
+//! - [`outputs`]: which autopilot output drives which rotor (an airframe's optional
+//!   `[outputs]` table: channel per motor, PWM range), so motor commands read from a log or a
+//!   link reach the right rotor.
 //! - [`effectiveness`]: what the actuators can do: the 4×N matrix `B` (thrust, roll, pitch, yaw
 //!   per unit normalized thrust), the faulted `B_f = B·diag(¬f)`, and the regional partition
 //!   derived from the signs of `B`'s roll and pitch columns.
