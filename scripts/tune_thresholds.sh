@@ -4,12 +4,16 @@
 # after this, and are reported on another seed.
 #
 #   scripts/tune_thresholds.sh WEIGHTS [SEED]
+#
+# SET=commands tunes the with-commands set (WEIGHTS/commands/) with the commands streamed;
+# the default tunes the attitude-only set on attitude alone.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WEIGHTS=${1:?weights folder}
 SEED=${2:-1}
 FLIGHTS=${FLIGHTS:-512}
 HOURS=${HOURS:-10}
+if [ "${SET:-attitude}" = commands ]; then SETFLAGS="--commands-detector-config"; else SETFLAGS="--attitude-only --detector-config"; fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 base='"region_every": 1, "region_stream_spacing": 26, "locator_max_wait_steps": 50, "locator_lead_votes": 1, "locator_undecided": "release"'
@@ -20,7 +24,7 @@ for region in "0.995 2" "0.999 2" "0.999 3"; do
     for locator in "0.9 2" "0.8 3" "0.7 5" "0.6 8"; do
         set -- $locator; lc=$1; ln=$2
         echo "{$base, \"region_confidence\": $rc, \"region_consecutive\": $rn, \"locator_confidence\": $lc, \"locator_consecutive\": $ln}" > "$work/d.json"
-        ./target/release/rotorfdi eval --weights "$WEIGHTS" --detector-config "$work/d.json" --seed "$SEED" \
+        ./target/release/rotorfdi eval --weights "$WEIGHTS" $SETFLAGS "$work/d.json" --seed "$SEED" \
             --failure-flights "$FLIGHTS" --fault-free-hours "$HOURS" --window-flights 0 --json 2>/dev/null > "$work/r.json"
         python3 - "$work/r.json" "$rc × $rn" "$lc × $ln" <<'PY'
 import json, sys

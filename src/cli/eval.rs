@@ -56,6 +56,9 @@ pub struct EvalArgs {
     /// weights: for tuning them on a seed of their own before the report run.
     #[arg(long)]
     pub detector_config: Option<PathBuf>,
+    /// Thresholds for the with-commands set (`WEIGHTS/commands/`) instead of its shipped ones.
+    #[arg(long)]
+    pub commands_detector_config: Option<PathBuf>,
     /// Leave the with-commands set (`WEIGHTS/commands/`) out: the cascade decides from the
     /// attitude alone, as on a link that carries no motor outputs.
     #[arg(long)]
@@ -131,6 +134,15 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         let config: DetectorConfig =
             serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         monitor = rebuild_with(monitor, config)?;
+    }
+    if let Some(path) = &args.commands_detector_config {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let config: DetectorConfig =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        monitor
+            .set_commands_detector_config(config)
+            .context("the --commands-detector-config thresholds")?;
     }
     let plan = EvalPlan {
         failure_flights: args.failure_flights,

@@ -229,6 +229,21 @@ impl Monitor {
         Ok(())
     }
 
+    /// Replaces the with-commands set's thresholds and resets; an error without such a set.
+    pub fn set_commands_detector_config(
+        &mut self,
+        config: super::DetectorConfig,
+    ) -> Result<(), DetectorError> {
+        let Some(commands) = self.commands.as_mut() else {
+            return Err(DetectorError::SetMismatch(
+                "no with-commands model set to configure".to_string(),
+            ));
+        };
+        commands.set_config(config)?;
+        self.reset();
+        Ok(())
+    }
+
     /// Whether [`Monitor::poll`] also returns every residual step (off by default). Meant for
     /// replay and evaluation, which record per-step probabilities.
     pub fn set_step_events(&mut self, enabled: bool) {
