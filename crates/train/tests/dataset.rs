@@ -336,7 +336,7 @@ fn a_locator_miner_brings_in_the_healthy_windows_it_most_takes_for_its_region() 
             reference
                 .features
                 .iter()
-                .position(|f| f.name() == name)
+                .position(|f| f.name() == name.as_str())
                 .unwrap()
         })
         .collect();
