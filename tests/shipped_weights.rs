@@ -50,9 +50,37 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
         &|_, _| {},
     )
     .unwrap();
-    let cascade = summarize(&results, |r| r.cascade);
+    // The shipped weights carry a with-commands set, so `cascade` streamed the motor commands
+    // and `attitude_only` is the same flights without them.
+    let with_commands = summarize(&results, |r| r.cascade);
+    let cascade = summarize(&results, |r| {
+        r.attitude_only
+            .expect("the shipped weights have a with-commands set")
+    });
     let baseline = summarize(&results, |r| r.baseline);
-    println!("cascade: {cascade:#?}\nbaseline: {baseline:#?}");
+    println!(
+        "with commands: {with_commands:#?}\nattitude only: {cascade:#?}\nbaseline: {baseline:#?}"
+    );
+    assert!(
+        with_commands.motor_accuracy >= MIN_MOTOR_ACCURACY_WITH_COMMANDS,
+        "with commands: motor accuracy {:.3} < {MIN_MOTOR_ACCURACY_WITH_COMMANDS}",
+        with_commands.motor_accuracy
+    );
+    let flagged_early = |pick: fn(&rotorfdi::eval::FlightResult) -> rotorfdi::eval::Outcome| {
+        results
+            .iter()
+            .filter(|r| pick(r).kind == OutcomeKind::FalseAlarm)
+            .count()
+    };
+    assert!(
+        flagged_early(|r| r.cascade) <= MAX_FALSE_ALARMS_WITH_COMMANDS,
+        "with commands: false alarms {with_commands:?}"
+    );
+    let p50 = with_commands.latency.expect("latencies").p50_s;
+    assert!(
+        p50 <= MAX_P50_LATENCY_S,
+        "with commands: p50 latency {p50:.3} s"
+    );
 
     assert_eq!(cascade.failure_flights, plan.failure_flights);
     assert!(
@@ -93,8 +121,13 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
 const MIN_MOTOR_ACCURACY: f64 = 0.71;
 /// Flags before a failure or on a fault-free flight. The shipped weights: 1.
 const MAX_FALSE_ALARMS: usize = 2;
-/// The shipped weights: 0.239 s.
+/// The shipped weights: 0.239 s (0.237 s with commands).
 const MAX_P50_LATENCY_S: f64 = 0.3;
+// The with-commands set on the same flights: 31 of 32 located, 1 wrong, no false alarm.
+/// The shipped with-commands set: 0.969.
+const MIN_MOTOR_ACCURACY_WITH_COMMANDS: f64 = 0.93;
+/// The shipped with-commands set: 0.
+const MAX_FALSE_ALARMS_WITH_COMMANDS: usize = 1;
 
 #[test]
 fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_physics() {

@@ -97,6 +97,18 @@
 //! for a locator window. The step that fills the last window emits
 //! [`DetectorEvent::Ready`] and is classified at once.
 //!
+//! # Two model sets: attitude only, and with the motor commands
+//!
+//! A [`Monitor`] may carry a second cascade whose models also read the motor commands
+//! ([`Monitor::with_commands`]; `weights/commands/` for the shipped set). Which one decides is
+//! chosen per step by what the stream delivers, never by configuration: the attitude set runs on
+//! every step (so it is warm whenever it must take over), the commands set sees only steps whose
+//! commands cover every rotor and restarts its windows on any other step, so none of its
+//! windows mixes steps with and without commands. The commands set decides once its windows
+//! are full, the attitude set otherwise, and [`MonitorEvent::InputsChanged`] reports every
+//! switch. Once a set has decided, the monitor latches on it. Both sets are built for the same
+//! airframe, regions and grid rate, checked when the second is added.
+//!
 //! # The injected clock, one path for every front end
 //!
 //! The detector never reads a clock. Every time it reports is the time of a residual step,
