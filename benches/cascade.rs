@@ -121,7 +121,11 @@ fn monitor_cases<'a>(
     ];
     if shipped.commands_detector().is_some() {
         cases.push(("fault_free_commands", &flights.fault_free_commands, shipped));
-        cases.push(("motor8_failure_commands", &flights.failure_commands, shipped));
+        cases.push((
+            "motor8_failure_commands",
+            &flights.failure_commands,
+            shipped,
+        ));
     }
     cases
 }

@@ -84,7 +84,7 @@ impl DaemonCore {
             return;
         }
         let estimate_us = self.latest_vehicle_ms.map(|ms| u64::from(ms) * 1000);
-        let time_us = unwrap_u32(m.time_usec, estimate_us);
+        let time_us = rotorfdi_flightlog::unwrap_wrapped_us(m.time_usec, estimate_us);
         let assembly = &mut self.outputs;
         if assembly.time_us != Some(time_us) {
             assembly.values.fill(f32::NAN);
@@ -129,22 +129,4 @@ impl DaemonCore {
         self.monitor.push_commands(&sample);
         self.after_sample(now);
     }
-}
-
-/// The 64-bit time of a wrapping 32-bit µs stamp: the wrap nearest `estimate_us`.
-fn unwrap_u32(stamp: u32, estimate_us: Option<u64>) -> u64 {
-    let Some(estimate) = estimate_us else {
-        return u64::from(stamp);
-    };
-    let period = 1u64 << 32;
-    let base = estimate - estimate % period + u64::from(stamp);
-    [
-        base.checked_sub(period),
-        Some(base),
-        base.checked_add(period),
-    ]
-    .into_iter()
-    .flatten()
-    .min_by_key(|t| t.abs_diff(estimate))
-    .unwrap_or(base)
 }

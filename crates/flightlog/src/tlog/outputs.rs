@@ -95,9 +95,9 @@ pub(super) fn read_outputs(
     }
 }
 
-/// The 64-bit time of a wrapping 32-bit µs stamp: the wrap nearest `estimate_us`, or the stamp
-/// itself without an estimate.
-fn unwrap_u32(stamp: u32, estimate_us: Option<u64>) -> u64 {
+/// The 64-bit time of a wrapping 32-bit µs stamp (`SERVO_OUTPUT_RAW.time_usec`): the wrap
+/// nearest `estimate_us`, or the stamp itself without an estimate.
+pub fn unwrap_u32(stamp: u32, estimate_us: Option<u64>) -> u64 {
     let Some(estimate) = estimate_us else {
         return u64::from(stamp);
     };
