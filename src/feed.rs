@@ -39,12 +39,20 @@ pub fn seconds(timestamp_us: u64) -> f64 {
 /// The samples a simulated flight published, motor commands included, merged in time order
 /// (measured, then setpoint, then commands on ties: the order of one control cycle).
 pub fn sim_samples_with_commands(flight: &Flight) -> Vec<Sample> {
-    let commands = flight.motors.iter().filter_map(|m| {
-        CommandSample::new(seconds(m.timestamp_us), &m.commands)
-            .ok()
-            .map(Sample::Commands)
-    });
-    merge(sim_samples(flight), commands.collect())
+    merge(sim_samples(flight), sim_command_samples(flight))
+}
+
+/// The motor commands a simulated flight published, as samples in time order.
+pub fn sim_command_samples(flight: &Flight) -> Vec<Sample> {
+    flight
+        .motors
+        .iter()
+        .filter_map(|m| {
+            CommandSample::new(seconds(m.timestamp_us), &m.commands)
+                .ok()
+                .map(Sample::Commands)
+        })
+        .collect()
 }
 
 /// The attitude and setpoint samples a simulated flight published, merged in time order

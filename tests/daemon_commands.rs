@@ -24,13 +24,12 @@ fn harness() -> (Harness, Rig) {
     (h, commands)
 }
 
-/// Commands (0–1) whose spreads are `s1` for rotor 1 and `s2` for rotor 2, mean 0.5.
+/// The shared helper's commands as the f32 the MAVLink messages carry.
 fn commands_with_spreads(s1: f32, s2: f32) -> Vec<f32> {
-    let rest = -(s1 + s2) / 14.0;
-    let mut c = vec![0.5 * (1.0 + rest); 16];
-    c[0] = 0.5 * (1.0 + s1);
-    c[1] = 0.5 * (1.0 + s2);
-    c
+    daemon::models::commands_with_spreads(16, s1, s2)
+        .into_iter()
+        .map(|c| c as f32)
+        .collect()
 }
 
 /// One 50 Hz step with these attitude residuals and, when given, the outputs of the same

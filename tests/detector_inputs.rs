@@ -31,16 +31,6 @@ fn monitor(attitude: &Rig, commands: &Rig) -> Monitor {
     .unwrap()
 }
 
-/// Commands whose spreads are `s1` for rotor 1, `s2` for rotor 2 and the rest share what keeps
-/// the mean of all spreads 0 (so the mean command is exactly 0.5).
-fn commands_with_spreads(s1: f32, s2: f32) -> Vec<f64> {
-    let rest = -(f64::from(s1) + f64::from(s2)) / (ROTORS - 2) as f64;
-    let mut c = vec![0.5 * (1.0 + rest); ROTORS];
-    c[0] = 0.5 * (1.0 + f64::from(s1));
-    c[1] = 0.5 * (1.0 + f64::from(s2));
-    c
-}
-
 /// One grid step's samples: level measured attitude, a setpoint tilted by the attitude
 /// residuals, and (optionally) the commands.
 fn push_step(monitor: &mut Monitor, k: usize, (roll, pitch): (f32, f32), commands: Option<&[f64]>) {
@@ -100,8 +90,9 @@ fn commands_decide_while_they_arrive_even_against_a_quiet_attitude() {
     let mut monitor = monitor(&attitude, &commands);
     let quiet = (attitude.roll_for(None), 0.0);
     let motor = 7;
-    let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
+    let healthy = commands_with_spreads(ROTORS, commands.roll_for(None), 0.0);
     let failed = commands_with_spreads(
+        ROTORS,
         commands.roll_for(Some(commands.region_of(motor))),
         commands.pitch_for(motor),
     );
@@ -126,7 +117,7 @@ fn attitude_takes_over_with_an_event_when_the_commands_stop() {
     let (attitude, commands) = rigs();
     let mut monitor = monitor(&attitude, &commands);
     let quiet = (attitude.roll_for(None), 0.0);
-    let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
+    let healthy = commands_with_spreads(ROTORS, commands.roll_for(None), 0.0);
     let mut events = Vec::new();
     for k in 0..40 {
         push_step(&mut monitor, k, quiet, Some(&healthy));
@@ -164,9 +155,10 @@ fn a_window_never_mixes_steps_with_and_without_commands() {
     let (attitude, commands) = rigs();
     let mut monitor = monitor(&attitude, &commands);
     let quiet = (attitude.roll_for(None), 0.0);
-    let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
+    let healthy = commands_with_spreads(ROTORS, commands.roll_for(None), 0.0);
     let motor = 3;
     let failed = commands_with_spreads(
+        ROTORS,
         commands.roll_for(Some(commands.region_of(motor))),
         commands.pitch_for(motor),
     );
@@ -205,6 +197,7 @@ fn commands_that_do_not_cover_every_rotor_are_no_commands() {
     let mut monitor = monitor(&attitude, &commands);
     let quiet = (attitude.roll_for(None), 0.0);
     let mut short = commands_with_spreads(
+        ROTORS,
         commands.roll_for(Some(commands.region_of(3))),
         commands.pitch_for(3),
     );

@@ -244,10 +244,7 @@ fn the_with_commands_path_never_allocates_either() {
         commands.roll_for(Some(commands.region_of(motor))),
         commands.pitch_for(motor),
     );
-    let rest = -(f64::from(s1) + f64::from(s2)) / 14.0;
-    let mut failed = vec![0.5 * (1.0 + rest); 16];
-    failed[0] = 0.5 * (1.0 + f64::from(s1));
-    failed[1] = 0.5 * (1.0 + f64::from(s2));
+    let failed = commands_with_spreads(16, s1, s2);
     let quiet = attitude.roll_for(None);
     let samples = flight(&[(60, quiet, 0.0, 0.0), (60, quiet, 0.0, 0.0)]);
     let commands: Vec<Option<CommandSample>> = samples

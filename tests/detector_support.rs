@@ -167,6 +167,17 @@ pub fn locator_model_with(meta: ModelMeta) -> Model {
     region_model_with(meta)
 }
 
+/// Normalised motor commands of `rotors` rotors whose spreads `(c − c̄)/c̄` are `s1` for rotor 1
+/// and `s2` for rotor 2, the rest sharing what keeps the mean spread 0 (so the mean command is
+/// exactly 0.5): what a rig reading `command_1` and `command_2` sees.
+pub fn commands_with_spreads(rotors: usize, s1: f32, s2: f32) -> Vec<f64> {
+    let rest = -(f64::from(s1) + f64::from(s2)) / (rotors - 2) as f64;
+    let mut c = vec![0.5 * (1.0 + rest); rotors];
+    c[0] = 0.5 * (1.0 + f64::from(s1));
+    c[1] = 0.5 * (1.0 + f64::from(s2));
+    c
+}
+
 /// A partition with matching code models.
 #[derive(Clone)]
 pub struct Rig {

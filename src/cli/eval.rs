@@ -129,19 +129,13 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         load_monitor(&args.weights, &airframe)?
     };
     if let Some(path) = &args.detector_config {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let config: DetectorConfig =
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        monitor = rebuild_with(monitor, config)?;
+        monitor
+            .set_detector_config(read_config(path)?)
+            .context("the --detector-config thresholds")?;
     }
     if let Some(path) = &args.commands_detector_config {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let config: DetectorConfig =
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         monitor
-            .set_commands_detector_config(config)
+            .set_commands_detector_config(read_config(path)?)
             .context("the --commands-detector-config thresholds")?;
     }
     let plan = EvalPlan {
@@ -267,15 +261,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
 }
 
 /// The same detector with other thresholds for its attitude-only set (validated by the
-/// detector); a with-commands set keeps its own.
-fn rebuild_with(
-    mut monitor: rotorfdi::Monitor,
-    config: DetectorConfig,
-) -> Result<rotorfdi::Monitor> {
-    monitor
-        .set_detector_config(config)
-        .context("the --detector-config thresholds")?;
-    Ok(monitor)
+/// Detector thresholds from a JSON file (as `detector.json`).
+fn read_config(path: &std::path::Path) -> Result<DetectorConfig> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
 /// Puts `evaluation` into the weights' model card, keeping everything else as it is.

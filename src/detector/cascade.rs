@@ -250,6 +250,14 @@ impl Detector {
     }
 
     /// Empties every window and forgets every vote; flags and latch are the caller's business.
+    /// Empties the windows and forgets the votes, as a segment reset does but without counting
+    /// one (the monitor's with-commands set when the commands stop); a latch stays.
+    pub(super) fn restart_windows(&mut self) {
+        if self.phase != Phase::Latched {
+            self.restart();
+        }
+    }
+
     fn restart(&mut self) {
         self.region.restart();
         for locator in &mut self.locators {

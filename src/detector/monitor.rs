@@ -304,16 +304,10 @@ impl Monitor {
                 self.commands_fed = true;
                 Some(commands.update(event))
             }
-            PipelineEvent::Step(step) if self.commands_fed => {
+            PipelineEvent::Step(_) if self.commands_fed => {
                 // Commands stopped: its windows restart, so none mixes the two kinds of step.
                 self.commands_fed = false;
-                let reset = PipelineEvent::SegmentReset {
-                    time_s: step.time_s,
-                    reason: ResetReason::NonFinite {
-                        stream: rotorfdi_residual::Stream::Setpoint,
-                    },
-                };
-                commands.update(&reset);
+                commands.restart_windows();
                 None
             }
             PipelineEvent::SegmentReset { .. } => {

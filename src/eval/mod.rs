@@ -33,7 +33,7 @@ use crate::autopilot_checks::{
     ArduPilotCheckConfig, ArduPilotMotorCheck, Px4AttitudeCheck, Px4CheckConfig,
 };
 use crate::baseline::{Baseline, BaselineConfig};
-use crate::feed::{Sample, drive, seconds, sim_samples, sim_samples_with_commands};
+use crate::feed::{Sample, drive, merge, seconds, sim_command_samples, sim_samples};
 use crate::{Monitor, MonitorEvent};
 
 pub use report::{detector_rows, markdown, stop_mode_name};
@@ -292,10 +292,14 @@ fn fly_one(
     let flight = sim.run();
     let fault_time = fault.map(|f| seconds(flight.truth.timestamp_us(f.time_s)));
     let with_commands = prototype.commands_detector().is_some();
-    let samples = if with_commands {
-        sim_samples_with_commands(&flight)
+    let attitude_samples = sim_samples(&flight);
+    let command_samples = sim_command_samples(&flight);
+    let merged;
+    let samples: &[Sample] = if with_commands {
+        merged = merge(attitude_samples.clone(), command_samples.clone());
+        &merged
     } else {
-        sim_samples(&flight)
+        &attitude_samples
     };
     let mut monitor = prototype.clone();
     monitor.reset();
@@ -305,7 +309,7 @@ fn fly_one(
     let mut cascade_decision = None;
     let mut baseline_decision = None;
     let mut px4_decision = None;
-    drive(&mut monitor, &samples, |event| match event {
+    drive(&mut monitor, samples, |event| match event {
         MonitorEvent::Step(step) => {
             if let Some(d) = baseline.update(&PipelineEvent::Step(step)) {
                 baseline_decision.get_or_insert((d.motor, d.decision_time_s));
@@ -330,7 +334,7 @@ fn fly_one(
         let mut monitor = prototype.clone();
         monitor.reset();
         let mut decision = None;
-        drive(&mut monitor, &sim_samples(&flight), |event| {
+        drive(&mut monitor, &attitude_samples, |event| {
             if let MonitorEvent::FaultDetected(d) = event {
                 decision.get_or_insert((d.motor, d.decision_time_s));
             }
@@ -340,12 +344,10 @@ fn fly_one(
     // ArduPilot's check reads the commands the flight published, whether or not the cascade
     // is given them (the samples' copy, so it sees exactly what the cascade saw).
     let mut ardupilot = ArduPilotMotorCheck::new(b.rotor_count(), ArduPilotCheckConfig::default());
-    let ardupilot_decision = sim_samples_with_commands(&flight)
-        .iter()
-        .find_map(|s| match s {
-            Sample::Commands(c) => ardupilot.update(c.time_s, c.commands()),
-            _ => None,
-        });
+    let ardupilot_decision = command_samples.iter().find_map(|s| match s {
+        Sample::Commands(c) => ardupilot.update(c.time_s, c.commands()),
+        _ => None,
+    });
     let judge =
         |decision: Option<(usize, f64)>| judge(fault.map(|f| f.motor), fault_time, decision);
     Ok(FlightResult {

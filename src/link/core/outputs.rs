@@ -33,9 +33,6 @@ impl OutputSource {
     }
 }
 
-/// `SERVO_OUTPUT_RAW` outputs per port.
-const SERVOS_PER_PORT: usize = 8;
-
 /// The outputs of one instant being assembled, fixed-size (the hot path does not allocate).
 #[derive(Debug, Clone)]
 pub(super) struct OutputAssembly {
@@ -79,8 +76,8 @@ impl DaemonCore {
             return;
         }
         self.output_source = Some(OutputSource::ServoRaw);
-        let base = usize::from(m.port) * SERVOS_PER_PORT;
-        if base + SERVOS_PER_PORT > MAX_COMMANDS {
+        // Eight outputs per port; a port beyond the buffer is not ours to place.
+        if usize::from(m.port) >= MAX_COMMANDS / 8 {
             return;
         }
         let estimate_us = self.latest_vehicle_ms.map(|ms| u64::from(ms) * 1000);
@@ -90,19 +87,7 @@ impl DaemonCore {
             assembly.values.fill(f32::NAN);
             assembly.time_us = Some(time_us);
         }
-        let raw = [
-            m.servo1_raw,
-            m.servo2_raw,
-            m.servo3_raw,
-            m.servo4_raw,
-            m.servo5_raw,
-            m.servo6_raw,
-            m.servo7_raw,
-            m.servo8_raw,
-        ];
-        for (i, pwm) in raw.into_iter().enumerate() {
-            assembly.values[base + i] = if pwm == 0 { f32::NAN } else { f32::from(pwm) };
-        }
+        rotorfdi_flightlog::place_servo_outputs(m, &mut assembly.values);
         self.push_outputs(now, time_us, Some(true));
     }
 

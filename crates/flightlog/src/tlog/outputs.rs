@@ -53,29 +53,12 @@ pub(super) fn read_outputs(
     let mut unplaced = 0_u64;
     for s in servo {
         let m = &s.message;
-        let port = usize::from(m.port);
-        if port > MAX_PORT {
-            unplaced += 1;
-            continue;
-        }
         let time_us = unwrap_u32(m.time_usec, clock.boot_us(s.seq, s.record_us));
         let values = by_time
             .entry(time_us)
             .or_insert_with(|| vec![f32::NAN; (MAX_PORT + 1) * SERVOS_PER_PORT]);
-        let raw = [
-            m.servo1_raw,
-            m.servo2_raw,
-            m.servo3_raw,
-            m.servo4_raw,
-            m.servo5_raw,
-            m.servo6_raw,
-            m.servo7_raw,
-            m.servo8_raw,
-        ];
-        for (i, pwm) in raw.into_iter().enumerate() {
-            if pwm != 0 {
-                values[port * SERVOS_PER_PORT + i] = f32::from(pwm);
-            }
+        if !place_servo_outputs(m, values) {
+            unplaced += 1;
         }
     }
     if unplaced > 0 {
@@ -93,6 +76,31 @@ pub(super) fn read_outputs(
                 .collect(),
         });
     }
+}
+
+/// Writes one `SERVO_OUTPUT_RAW`'s eight PWM values into `values` (per output channel, channel
+/// 1 first) at its port's place, NaN for an unused (0) output; `false`, writing nothing, when
+/// the port lies beyond `values`. The one decoding of the message, for the log reader and the
+/// live daemon alike.
+pub fn place_servo_outputs(m: &SERVO_OUTPUT_RAW_DATA, values: &mut [f32]) -> bool {
+    let base = usize::from(m.port) * SERVOS_PER_PORT;
+    let Some(slots) = values.get_mut(base..base + SERVOS_PER_PORT) else {
+        return false;
+    };
+    let raw = [
+        m.servo1_raw,
+        m.servo2_raw,
+        m.servo3_raw,
+        m.servo4_raw,
+        m.servo5_raw,
+        m.servo6_raw,
+        m.servo7_raw,
+        m.servo8_raw,
+    ];
+    for (slot, pwm) in slots.iter_mut().zip(raw) {
+        *slot = if pwm == 0 { f32::NAN } else { f32::from(pwm) };
+    }
+    true
 }
 
 /// The 64-bit time of a wrapping 32-bit µs stamp (`SERVO_OUTPUT_RAW.time_usec`): the wrap
