@@ -253,3 +253,29 @@ fn a_commands_set_for_another_airframe_is_refused() {
     .unwrap_err();
     assert!(err.to_string().contains(&other), "{err}");
 }
+
+#[test]
+fn a_decision_the_attitude_set_made_unheard_never_becomes_the_flags() {
+    // Regression: while the commands decided, the attitude set latched on its own reading;
+    // when the commands stopped, its flags became the monitor's without any FaultDetected.
+    let (attitude, commands) = rigs();
+    let mut monitor = monitor(&attitude, &commands);
+    let healthy = commands_with_spreads(ROTORS, commands.roll_for(None), 0.0);
+    let mut events = Vec::new();
+    for k in 0..60 {
+        push_step(&mut monitor, k, attitude.failure_of(12), Some(&healthy));
+        drain(&mut monitor, &mut events);
+    }
+    assert!(decided(&events).is_empty(), "the commands say healthy");
+    let quiet = (attitude.roll_for(None), 0.0);
+    for k in 60..120 {
+        push_step(&mut monitor, k, quiet, None);
+        drain(&mut monitor, &mut events);
+    }
+    assert_eq!(
+        input_changes(&events),
+        [InputSet::Commands, InputSet::Attitude]
+    );
+    assert!(decided(&events).is_empty(), "{events:?}");
+    assert!(!monitor.flags().any(), "no flag without its decision");
+}

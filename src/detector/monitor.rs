@@ -134,8 +134,6 @@ pub struct Monitor {
     commands_fed: bool,
     /// The set whose events are handed out and whose flags count.
     active: InputSet,
-    /// Once a set has decided, it stays the one (its flags are the monitor's).
-    latched: bool,
     /// Which autopilot output drives which rotor: how front ends turn an output stream into
     /// per-rotor commands for this airframe.
     output_map: rotorfdi_sim::OutputMap,
@@ -163,7 +161,6 @@ impl Monitor {
             commands: None,
             commands_fed: false,
             active: InputSet::Attitude,
-            latched: false,
             output_map: rotorfdi_sim::OutputMap::default(),
             // A step event, an inputs change and whatever the deciding set made of that step.
             pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 2),
@@ -316,7 +313,12 @@ impl Monitor {
             }
             PipelineEvent::Step(_) => None,
         };
-        if !self.latched {
+        // Once the deciding set has latched, it stays the one (its flags are the monitor's).
+        let deciding = match self.active {
+            InputSet::Attitude => self.detector.status(),
+            InputSet::Commands => commands.status(),
+        };
+        if deciding != DetectorStatus::Latched {
             let ready = commands.status() != DetectorStatus::NoData;
             let next = if ready {
                 InputSet::Commands
@@ -325,6 +327,11 @@ impl Monitor {
             };
             if next != self.active {
                 self.active = next;
+                // A decision the attitude set made while the commands decided was never
+                // reported: it must not become the monitor's flags now.
+                if next == InputSet::Attitude && self.detector.status() == DetectorStatus::Latched {
+                    self.detector.reset();
+                }
                 if let PipelineEvent::Step(step) = event {
                     self.pending.push_back(MonitorEvent::InputsChanged {
                         time_s: step.time_s,
@@ -338,9 +345,6 @@ impl Monitor {
             InputSet::Commands => with_commands,
         };
         for detected in chosen.into_iter().flatten() {
-            if matches!(detected, DetectorEvent::FaultDetected(_)) {
-                self.latched = true;
-            }
             self.pending.push_back(detected.into());
         }
     }
@@ -355,7 +359,6 @@ impl Monitor {
         }
         self.commands_fed = false;
         self.active = InputSet::Attitude;
-        self.latched = false;
         self.pending.clear();
     }
 
