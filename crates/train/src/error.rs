@@ -32,6 +32,7 @@ pub enum TrainError {
         split: &'static str,
     },
     /// A tensor operation failed inside candle.
+    #[cfg(feature = "training")]
     #[error("tensor operation: {0}")]
     Candle(#[from] candle_core::Error),
     /// Training diverged (the loss became NaN or infinite).

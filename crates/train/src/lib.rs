@@ -88,6 +88,10 @@
 //!
 //! # Training
 //!
+//! Everything below needs the `training` feature (on by default), which brings candle. Without
+//! it the crate is the dataset half alone: what `rotorfdi eval` needs to score models on fresh
+//! labelled windows, in a binary that must stay small enough for a companion computer.
+//!
 //! [`LstmClassifier`] is an LSTM stack (one layer in the paper's configuration) whose last
 //! hidden state feeds a dense layer; the loss is softmax cross-entropy. It trains with AdamW on
 //! shuffled mini-batches, with global gradient-norm clipping, halves the learning rate each
@@ -114,12 +118,16 @@ mod export;
 mod flights;
 mod metrics;
 mod mining;
+#[cfg(feature = "training")]
 mod model;
 mod progress;
+#[cfg(feature = "training")]
 mod run;
 mod sampling;
+#[cfg(feature = "training")]
 mod schedule;
 mod seeds;
+#[cfg(feature = "training")]
 mod train;
 mod windows;
 
@@ -140,11 +148,14 @@ pub use flights::{
     simulate_flight, training_flight_seed,
 };
 pub use metrics::{ClassMetrics, Metrics};
+#[cfg(feature = "training")]
 pub use model::LstmClassifier;
 pub use progress::Progress;
+#[cfg(feature = "training")]
 pub use run::{
     DatasetSizes, ModelCard, ModelEntry, ModelSelection, RunConfig, train_all, train_members,
     train_models,
 };
+#[cfg(feature = "training")]
 pub use train::{EpochReport, TrainConfig, TrainOutcome, evaluate, train};
 pub use windows::{WindowLabel, WindowRef, candidate_windows};

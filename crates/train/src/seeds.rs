@@ -13,7 +13,9 @@ pub(crate) mod tag {
     pub const SPLIT: u64 = 3;
     pub const BALANCE: u64 = 4;
     pub const AUGMENT: u64 = 5;
+    #[cfg(feature = "training")]
     pub const INIT: u64 = 6;
+    #[cfg(feature = "training")]
     pub const SHUFFLE: u64 = 7;
 }
 
