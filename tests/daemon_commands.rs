@@ -1,8 +1,7 @@
 //! The live daemon with a with-commands model set: it asks for the motor outputs, decides from
 //! them while the vehicle sends them, and from attitude alone once it stops.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use daemon::models::Rig;
 use daemon::*;

@@ -1,7 +1,6 @@
 //! The daemon core without sockets: frames in, frames and events out, on a fake clock.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use daemon::*;
 use mavlink::MavlinkVersion;

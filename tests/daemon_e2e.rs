@@ -2,8 +2,7 @@
 //! daemon, faster than real time. The test injects a motor failure with
 //! MAV_CMD_INJECT_FAILURE from its own socket, as a ground station would.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use std::path::PathBuf;
 use std::time::Duration;

@@ -5,8 +5,7 @@
 //! give the right status events, count what it drops, stay bounded and never flag a fault on
 //! fault-free input.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use daemon::*;
 use mavlink::MavlinkVersion;

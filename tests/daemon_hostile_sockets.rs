@@ -2,8 +2,7 @@
 //! drops and comes back by itself, a UDP burst that is taken or dropped and counted, and a
 //! `udpout` link that takes datagrams only from its destination host.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use std::time::Duration;
 

@@ -2,8 +2,7 @@
 //! vehicle (tests/pymavlink_driver.py). Skipped, with the reason printed, where python3 or
 //! pymavlink is missing.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;

@@ -2,8 +2,7 @@
 //! fresh timestamp reach the detector, the daemon's own frames verify with an independent
 //! implementation (the mavlink crate's), and without a key nothing changes.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 

@@ -2,8 +2,7 @@
 //! foreign systems, a stale stream and a reboot give the right status events, no flag and no
 //! panic; bad configuration exits non-zero with a message.
 
-#[path = "daemon_support.rs"]
-mod daemon;
+use crate::daemon_support as daemon;
 
 use std::io::{BufRead, BufReader};
 use std::net::UdpSocket;

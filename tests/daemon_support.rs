@@ -3,8 +3,7 @@
 //! test crate.
 #![allow(dead_code)]
 
-#[path = "detector_support.rs"]
-pub mod models;
+pub(crate) use crate::detector_support as models;
 
 use std::path::Path;
 

@@ -4,8 +4,7 @@
 //! classes, features and window length; `load_dir` reads them from `region-2.safetensors`,
 //! `locator-rN-2.safetensors`, `-3`, … next to the plain files.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{
     Detector, DetectorConfig, DetectorError, DetectorEvent, locator_file_name,

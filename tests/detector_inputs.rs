@@ -5,8 +5,7 @@
 //! spreads of rotors 1 and 2 (`command_1`, `command_2`), so a test can make the two sets
 //! disagree and see which one decided.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{DetectorConfig, InputSet, Monitor, MonitorEvent};
 use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, PipelineConfig, SetpointSample};

@@ -2,8 +2,7 @@
 //! count once the region is confirmed, and nothing is decided before that. Pinned with the
 //! hand-made models of `detector_support.rs`.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{DecisionBasis, DetectorConfig, DetectorEvent};
 use support::*;

@@ -1,8 +1,7 @@
 //! The cascade's decision logic, pinned with hand-made models whose outputs the test controls
 //! (see `detector_support.rs` for how they are built).
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{DecisionBasis, Detector, DetectorConfig, DetectorEvent, DetectorStatus};
 use rotorfdi_residual::{PipelineEvent, ResetReason, ResidualStep, Stream};

@@ -1,7 +1,6 @@
 //! The monitor end to end: samples in, events out, every time on the samples' clock.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{DetectorConfig, DetectorStatus, FaultDecision, Monitor, MonitorEvent};
 use rotorfdi_residual::{Attitude, MeasuredSample, PipelineConfig, SetpointSample};

@@ -1,8 +1,7 @@
 //! Properties over arbitrary input: the monitor and the detector never panic, never flag
 //! without full windows, and a region model that always says "no fault" never flags anything.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use proptest::prelude::*;
 use rotorfdi::detector::{

@@ -3,8 +3,7 @@
 //! fresh region votes; and locators with a `no_fault` class, whose "no fault" is never a vote
 //! nor a guess. Pinned with the hand-made models of `detector_support.rs`.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{DecisionBasis, DetectorConfig, DetectorEvent, LocatorUndecided};
 use rotorfdi_lstm::ModelRole;

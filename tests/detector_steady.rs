@@ -2,8 +2,7 @@
 //! ever reaching `locator_confidence` decides after that many runs instead of waiting for the
 //! release. Pinned with the hand-made models of `detector_support.rs`.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{DecisionBasis, DetectorConfig, LocatorUndecided};
 use support::*;

@@ -1,8 +1,7 @@
 //! The region model's staggered-stream mode (`region_stream_spacing`) inside the cascade:
 //! spacing 1 must be the window mode exactly, and any spacing must restart cleanly.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use rotorfdi::detector::{Detector, DetectorConfig, DetectorEvent};
 use support::*;

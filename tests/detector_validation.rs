@@ -1,7 +1,6 @@
 //! Construction refuses model sets that do not fit the vehicle, and says which model and why.
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use std::path::{Path, PathBuf};
 

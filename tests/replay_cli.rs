@@ -1,8 +1,7 @@
 //! The `replay` and `demo` subcommands as a user runs them: exit codes, the summary table, bad
 //! files among good ones, the PNG, the annotated MCAP, JSON lines.
 
-#[path = "replay_support.rs"]
-mod replay_support;
+use crate::replay_support;
 
 use std::fs::File;
 use std::io::BufWriter;

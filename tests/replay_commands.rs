@@ -2,8 +2,7 @@
 //! through the airframe onto every rotor, and the commands that reach the monitor are the ones
 //! the flight published.
 
-#[path = "replay_support.rs"]
-mod replay_support;
+use crate::replay_support;
 
 use std::io::Cursor;
 

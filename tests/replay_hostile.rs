@@ -4,8 +4,7 @@
 //! file, the offset where the reader knows it, and the reason; exit status 2 when any file is
 //! unreadable; never a panic; and every other file of the batch must still be processed.
 
-#[path = "replay_support.rs"]
-mod replay_support;
+use crate::replay_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -3,8 +3,7 @@
 //! RflyMAD's fault markers show in the residual, and (with shipped weights) healthy flights
 //! stay quiet.
 
-#[path = "replay_support.rs"]
-mod replay_support;
+use crate::replay_support;
 
 use std::path::Path;
 

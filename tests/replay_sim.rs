@@ -1,8 +1,7 @@
 //! A simulated flight replayed from its MCAP file decides exactly what the in-memory flight
 //! decides when fed the way `rotorfdi::eval` feeds it: one pipeline, whichever way in.
 
-#[path = "replay_support.rs"]
-mod replay_support;
+use crate::replay_support;
 
 use std::io::Cursor;
 

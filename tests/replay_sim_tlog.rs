@@ -3,8 +3,7 @@
 //! finds both output messages, the airframe maps them onto every rotor, and with the shipped
 //! with-commands set the replay decides from the commands.
 
-#[path = "replay_support.rs"]
-mod replay_support;
+use crate::replay_support;
 
 use mavlink::dialects::common::{
     ACTUATOR_OUTPUT_STATUS_DATA, ATTITUDE_DATA, ATTITUDE_TARGET_DATA, COMMAND_LONG_DATA, MavCmd,

@@ -3,8 +3,7 @@
 //! the shared real-log folder and the shipped weights.
 #![allow(dead_code)]
 
-#[path = "detector_support.rs"]
-mod support;
+use crate::detector_support as support;
 
 use std::path::{Path, PathBuf};
 

@@ -5,7 +5,7 @@
 //! retraining that makes the detector worse, or a pipeline change that shifts the features it
 //! was trained on, fails here.
 
-mod replay_support;
+use crate::replay_support;
 
 use replay_support::{reference_airframe, shipped_monitor};
 use rotorfdi::baseline::BaselineConfig;

@@ -1,7 +1,7 @@
 //! Error and warning texts that `rotorfdi replay` shows users: they must say what is wrong and
 //! where, for the hostile files of `tests/replay_hostile.rs`.
 
-mod synth;
+use crate::synth;
 
 use rotorfdi_flightlog::{read_flight, read_ulog};
 use synth::ulog::{ATTITUDE_FORMAT, modern_log};

@@ -1,7 +1,7 @@
 //! Format detection and the MCAP path of `read_flight`.
 
-mod common;
-mod synth;
+use crate::common;
+use crate::synth;
 
 use std::io::Cursor;
 

@@ -1,7 +1,7 @@
 //! Damaged input for every reader: truncation, random corruption and random bytes give an
 //! error or counted skips, never a panic.
 
-mod synth;
+use crate::synth;
 
 use rotorfdi_flightlog::{FlightData, LogError, read_flight, read_tlog, read_ulog};
 use synth::SplitMix;

@@ -1,6 +1,6 @@
 //! Inputs the fuzzer (`fuzz/`, target `mcap`) found, one test per bug, named after it.
 
-mod common;
+use crate::common;
 
 use std::io::Cursor;
 

@@ -1,7 +1,7 @@
 //! Reader behaviour on files written by other tools: older layouts, namespaced topics,
 //! duplicate channels, unknown layouts and corrupt messages.
 
-mod common;
+use crate::common;
 
 use common::*;
 use rotorfdi_flightlog::codec;

@@ -3,7 +3,7 @@
 //! readings of the same files. Every test skips, with a printed reason, when the folder is
 //! absent.
 
-mod synth;
+use crate::synth;
 
 use std::path::{Path, PathBuf};
 

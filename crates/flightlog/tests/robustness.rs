@@ -1,6 +1,6 @@
 //! Bad input: garbage, truncation and corruption give errors or counted skips, never panics.
 
-mod common;
+use crate::common;
 
 use std::io::Cursor;
 

@@ -1,6 +1,6 @@
 //! Writer → reader round trips, determinism, and the MCAP framing Foxglove relies on.
 
-mod common;
+use crate::common;
 
 use std::io::Cursor;
 

@@ -1,6 +1,6 @@
 //! The tlog reader on synthetic files: vehicle choice, sources, the boot clock, and damage.
 
-mod synth;
+use crate::synth;
 
 use mavlink::Message;
 use mavlink::dialects::common::{MavAutopilot, MavMessage, MavType};

@@ -1,7 +1,7 @@
 //! The ULog reader on synthetic files: topics, instances, old layouts, appended sections,
 //! tagged strings, RflyMAD markers and recovery from damage.
 
-mod synth;
+use crate::synth;
 
 use rotorfdi_flightlog::{LogDetails, LogError, LogFormat, UlogStats, read_flight, read_ulog};
 use synth::ulog::*;

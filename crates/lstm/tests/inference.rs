@@ -3,7 +3,7 @@
 
 use rotorfdi_lstm::{InputError, Model, ModelMeta, ModelRole, ModelWeights, save_model};
 
-mod common;
+use crate::common;
 use common::{region_meta, rows};
 
 const INPUT: usize = 4;

@@ -4,7 +4,7 @@ use rotorfdi_lstm::{LoadError, Model, ModelRole, ModelWeights, SaveError, save_m
 use safetensors::Dtype;
 use serde_json::json;
 
-mod common;
+use crate::common;
 use common::{RawFile, region_meta, valid_file};
 
 fn load_error(file: &RawFile) -> LoadError {

@@ -3,7 +3,7 @@
 use proptest::prelude::*;
 use rotorfdi_lstm::{Model, ModelWeights};
 
-mod common;
+use crate::common;
 
 fn architecture() -> impl Strategy<Value = (usize, Vec<usize>, usize, u64)> {
     (

@@ -2,7 +2,7 @@
 
 use rotorfdi_lstm::{InputError, Model, ModelWeights, StaggeredStreams};
 
-mod common;
+use crate::common;
 
 fn model(input: usize, hidden: &[usize], classes: usize, seed: u64) -> Model {
     let weights = ModelWeights::random(input, hidden, classes, seed);

@@ -1,6 +1,6 @@
 //! Feature values: known attitudes, wrapping, rates, and resampling onto the grid.
 
-mod common;
+use crate::common;
 
 use common::*;
 use rotorfdi_residual::{

@@ -1,6 +1,6 @@
 //! Segment boundaries: gaps, clock jumps, reordering, duplicates, bad values.
 
-mod common;
+use crate::common;
 
 use common::*;
 use rotorfdi_residual::{

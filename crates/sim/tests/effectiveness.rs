@@ -1,6 +1,6 @@
 //! The effectiveness matrix and the derived regional partition against hand-computed values.
 
-mod common;
+use crate::common;
 
 use common::airframe;
 use rotorfdi_sim::Effectiveness;

@@ -1,6 +1,6 @@
 //! Closed-loop flight behaviour: hover quality, failure signatures, controllability, determinism.
 
-mod common;
+use crate::common;
 
 use common::{airframe, clean_hover, euler, residuals, setpoint_euler_rates, sim_dir};
 use rotorfdi_sim::{Effectiveness, Fault, Scenario, SimOptions, Simulation};

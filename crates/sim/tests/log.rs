@@ -1,6 +1,6 @@
 //! Flight logs: determinism and reading our MCAP back with the `mcap` crate and our reader.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::io::Cursor;

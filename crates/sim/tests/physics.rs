@@ -2,7 +2,7 @@
 //! coaxial wake, ground effect, rotor drag, the members used for leave-one-out checks, and
 //! flights under the ArduPilot-like controller.
 
-mod common;
+use crate::common;
 
 use common::{airframe, clean_hover, euler};
 use nalgebra::Vector3;

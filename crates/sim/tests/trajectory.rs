@@ -1,6 +1,6 @@
 //! The path setpoint's moving average: the trajectory generator's jerk limit.
 
-mod common;
+use crate::common;
 
 use rotorfdi_sim::control::Setpoint;
 use rotorfdi_sim::mission::MissionPlan;

@@ -1,6 +1,6 @@
 //! Abrupt yaw-setpoint steps: the randomization that puts heading jumps into flights.
 
-mod common;
+use crate::common;
 
 use common::{clean_hover, euler, wrap};
 use rotorfdi_sim::{Range, Scenario, SimOptions, Simulation};

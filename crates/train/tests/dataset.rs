@@ -1,7 +1,7 @@
 //! Dataset generation: reproducibility, thread independence, split by flight, balance,
 //! labelling against ground truth and normalization.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeSet;
 

@@ -1,7 +1,7 @@
 //! End to end on a tiny dataset: training lowers the loss, is reproducible, and the exported
 //! file loads in the inference engine and classifies windows.
 
-mod common;
+use crate::common;
 
 use indicatif::ProgressBar;
 use rotorfdi_lstm::{Model, ModelRole};

@@ -1,0 +1,11 @@
+//! Every integration test of this package in one binary, a module per file: one link instead
+//! of one per file, which was most of CI's time. The allocation-counting tests stay binaries
+//! of their own (a global allocator is per process, and other tests would count).
+
+mod common;
+
+mod golden;
+mod inference;
+mod load_errors;
+mod properties;
+mod stagger;

@@ -1,0 +1,13 @@
+//! Every integration test of this package in one binary, a module per file: one link instead
+//! of one per file, which was most of CI's time. The allocation-counting tests stay binaries
+//! of their own (a global allocator is per process, and other tests would count).
+
+mod common;
+
+mod effectiveness;
+mod flight;
+mod fuzz_regressions;
+mod log;
+mod physics;
+mod trajectory;
+mod yaw_steps;
