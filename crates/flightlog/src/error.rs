@@ -19,8 +19,8 @@ pub enum LogError {
         #[source]
         source: mcap::McapError,
     },
-    /// Writing the summary section and footer failed.
-    #[error("cannot finish MCAP file")]
+    /// Closing a chunk, flushing, or writing the summary section and footer failed.
+    #[error("cannot write out the MCAP file")]
     Finish(#[source] mcap::McapError),
     /// CDR serialisation failed (only possible with a broken serde impl or an I/O error).
     #[error("CDR encoding failed on topic `{topic}`")]
@@ -91,7 +91,7 @@ pub enum LogError {
     },
     /// [`crate::detect_format`] recognised none of the supported formats.
     #[error(
-        "not a supported flight log (MCAP, ULog or MAVLink tlog); {}",
+        "not a supported flight log (MCAP, ULog, MAVLink tlog or ArduPilot DataFlash); {}",
         leading_bytes_text(leading_bytes)
     )]
     UnrecognisedFormat {
@@ -116,6 +116,61 @@ pub enum LogError {
         /// What the walker found instead.
         reason: String,
     },
+    /// The bytes do not start with a usable DataFlash `FMT` record.
+    #[error(
+        "not an ArduPilot DataFlash log: no FMT record at offset 0; {}",
+        leading_bytes_text(leading_bytes)
+    )]
+    NotDataFlash {
+        /// Up to the first 8 bytes of the input.
+        leading_bytes: Vec<u8>,
+    },
+    /// A DataFlash log's `ATT` comes too slowly for the detector's 50 Hz grid.
+    #[error("{}", attitude_too_slow_text(*rate_hz, *records, *log_bitmask, *loop_rate_hz))]
+    DataFlashAttitudeTooSlow {
+        /// Median `ATT` rate, Hz.
+        rate_hz: f64,
+        /// `ATT` records with an attitude.
+        records: u64,
+        /// The log's `LOG_BITMASK`, when it has the parameter.
+        log_bitmask: Option<u32>,
+        /// The log's `SCHED_LOOP_RATE` (the rate fast attitude logging gives), Hz.
+        loop_rate_hz: Option<u32>,
+    },
+}
+
+/// The reason and the fix: which `LOG_BITMASK` bit to set, and to what value.
+fn attitude_too_slow_text(
+    rate_hz: f64,
+    records: u64,
+    log_bitmask: Option<u32>,
+    loop_rate_hz: Option<u32>,
+) -> String {
+    let fast = crate::dataflash::LOG_BITMASK_ATTITUDE_FAST;
+    let reason = format!(
+        "ArduPilot DataFlash log has ATT at {rate_hz:.1} Hz (median interval, {records} \
+         records), too slow for the detector's 50 Hz steps (at least {:.0} Hz needed)",
+        crate::dataflash::DATAFLASH_MIN_ATTITUDE_HZ
+    );
+    let loop_rate = loop_rate_hz.map_or_else(String::new, |hz| format!(", {hz} Hz in this log"));
+    let fix = match log_bitmask {
+        Some(mask) if mask & fast == 0 => format!(
+            "ArduCopter logs ATT at 10 Hz unless LOG_BITMASK bit 0 (ATTITUDE_FAST, value 1) is \
+             set; this log's LOG_BITMASK is {mask}, bit 0 clear: set LOG_BITMASK to {} and fly \
+             again, so ATT and RATE are logged at the main loop rate (SCHED_LOOP_RATE{loop_rate})",
+            mask | fast
+        ),
+        Some(mask) => format!(
+            "this log's LOG_BITMASK {mask} already has bit 0 (ATTITUDE_FAST) set, so something \
+             else slowed ATT (a flight mode that logs its own attitude, a vehicle type that logs \
+             it at 25 Hz, or an overloaded logger)"
+        ),
+        None => "the log has no LOG_BITMASK parameter; ArduCopter logs ATT at the main loop \
+                 rate only with LOG_BITMASK bit 0 (ATTITUDE_FAST, value 1) set: set it and fly \
+                 again"
+            .to_owned(),
+    };
+    format!("{reason}: {fix}")
 }
 
 /// "the file is empty", or the leading bytes in hex: `it starts with []` read like a bug.

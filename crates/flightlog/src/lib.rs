@@ -1,9 +1,10 @@
 //! Flight-log formats shared by the rotorfdi simulator (writer) and replay tool (reader).
 //!
 //! The simulator writes MCAP ([`LogWriter`]); the replay tool reads MCAP ([`read_mcap`]), PX4
-//! ULog ([`read_ulog`]) and MAVLink telemetry logs ([`read_tlog`]). [`read_flight`] tells them
-//! apart by their leading bytes ([`detect_format`]) and returns one shape for all three,
-//! [`FlightData`]: see "One shape for three formats" below.
+//! ULog ([`read_ulog`]), MAVLink telemetry logs ([`read_tlog`]) and ArduPilot DataFlash logs
+//! ([`read_dataflash`]). [`read_flight`] tells them apart by their leading bytes
+//! ([`detect_format`]) and returns one shape for all four, [`FlightData`]: see "One shape for
+//! every format" below.
 //!
 //! # Why PX4's ROS 2 messages in MCAP
 //!
@@ -53,7 +54,7 @@
 //! lazily in call order, and zstd runs single-threaded (multi-threaded zstd frames depend on
 //! the host's core count).
 //!
-//! # One shape for three formats
+//! # One shape for every format
 //!
 //! The detector needs attitude and attitude setpoint on the vehicle clock, nothing more, and it
 //! should not care where a flight came from. [`FlightData`] is that common denominator: records
@@ -70,6 +71,26 @@
 //! dialect), with record framing done here because a tlog pairs every frame with a timestamp
 //! that the crate's stream reader would lose on resynchronisation.
 //!
+//! # ArduPilot DataFlash
+//!
+//! A `.BIN` log is self-describing: `FMT` records give each message type its id, length, name,
+//! field labels and format characters, and every record is `A3 95`, the type id and a packed
+//! payload, with no length or checksum of its own. The reader (`dataflash`) is ours because
+//! the registry's `ardupilot-binlog` 0.2, which reads the shared logs correctly, panics on a
+//! definition shorter than its header and keeps no offsets or skip counts. It frames records
+//! by the definitions and believes a record only when the next one starts right after it, so
+//! damage costs the records it covers and a definition found in garbage cannot displace a
+//! good one. ArduPilot logs Euler angles in degrees (`ATT`, the same ZYX, FRD-in-NED
+//! convention as [`AttitudeRecord::euler`]) and gyro rates in deg/s (`RATE`); they become
+//! radians, with the `RATE` of the same logging pass attached. `RCOU` is the PWM output
+//! stream, the airframe parameters (`FRAME_CLASS`, `FRAME_TYPE`, `SERVOn_FUNCTION`) and
+//! `LOG_BITMASK` are kept in [`DataFlashStats`], and an output reassigned away from a motor in
+//! flight (how ArduPilot SITL fails a motor) is a [`FaultMarker`]. One policy lives here rather
+//! than in the caller: ArduCopter logs `ATT` at 10 Hz unless `LOG_BITMASK` bit 0 is set, far
+//! too slow for the 50 Hz detector, so [`read_flight`] refuses such a log with
+//! [`LogError::DataFlashAttitudeTooSlow`], which names the measured rate and the bit to set;
+//! a replay that silently produced no residual steps would look like a healthy flight.
+//!
 //! # CDR
 //!
 //! [`codec`] wraps the `cdr` crate, which was checked to follow ROS 2's rules: encapsulation
@@ -79,6 +100,7 @@
 #![warn(missing_docs)]
 
 pub mod codec;
+mod dataflash;
 mod error;
 mod flight;
 mod guard;
@@ -90,6 +112,10 @@ mod tlog;
 mod ulog;
 mod writer;
 
+pub use dataflash::{
+    AutopilotError, DATAFLASH_MIN_ATTITUDE_HZ, DataFlashStats, KEPT_PARAMETERS,
+    LOG_BITMASK_ATTITUDE_FAST, ParameterChange, check_attitude_rate, read_dataflash,
+};
 pub use error::LogError;
 pub use flight::from_mcap::FAULT_EVENTS_TOPIC;
 pub use flight::{

@@ -38,7 +38,8 @@ fn magic_bytes_and_tlog_records_are_told_apart() {
     let mut misaligned = tlog.clone();
     misaligned.insert(one.len(), 0);
     assert_eq!(detect_format(&misaligned), None);
-    // ArduPilot DataFlash starts with the 0xA3 0x95 head bytes and a FMT record.
+    // ArduPilot DataFlash starts with the 0xA3 0x95 head bytes and an 89-byte FMT record; a
+    // file cut inside that first record is not recognised.
     let dataflash = [0xA3, 0x95, 0x80, 0x80, 0x59, 0x46, 0x4D, 0x54, 0, 0, 0, 0];
     assert_eq!(detect_format(&dataflash), None);
     assert!(matches!(

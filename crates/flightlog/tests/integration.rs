@@ -6,6 +6,8 @@ mod common;
 mod synth;
 
 mod cdr_layout;
+mod dataflash_reader;
+mod dataflash_real;
 mod error_messages;
 mod flight;
 mod flight_robustness;

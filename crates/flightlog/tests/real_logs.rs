@@ -8,7 +8,7 @@ use crate::synth;
 use std::path::{Path, PathBuf};
 
 use rotorfdi_flightlog::{
-    FlightData, LogDetails, LogFormat, TlogStats, UlogStats, detect_format, read_flight,
+    FlightData, LogDetails, LogError, LogFormat, TlogStats, UlogStats, detect_format, read_flight,
 };
 
 fn read(relative: &str) -> Option<FlightData> {
@@ -49,7 +49,7 @@ fn files_with_extensions(dir: &Path, extensions: &[&str]) -> Vec<PathBuf> {
 }
 
 #[test]
-fn every_supported_real_file_reads_and_every_dataflash_file_is_rejected() {
+fn every_supported_real_file_reads_and_every_dataflash_file_is_refused_for_its_rate() {
     let Some(dir) = synth::real_data_dir() else {
         return;
     };
@@ -78,12 +78,23 @@ fn every_supported_real_file_reads_and_every_dataflash_file_is_rejected() {
             assert!(sorted(&times), "{}", path.display());
         }
     }
+    // All three log ATT at 10 Hz: read, but refused for replay (tests/dataflash_reader.rs).
     let dataflash = files_with_extensions(&dir, &["bin"]);
     assert_eq!(dataflash.len(), 3, "{dataflash:?}");
     for path in dataflash {
         let bytes = std::fs::read(&path).unwrap();
-        assert_eq!(detect_format(&bytes), None, "{}", path.display());
-        assert!(read_flight(&bytes).is_err());
+        assert_eq!(
+            detect_format(&bytes),
+            Some(LogFormat::DataFlash),
+            "{}",
+            path.display()
+        );
+        let error = read_flight(&bytes).unwrap_err();
+        assert!(
+            matches!(error, LogError::DataFlashAttitudeTooSlow { .. }),
+            "{}: {error}",
+            path.display()
+        );
     }
 }
 

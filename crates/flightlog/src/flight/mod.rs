@@ -11,6 +11,7 @@ pub(crate) mod from_mcap;
 use std::collections::BTreeMap;
 use std::fmt;
 
+use crate::dataflash::{self, DataFlashStats};
 use crate::error::LogError;
 use crate::tlog::{self, TlogStats};
 use crate::ulog::{self, UlogStats};
@@ -24,6 +25,8 @@ pub enum LogFormat {
     Tlog,
     /// PX4 ULog.
     Ulog,
+    /// ArduPilot DataFlash (`.BIN`): `A3 95` records framed by the log's own `FMT` records.
+    DataFlash,
 }
 
 impl fmt::Display for LogFormat {
@@ -32,6 +35,7 @@ impl fmt::Display for LogFormat {
             Self::Mcap => "MCAP",
             Self::Tlog => "MAVLink tlog",
             Self::Ulog => "ULog",
+            Self::DataFlash => "ArduPilot DataFlash",
         })
     }
 }
@@ -39,15 +43,18 @@ impl fmt::Display for LogFormat {
 /// The 7 magic bytes every ULog file starts with (the 8th is the format version).
 pub const ULOG_MAGIC: [u8; 7] = *b"ULog\x01\x12\x35";
 
-/// Tells the format from the leading bytes: the MCAP and ULog magics, or for tlogs the first
-/// few records (a plausible UNIX timestamp, then a MAVLink 1 or 2 frame start, with the frame
-/// lengths leading exactly to the next record). ArduPilot DataFlash `.BIN` logs, and anything
-/// else, give `None`.
+/// Tells the format from the leading bytes: the MCAP and ULog magics; for ArduPilot DataFlash
+/// a complete first `FMT` record (`A3 95 80`, then a definition with a printable name and a
+/// length of at least the header); for tlogs the first few records (a plausible UNIX
+/// timestamp, then a MAVLink 1 or 2 frame start, with the frame lengths leading exactly to the
+/// next record). Anything else gives `None`.
 pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
     if bytes.starts_with(mcap::MAGIC) {
         Some(LogFormat::Mcap)
     } else if bytes.starts_with(&ULOG_MAGIC) {
         Some(LogFormat::Ulog)
+    } else if dataflash::starts_with_fmt(bytes) {
+        Some(LogFormat::DataFlash)
     } else if tlog::looks_like_tlog(bytes) {
         Some(LogFormat::Tlog)
     } else {
@@ -59,12 +66,20 @@ pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
 ///
 /// Errors: [`LogError::UnrecognisedFormat`] when [`detect_format`] gives `None`; otherwise
 /// whatever the format's reader reports for a damaged container. A readable file without
-/// attitude data is not an error: see [`FlightData::missing`].
+/// attitude data is not an error: see [`FlightData::missing`]. A DataFlash log whose `ATT` is
+/// too slow for the detector is: [`LogError::DataFlashAttitudeTooSlow`] (see
+/// [`dataflash::check_attitude_rate`]), because its fix is known and lies with whoever
+/// configures the vehicle's logging, not with the replay.
 pub fn read_flight(bytes: &[u8]) -> Result<FlightData, LogError> {
     match detect_format(bytes) {
         Some(LogFormat::Mcap) => from_mcap::read(bytes),
         Some(LogFormat::Ulog) => ulog::read_ulog(bytes),
         Some(LogFormat::Tlog) => tlog::read_tlog(bytes),
+        Some(LogFormat::DataFlash) => {
+            let data = dataflash::read_dataflash(bytes)?;
+            dataflash::check_attitude_rate(&data)?;
+            Ok(data)
+        }
         None => Err(LogError::UnrecognisedFormat {
             leading_bytes: bytes.iter().take(8).copied().collect(),
         }),
@@ -159,6 +174,8 @@ pub enum LogDetails {
     Tlog(TlogStats),
     /// ULog parsing statistics.
     Ulog(UlogStats),
+    /// DataFlash framing statistics, airframe parameters and autopilot reports.
+    DataFlash(DataFlashStats),
 }
 
 /// A flight log reduced to what the detector needs, in one shape for every format.

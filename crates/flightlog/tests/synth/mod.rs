@@ -1,6 +1,8 @@
-//! Synthetic ULog and tlog files built byte by byte for the tests, plus the real-data folder.
+//! Synthetic ULog, tlog and DataFlash files built byte by byte for the tests, plus the
+//! real-data folder.
 #![allow(dead_code)]
 
+pub mod dataflash;
 pub mod tlog;
 pub mod ulog;
 
