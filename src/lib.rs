@@ -16,6 +16,7 @@
 pub mod autopilot_checks;
 pub mod baseline;
 pub mod detector;
+#[cfg(feature = "lab")]
 pub mod eval;
 pub mod feed;
 pub mod link;

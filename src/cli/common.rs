@@ -2,10 +2,27 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use rotorfdi::Monitor;
 use rotorfdi_sim::Airframe;
 
+/// Where a default data path (`weights`, `sim/airframes/hexadecarotor.toml`) lies: relative to
+/// the working directory when it is there (a checkout), else where `scripts/install.sh` puts
+/// the shipped data beside an installed binary, `<prefix>/share/rotorfdi/<path>` for
+/// `<prefix>/bin/rotorfdi`. Neither there: the relative path, so the error names it.
+pub fn shipped(relative: &str) -> PathBuf {
+    let here = PathBuf::from(relative);
+    if here.exists() {
+        return here;
+    }
+    let installed = std::env::current_exe().ok().and_then(|exe| {
+        let prefix = exe.parent()?.parent()?;
+        Some(prefix.join("share/rotorfdi").join(relative))
+    });
+    installed.filter(|path| path.exists()).unwrap_or(here)
+}
+
+#[cfg(feature = "lab")]
 /// Every scenario file named directly or inside a named folder, sorted for determinism.
 pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
@@ -23,7 +40,7 @@ pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     if files.is_empty() {
-        bail!("no scenario files found in {paths:?}");
+        anyhow::bail!("no scenario files found in {paths:?}");
     }
     Ok(files)
 }
@@ -34,6 +51,7 @@ pub fn load_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor> {
         .with_context(|| format!("loading the detector from {}", dir.display()))
 }
 
+#[cfg(feature = "lab")]
 /// [`load_monitor`] without the with-commands set (`weights/commands/`): attitude only.
 pub fn load_attitude_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor> {
     rotorfdi::detector::load_attitude_monitor(dir, airframe)

@@ -22,10 +22,10 @@ use super::replay::{Outputs, replay_file, write_outputs};
 #[derive(Args, Debug)]
 pub struct DemoArgs {
     /// Airframe file (the weights must be trained for it).
-    #[arg(long, default_value = "sim/airframes/hexadecarotor.toml")]
+    #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
     /// Scenario file.
-    #[arg(long, default_value = "sim/scenarios/orbit.toml")]
+    #[arg(long, default_value_os_t = super::common::shipped("sim/scenarios/orbit.toml"))]
     pub scenario: PathBuf,
     /// Motor that stops (1-based).
     #[arg(long, default_value_t = 8)]
@@ -40,7 +40,7 @@ pub struct DemoArgs {
     #[arg(long, default_value = "demo-out")]
     pub out_dir: PathBuf,
     /// Folder with the trained weights.
-    #[arg(long, default_value = "weights")]
+    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
     pub weights: PathBuf,
 }
 

@@ -21,10 +21,10 @@ use rotorfdi::DetectorConfig;
 #[derive(Args, Debug)]
 pub struct EvalArgs {
     /// Folder with region.safetensors and locator-r*.safetensors.
-    #[arg(long, default_value = "weights")]
+    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
     pub weights: PathBuf,
     /// Airframe file the weights were trained for.
-    #[arg(long, default_value = "sim/airframes/hexadecarotor.toml")]
+    #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
     /// Scenario files or folders.
     #[arg(long, num_args = 1.., default_value = "sim/scenarios")]

@@ -32,10 +32,10 @@ pub struct ReplayArgs {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json.
-    #[arg(long, default_value = "weights")]
+    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
     pub weights: PathBuf,
     /// Airframe file the weights were trained for.
-    #[arg(long, default_value = "sim/airframes/hexadecarotor.toml")]
+    #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
     /// One Markdown table row per file instead of the timeline (with a progress bar).
     #[arg(long)]
@@ -53,6 +53,12 @@ pub struct ReplayArgs {
 
 /// Runs the subcommand.
 pub fn run(args: ReplayArgs) -> Result<ExitCode> {
+    if cfg!(not(feature = "plot")) && args.plot.is_some() {
+        anyhow::bail!(
+            "--plot: this rotorfdi was built without the `plot` feature (the lean daemon build); \
+             rebuild with default features to draw figures"
+        );
+    }
     let airframe = Airframe::from_file(&args.airframe)
         .with_context(|| format!("reading airframe {}", args.airframe.display()))?;
     let monitor = load_monitor(&args.weights, &airframe)?;

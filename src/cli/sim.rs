@@ -19,7 +19,7 @@ use super::common::scenario_files;
 #[derive(Args, Debug)]
 pub struct SimArgs {
     /// Airframe file (sim/airframes/*.toml).
-    #[arg(long, default_value = "sim/airframes/hexadecarotor.toml")]
+    #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
     /// Scenario file; with --batch, several files or folders of them (flights cycle through them).
     #[arg(long, num_args = 1.., required = true)]

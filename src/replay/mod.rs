@@ -43,7 +43,9 @@ mod annotate;
 mod engine;
 mod events;
 mod input;
+#[cfg(feature = "plot")]
 mod plot;
+mod plot_options;
 mod summary;
 
 pub use annotate::{
@@ -55,13 +57,30 @@ pub use input::{
     CommandsUsed, FlightSamples, InputStats, StreamStats, flight_samples,
     flight_samples_with_commands, median_rate_hz,
 };
-pub use plot::{PlotOptions, plot_png};
+#[cfg(feature = "plot")]
+pub use plot::plot_png;
+pub use plot_options::PlotOptions;
 pub use summary::{
     DetectedFault, FileStatus, FileSummary, MARKER_WINDOW_S, MarkerSummary, ResetNote,
     marker_motor, mean_abs_roll_pitch_deg,
 };
 
 use rotorfdi_flightlog::{FlightData, LogError, read_flight};
+
+/// Without the `plot` feature (the lean daemon build) there is no figure to draw: the reason,
+/// never an empty file.
+#[cfg(not(feature = "plot"))]
+pub fn plot_png(
+    _path: &std::path::Path,
+    _replay: &Replay,
+    _markers: &[MarkerSummary],
+    _options: &PlotOptions,
+) -> Result<(), ReplayError> {
+    Err(ReplayError::Plot(
+        "this rotorfdi was built without the `plot` feature (rebuild with default features)"
+            .to_owned(),
+    ))
+}
 
 use crate::Monitor;
 

@@ -10,6 +10,7 @@ use rotorfdi_residual::Feature;
 use super::ReplayError;
 use super::engine::{Replay, StepRecord};
 use super::events::ReplayEvent;
+use super::plot_options::PlotOptions;
 use super::summary::MarkerSummary;
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVu-LICENSE.txt`), compiled in so that text
@@ -29,31 +30,6 @@ const HALF_TURN_DEG: f64 = 180.0;
 const PANEL_MARGIN: u32 = 8;
 /// Width of the left and right axis label areas, pixels.
 const Y_LABEL_AREA: u32 = 60;
-
-/// Size and labelling of the figure.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlotOptions {
-    /// Title line above the panels.
-    pub title: String,
-    /// Vehicle time shown as 0 on the time axis, seconds (the log start, or a sim's boot
-    /// offset so that the axis is flight time).
-    pub origin_s: f64,
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-}
-
-impl Default for PlotOptions {
-    fn default() -> Self {
-        PlotOptions {
-            title: String::new(),
-            origin_s: 0.0,
-            width: 1400,
-            height: 1200,
-        }
-    }
-}
 
 fn register_font() -> Result<(), ReplayError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
