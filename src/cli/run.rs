@@ -28,14 +28,19 @@ pub struct RunArgs {
     #[arg(long, default_value_t = rotorfdi::link::DEFAULT_COMPONENT_ID)]
     pub component_id: u8,
     /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json.
-    #[arg(long, default_value = "weights")]
+    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
     pub weights: PathBuf,
     /// Airframe file the weights were trained for.
-    #[arg(long, default_value = "sim/airframes/hexadecarotor.toml")]
+    #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
-    /// Record what the daemon sees and decides to this MCAP file (replayable).
-    #[arg(long)]
+    /// Record what the daemon sees and decides to this MCAP file (replayable). Written out
+    /// every half second of flight, so a daemon killed outright loses at most that.
+    #[arg(long, conflicts_with = "record_dir")]
     pub record: Option<PathBuf>,
+    /// Record to a new file in this folder at every start, `flight-<unix seconds>-<pid>.mcap`
+    /// (for a service that restarts: no recording overwrites the last one).
+    #[arg(long, value_name = "DIR")]
+    pub record_dir: Option<PathBuf>,
     /// A stream silent for this many milliseconds (wall clock) is stale.
     #[arg(long, default_value_t = 200)]
     pub stale_ms: u32,
@@ -65,6 +70,14 @@ fn parse_address(text: &str) -> Result<Address, String> {
         .map_err(|e: rotorfdi::link::AddressError| e.to_string())
 }
 
+/// A recording's file name unique to this start: the wall clock and the process id.
+fn dated_recording_name() -> String {
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    format!("flight-{seconds}-{}.mcap", std::process::id())
+}
+
 /// Runs the subcommand: everything that can be wrong with the configuration is checked before
 /// the link opens; after that only a signal ends it.
 pub fn run(args: RunArgs) -> Result<ExitCode> {
@@ -82,8 +95,17 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     if let Some(arg) = &args.signing_key {
         core = core.with_signing(signing_key(arg)?);
     }
-    let recorder = match &args.record {
+    let record = match (&args.record, &args.record_dir) {
+        (Some(path), _) => Some(path.clone()),
+        (None, Some(dir)) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            Some(dir.join(dated_recording_name()))
+        }
+        (None, None) => None,
+    };
+    let recorder = match &record {
         Some(path) => {
+            tracing::info!("recording to {}", path.display());
             let file =
                 File::create(path).with_context(|| format!("creating {}", path.display()))?;
             Some(Recorder::new(BufWriter::new(file)).context("starting the recording")?)
@@ -103,7 +125,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             airframe.rotor_count()
         );
         let (_, written) = run_daemon(core, link, recorder, shutdown_signal(), print_event).await;
-        if let (Some(path), Some(writer)) = (&args.record, written) {
+        if let (Some(path), Some(writer)) = (&record, written) {
             writer
                 .into_inner()
                 .map_err(|e| anyhow::anyhow!("flushing {}: {}", path.display(), e.error()))?;

@@ -25,6 +25,10 @@ const FOOTER_BODY_LEN: usize = 8 + 8 + 4;
 const CHUNK_FIXED_HEADER_LEN: usize = 8 + 8 + 8 + 4;
 const STRING_LEN_LEN: usize = 4;
 const RECORDS_LEN_LEN: usize = 8;
+/// The length the `mcap` writer puts in a chunk record while the chunk is open, overwritten
+/// when it closes: a file that ends in one is a recording whose writer was killed, and
+/// everything before that chunk is whole.
+const UNFINISHED_CHUNK_LEN: u64 = u64::MAX;
 
 /// Why a chunk was rejected.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -65,6 +69,26 @@ pub(crate) fn check_uncompressed_chunks(bytes: &[u8]) -> Result<(), BadChunk> {
     Ok(())
 }
 
+/// Where the chunk an `mcap` writer was filling when it stopped starts, if the data section
+/// runs into one: the file ends there as far as whole records go (a recording killed
+/// mid-flight, `rotorfdi run --record` under SIGKILL).
+pub(crate) fn unfinished_chunk(bytes: &[u8]) -> Option<usize> {
+    let mut at = MAGIC_LEN;
+    while let (Some(&opcode), Some(length)) = (bytes.get(at), le_u64(bytes, at + 1)) {
+        if opcode == CHUNK_OPCODE && length == UNFINISHED_CHUNK_LEN {
+            return Some(at);
+        }
+        let end = usize::try_from(length)
+            .ok()
+            .and_then(|l| (at + RECORD_FRAME_LEN).checked_add(l))?;
+        if end > bytes.len() || opcode == FOOTER_OPCODE {
+            return None;
+        }
+        at = end;
+    }
+    None
+}
+
 /// Where the footer says the summary section starts, if the file ends in a footer and magic
 /// and that offset lies between the leading magic and the footer.
 fn summary_start(bytes: &[u8]) -> Option<usize> {
@@ -86,6 +110,10 @@ fn walk_records(bytes: &[u8], mut at: usize, chunk_index: &mut u64) -> Result<()
         let body_end = usize::try_from(length)
             .ok()
             .and_then(|l| body_start.checked_add(l));
+        if opcode == CHUNK_OPCODE && length == UNFINISHED_CHUNK_LEN {
+            // The chunk the writer was filling when it died: it is truncation, not damage.
+            break;
+        }
         if opcode == CHUNK_OPCODE {
             let declared = usize::try_from(length).unwrap_or(usize::MAX);
             let available = &bytes[body_start.min(bytes.len())..];

@@ -333,14 +333,34 @@ pub fn read_mcap(bytes: &[u8]) -> Result<Px4Log, LogError> {
     let mut reader = MessageReader::new_with_options(
         LinearReaderOptions::default().with_record_length_limit(limit),
     );
-    let mut unread = bytes;
+    // A recording whose writer was killed ends in the chunk it was filling; everything before
+    // that chunk is whole and is read, the rest is reported, not fatal.
+    let whole = match guard::unfinished_chunk(bytes) {
+        Some(at) => {
+            warnings.push(format!(
+                "the file ends in an unfinished chunk at offset {at} (its writer stopped without \
+                 closing it): the last {} bytes are not read",
+                bytes.len() - at
+            ));
+            &bytes[..at]
+        }
+        None => bytes,
+    };
+    let mut unread = whole;
     let mut messages_read = 0_u64;
     while let Some(event) = reader.next_event() {
-        let event = event.map_err(|source| LogError::Read {
-            messages_read,
-            input_offset: (bytes.len() - unread.len()) as u64,
-            source,
-        })?;
+        let event = match event {
+            Ok(event) => event,
+            // Out of whole records where the unfinished chunk begins: that is the end.
+            Err(_) if unread.is_empty() && whole.len() < bytes.len() => break,
+            Err(source) => {
+                return Err(LogError::Read {
+                    messages_read,
+                    input_offset: (whole.len() - unread.len()) as u64,
+                    source,
+                });
+            }
+        };
         match event {
             MessageReadEvent::ReadRequest(wanted) => {
                 let (now, later) = unread.split_at(wanted.min(unread.len()));

@@ -200,6 +200,13 @@ impl<W: Write + Seek> LogWriter<W> {
         write_message(&mut self.mcap, &mut slot.channel, log_time, &data)
     }
 
+    /// Closes the open chunk and flushes the underlying writer, so everything written so far
+    /// is on disk in complete records: a file whose writer is killed after this reads back to
+    /// here without its summary (readers fall back to a linear scan).
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        self.mcap.flush().map_err(LogError::Finish)
+    }
+
     /// Writes the summary section and footer and returns the underlying writer.
     pub fn finish(self) -> Result<W, LogError> {
         let mut mcap = self.mcap;
