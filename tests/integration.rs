@@ -29,6 +29,7 @@ mod detector_validation;
 mod lean_dependencies;
 mod replay_cli;
 mod replay_commands;
+mod replay_dataflash;
 mod replay_hostile;
 mod replay_real;
 mod replay_sim;

@@ -166,8 +166,8 @@ fn attitude_too_slow_text(
              it at 25 Hz, or an overloaded logger)"
         ),
         None => "the log has no LOG_BITMASK parameter; ArduCopter logs ATT at the main loop \
-                 rate only with LOG_BITMASK bit 0 (ATTITUDE_FAST, value 1) set: set it and fly \
-                 again"
+                 rate only with LOG_BITMASK bit 0 (ATTITUDE_FAST, value 1) set: set \
+                 LOG_BITMASK to include it (add 1 if it is clear) and fly again"
             .to_owned(),
     };
     format!("{reason}: {fix}")
