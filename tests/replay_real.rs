@@ -55,6 +55,7 @@ fn every_ulog_and_tlog_replays_with_its_attitude_and_setpoint_sources() {
                 );
             }
             LogFormat::Mcap => panic!("{name}: not an MCAP file"),
+            LogFormat::DataFlash => panic!("{name}: not a DataFlash file"),
         }
         let replay = done.replay.as_ref().unwrap();
         let input = summary.input.unwrap();
@@ -140,7 +141,10 @@ fn dataflash_bin_files_are_refused_with_a_reason() {
     for path in files_with(&dir, &["BIN", "bin"]) {
         let bytes = std::fs::read(&path).unwrap();
         let error = replay_bytes("x", &bytes, &monitor).unwrap_err().to_string();
-        assert!(error.contains("not a supported flight log"), "{error}");
+        assert!(
+            error.contains("LOG_BITMASK bit 0 (ATTITUDE_FAST"),
+            "{error}"
+        );
     }
 }
 

@@ -28,7 +28,7 @@ use super::common::load_monitor;
 /// Arguments of `rotorfdi replay`.
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
-    /// Flight logs: MCAP (PX4 ROS 2 topics, our simulator), PX4 ULog or MAVLink tlog.
+    /// Flight logs: MCAP (PX4 ROS 2 topics, our simulator), PX4 ULog, MAVLink tlog or ArduPilot DataFlash (.BIN).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json.
