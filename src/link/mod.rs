@@ -101,6 +101,6 @@ pub use vehicle::{
 mod record;
 mod runtime;
 mod transport;
-pub use record::{DECISIONS_TOPIC, Recorder};
+pub use record::{DECISIONS_TOPIC, RECORD_FLUSH_INTERVAL_US, Recorder};
 pub use runtime::{Pace, run_daemon, run_vehicle};
 pub use transport::{Inbound, Link, LinkError};
