@@ -322,18 +322,29 @@ fn every_truncation_of_an_mcap_a_tlog_and_a_ulog_is_reported_without_a_panic() {
     }
     assert_eq!(summaries.last().unwrap()["status"], "replayed");
 
-    // MCAP: every truncation is an error, naming how far the reader got (the file length).
+    // MCAP: a cut file (a recording whose writer stopped) replays what precedes the cut and
+    // says it was cut; too short to hold the streams it is unreadable, with the reason.
+    let mut mcap_replayed = 0;
     for ((_, cut, _), summary) in mcap_cuts.iter().zip(&summaries) {
-        let error = summary["error"]
-            .as_str()
-            .unwrap_or_else(|| panic!("cut {cut}: {summary}"));
-        let expected = if *cut < mcap::MAGIC.len() {
-            "not a supported flight log".to_string()
-        } else {
-            format!("within the first {cut} bytes")
-        };
-        assert!(error.contains(&expected), "cut {cut}: {error}");
+        if *cut < mcap::MAGIC.len() {
+            let error = summary["error"].as_str().unwrap_or_default();
+            assert!(
+                error.contains("not a supported flight log"),
+                "cut {cut}: {summary}"
+            );
+        } else if summary["status"] != "unreadable" {
+            mcap_replayed += 1;
+            assert!(
+                summary["warnings"].to_string().contains("truncated"),
+                "cut {cut}: {summary}"
+            );
+        }
     }
+    assert!(
+        mcap_replayed > mcap_cuts.len() / 2,
+        "{mcap_replayed} of {}",
+        mcap_cuts.len()
+    );
     // ULog: past the header, damage costs only what it covers; a cut inside a message is
     // reported with the message's offset.
     let ulog_summaries = &summaries[mcap_cuts.len() + tlog_cuts.len()..files.len() - 1];

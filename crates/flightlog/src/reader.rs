@@ -295,8 +295,11 @@ fn error_chain(error: &dyn std::error::Error) -> String {
 /// several channels carry the same type, the one with the most messages is used (ties: the
 /// lowest channel id). A file without any PX4 channel is not an error.
 ///
+/// A cut file (no footer: a recording whose writer was killed, a partial copy) reads up to the
+/// cut, with a `truncated` warning: what was written whole is never thrown away.
+///
 /// Errors: [`LogError::NotMcap`] for input without the MCAP magic, [`LogError::Read`] for a
-/// damaged or truncated container. Undecodable messages are counted, not fatal.
+/// damaged container. Undecodable messages are counted, not fatal.
 pub fn read_mcap(bytes: &[u8]) -> Result<Px4Log, LogError> {
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(LogError::NotMcap {
@@ -353,6 +356,21 @@ pub fn read_mcap(bytes: &[u8]) -> Result<Px4Log, LogError> {
             Ok(event) => event,
             // Out of whole records where the unfinished chunk begins: that is the end.
             Err(_) if unread.is_empty() && whole.len() < bytes.len() => break,
+            // The input ran out inside a record or before the footer, after messages: a cut
+            // file (a writer killed between chunks, a copy that stopped). Everything whole
+            // before the cut is read; a chunk the cut went through is lost, and the warning
+            // says so.
+            // Before any message there is nothing to keep, and garbage after the magic looks
+            // the same: that stays an error.
+            Err(mcap::McapError::UnexpectedEof) if unread.is_empty() && messages_read > 0 => {
+                warnings.push(format!(
+                    "truncated: the file ends at offset {} without its footer (a recording \
+                     whose writer stopped, or a partial copy); {messages_read} messages read, a \
+                     chunk cut short is lost",
+                    whole.len()
+                ));
+                break;
+            }
             Err(source) => {
                 return Err(LogError::Read {
                     messages_read,

@@ -12,6 +12,7 @@ mod error_messages;
 mod flight;
 mod flight_robustness;
 mod fuzz_regressions;
+mod killed_writer;
 mod reader;
 mod real_files;
 mod real_logs;

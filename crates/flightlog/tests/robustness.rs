@@ -48,34 +48,51 @@ fn magic_followed_by_garbage_is_a_read_error() {
     assert!(matches!(read_mcap(mcap::MAGIC), Err(LogError::Read { .. })));
 }
 
+/// A cut file reads what precedes the cut and says it was cut, or is an error; it is never
+/// read in silence as if whole, and never panics. The messages it yields are a prefix of the
+/// whole file's.
 #[test]
-fn every_truncation_is_an_error() {
+fn every_truncation_reads_a_prefix_with_a_warning_or_is_an_error() {
     for (compression, chunk_size) in [
         (Compression::Zstd, Some(512)),
         (Compression::Lz4, Some(512)),
         (Compression::None, None),
     ] {
         let bytes = small_log(compression, chunk_size);
-        assert!(read_mcap(&bytes).is_ok());
+        let whole = read_mcap(&bytes).unwrap();
+        let whole_count = whole.attitude.len();
+        let mut read_some = 0;
         for cut in 0..bytes.len() {
-            let result = read_mcap(&bytes[..cut]);
-            assert!(
-                result.is_err(),
-                "{compression:?}: cut at {cut} of {} read Ok",
-                bytes.len()
-            );
+            match read_mcap(&bytes[..cut]) {
+                Ok(log) => {
+                    assert!(
+                        log.warnings.iter().any(|w| w.contains("truncated")),
+                        "{compression:?}: cut at {cut} of {} read Ok without a warning",
+                        bytes.len()
+                    );
+                    assert!(log.attitude.len() <= whole_count);
+                    assert_eq!(log.attitude[..], whole.attitude[..log.attitude.len()]);
+                    read_some += usize::from(!log.attitude.is_empty());
+                }
+                Err(_) => {}
+            }
         }
+        assert!(read_some > 0, "{compression:?}: no cut kept any message");
     }
 }
 
 #[test]
-fn truncation_errors_say_how_far_reading_got() {
+fn a_cut_in_the_footer_keeps_every_message_and_says_so() {
     let bytes = small_log(Compression::None, None);
-    // Cut just before the end: all messages were read, the summary/footer is incomplete.
-    match read_mcap(&bytes[..bytes.len() - 4]) {
-        Err(LogError::Read { messages_read, .. }) => assert_eq!(messages_read, 18),
-        other => panic!("expected a read error, got {other:?}"),
-    }
+    // Cut just before the end: all messages are whole, the summary/footer is not.
+    let log = read_mcap(&bytes[..bytes.len() - 4]).unwrap();
+    assert_eq!(log.attitude.len(), 6);
+    let warning = log
+        .warnings
+        .iter()
+        .find(|w| w.contains("truncated"))
+        .unwrap();
+    assert!(warning.contains("18 messages read"), "{warning}");
 }
 
 #[test]
