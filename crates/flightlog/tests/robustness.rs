@@ -63,18 +63,15 @@ fn every_truncation_reads_a_prefix_with_a_warning_or_is_an_error() {
         let whole_count = whole.attitude.len();
         let mut read_some = 0;
         for cut in 0..bytes.len() {
-            match read_mcap(&bytes[..cut]) {
-                Ok(log) => {
-                    assert!(
-                        log.warnings.iter().any(|w| w.contains("truncated")),
-                        "{compression:?}: cut at {cut} of {} read Ok without a warning",
-                        bytes.len()
-                    );
-                    assert!(log.attitude.len() <= whole_count);
-                    assert_eq!(log.attitude[..], whole.attitude[..log.attitude.len()]);
-                    read_some += usize::from(!log.attitude.is_empty());
-                }
-                Err(_) => {}
+            if let Ok(log) = read_mcap(&bytes[..cut]) {
+                assert!(
+                    log.warnings.iter().any(|w| w.contains("truncated")),
+                    "{compression:?}: cut at {cut} of {} read Ok without a warning",
+                    bytes.len()
+                );
+                assert!(log.attitude.len() <= whole_count);
+                assert_eq!(log.attitude[..], whole.attitude[..log.attitude.len()]);
+                read_some += usize::from(!log.attitude.is_empty());
             }
         }
         assert!(read_some > 0, "{compression:?}: no cut kept any message");
