@@ -36,8 +36,12 @@
 //!
 //! A single corrupt message should not cost a whole flight: messages that fail to decode are
 //! counted ([`Px4Log::skipped`], [`TopicInfo::skipped`]) and skipped, with the first failure per
-//! topic described in [`Px4Log::warnings`]. A damaged *container* (bad magic, truncated chunk)
-//! is an error, because then we cannot know what is missing. Nothing here panics on input,
+//! topic described in [`Px4Log::warnings`]. A damaged *container* (bad magic, a chunk whose
+//! records do not fit it) is an error, because then we cannot know what is missing. A file
+//! that is merely *cut* (no footer: a recording whose writer was killed, a partial copy)
+//! reads up to the cut with a `truncated` warning, because everything before it is whole;
+//! the chunk a writer was filling when it died (its length still the placeholder) ends the
+//! file the same way. Nothing here panics on input,
 //! which took two workarounds for mcap 0.26: its `MessageStream` sets no record length limit
 //! (a corrupt length inside a compressed chunk aborts the process on allocation), so the
 //! reader drives the sans-io `MessageReader` with a limit instead; and it trusts the lengths
