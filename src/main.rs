@@ -30,7 +30,7 @@ enum Command {
     Eval(cli::eval::EvalArgs),
     /// The live daemon: watch a vehicle over MAVLink and report motor failures.
     Run(cli::run::RunArgs),
-    /// Replay flight logs (MCAP, ULog, tlog) through the detector: events, summary, plot, MCAP.
+    /// Replay flight logs (MCAP, ULog, tlog, DataFlash) through the detector: events, plot, MCAP.
     Replay(cli::replay::ReplayArgs),
     #[cfg(feature = "lab")]
     /// Simulate a motor failure and show the detector catching it, end to end.
