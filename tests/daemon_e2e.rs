@@ -8,13 +8,12 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use daemon::models::Rig;
-use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, MavResult};
-use mavlink::{MavHeader, MavlinkVersion};
+use mavlink::dialects::common::{MavCmd, MavMessage, MavResult};
 use rotorfdi::detector::{DetectorConfig, Monitor};
 use rotorfdi::link::{
     Address, DaemonConfig, DaemonCore, DaemonEvent, FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR,
-    FrameParser, Link, Pace, Recorder, SimVehicle, VehicleEvent, encode_frame,
-    publish_at_internal_rate, run_daemon, run_vehicle,
+    FrameParser, Link, Pace, Recorder, SimVehicle, VehicleEvent, publish_at_internal_rate,
+    run_daemon, run_vehicle,
 };
 use rotorfdi_residual::PipelineConfig;
 use rotorfdi_sim::{Airframe, Scenario, SimOptions, Simulation};
@@ -36,25 +35,11 @@ fn vehicle(seed: u64) -> SimVehicle {
 }
 
 fn inject_failure(motor: usize) -> Vec<u8> {
-    let message = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: FAILURE_UNIT_SYSTEM_MOTOR,
-        param2: FAILURE_TYPE_OFF,
-        param3: motor as f32,
-        param4: 0.0,
-        param5: 0.0,
-        param6: 0.0,
-        param7: 0.0,
-        command: MavCmd::MAV_CMD_INJECT_FAILURE,
-        target_system: 1,
-        target_component: 1,
-        confirmation: 0,
-    });
-    let header = MavHeader {
-        system_id: 255,
-        component_id: 190,
-        sequence: 0,
-    };
-    encode_frame(MavlinkVersion::V2, header, &message).unwrap()
+    daemon::ground_command(
+        MavCmd::MAV_CMD_INJECT_FAILURE,
+        [FAILURE_UNIT_SYSTEM_MOTOR, FAILURE_TYPE_OFF, motor as f32],
+        1,
+    )
 }
 
 /// A vehicle on `udpin:127.0.0.1:0`, a daemon sending to it, and a ground-station socket.

@@ -1,6 +1,5 @@
-//! Shared by the `daemon_*` tests through `#[path = "daemon_support.rs"] mod daemon;` (which
-//! itself pulls in the detector tests' hand-made models). Compiled on its own it is an empty
-//! test crate.
+//! Shared by the `daemon_*` tests (as `daemon`) and the replay tests that fly the simulated
+//! vehicle: MAVLink frames, a sans-I/O harness, and the detector tests' hand-made models.
 #![allow(dead_code)]
 
 pub(crate) use crate::detector_support as models;
@@ -215,6 +214,25 @@ pub fn write_weights(rig: &Rig, dir: &Path) {
 // Not every test file that includes this module uses it.
 #[allow(unused_imports)]
 pub use models::temp_dir;
+
+/// A ground station's `COMMAND_LONG` (system 255, component 190) to `target_system`'s
+/// autopilot (component 1), with the first three parameters.
+pub fn ground_command(command: MavCmd, params: [f32; 3], target_system: u8) -> Vec<u8> {
+    let message = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: params[0],
+        param2: params[1],
+        param3: params[2],
+        param4: 0.0,
+        param5: 0.0,
+        param6: 0.0,
+        param7: 0.0,
+        command,
+        target_system,
+        target_component: 1,
+        confirmation: 0,
+    });
+    frame_from(MavlinkVersion::V2, 255, 190, &message)
+}
 
 /// A command to the daemon (system 1, component 191) from `system_id`.
 pub fn command_to_daemon(system_id: u8) -> Vec<u8> {

@@ -1,9 +1,11 @@
 //! The simulator as a MAVLink vehicle, without sockets: PX4's default stream rates, interval
 //! requests, failure injection, and reallocation on the daemon's mask.
 
+use crate::daemon_support::ground_command as command;
+
 use std::path::PathBuf;
 
-use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, MavResult};
+use mavlink::dialects::common::{MavCmd, MavMessage, MavResult};
 use mavlink::{MavHeader, MavlinkVersion};
 use rotorfdi::link::{
     FAILURE_TYPE_OFF, FAILURE_TYPE_OK, FAILURE_UNIT_SYSTEM_MOTOR, FrameParser, ParsedFrame,
@@ -33,28 +35,6 @@ fn sent(vehicle: &mut SimVehicle) -> Vec<ParsedFrame> {
 
 fn events(vehicle: &mut SimVehicle) -> Vec<VehicleEvent> {
     vehicle.outbox().events.drain(..).collect()
-}
-
-fn command(command: MavCmd, params: [f32; 3], target_system: u8) -> Vec<u8> {
-    let message = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: params[0],
-        param2: params[1],
-        param3: params[2],
-        param4: 0.0,
-        param5: 0.0,
-        param6: 0.0,
-        param7: 0.0,
-        command,
-        target_system,
-        target_component: 1,
-        confirmation: 0,
-    });
-    let header = MavHeader {
-        system_id: 255,
-        component_id: 190,
-        sequence: 0,
-    };
-    encode_frame(MavlinkVersion::V2, header, &message).unwrap()
 }
 
 fn count(frames: &[ParsedFrame], id: u32) -> usize {

@@ -1,6 +1,6 @@
 //! Hand-made models whose outputs the detector tests control, shared by the `detector_*` test
-//! files through `#[path = "detector_support.rs"] mod support;` (compiled on its own it is an
-//! empty test crate).
+//! modules (as `support`), the daemon and replay helpers, and `detector_no_alloc.rs` (a binary
+//! of its own, which includes this file by path).
 //!
 //! # The "code" LSTM
 //!

@@ -2,12 +2,10 @@
 //! finds its weights and airframe under `<prefix>/share/rotorfdi` from any working directory,
 //! and the unit file is one systemd accepts.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use crate::replay_support::{output_ok, root};
 
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -35,33 +33,26 @@ fn an_installed_binary_finds_its_weights_and_airframe_from_any_directory() {
 
     let elsewhere = tempfile::tempdir().unwrap();
     let log = elsewhere.path().join("hover.mcap");
-    let sim = Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
-        .current_dir(root())
-        .args([
-            "sim",
-            "--scenario",
-            "sim/scenarios/hover_low.toml",
-            "--seed",
-            "4",
-            "--out",
-        ])
-        .arg(&log)
-        .output()
-        .unwrap();
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
+    output_ok(
+        Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
+            .current_dir(root())
+            .args([
+                "sim",
+                "--scenario",
+                "sim/scenarios/hover_low.toml",
+                "--seed",
+                "4",
+            ])
+            .arg("--out")
+            .arg(&log),
     );
-
-    let replay = Command::new(&installed)
-        .current_dir(elsewhere.path())
-        .args(["replay", "--summary"])
-        .arg(&log)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&replay.stderr);
-    assert!(replay.status.success(), "installed replay failed: {stderr}");
+    // The installed replay, from a folder with no weights or airframes in it.
+    output_ok(
+        Command::new(&installed)
+            .current_dir(elsewhere.path())
+            .args(["replay", "--summary"])
+            .arg(&log),
+    );
 
     // Nothing installed and nothing here: the error names the path it looked for.
     std::fs::remove_dir_all(&share).unwrap();
@@ -99,13 +90,8 @@ fn the_systemd_unit_verifies() {
         unit.replace("/usr/local/bin/rotorfdi", env!("CARGO_BIN_EXE_rotorfdi")),
     )
     .unwrap();
-    let verify = Command::new("systemd-analyze")
-        .arg("verify")
-        .arg(&path)
-        .output()
-        .unwrap();
+    let verify = output_ok(Command::new("systemd-analyze").arg("verify").arg(&path));
     let stderr = String::from_utf8_lossy(&verify.stderr);
-    assert!(verify.status.success(), "systemd-analyze verify: {stderr}");
     assert!(
         !stderr.contains(path.to_str().unwrap()),
         "warnings about the unit: {stderr}"
@@ -119,16 +105,9 @@ fn the_unit_runs_the_daemon_with_arguments_it_accepts() {
         .lines()
         .find_map(|line| line.strip_prefix("ExecStart=/usr/local/bin/rotorfdi "))
         .expect("an ExecStart line");
-    let mut args: Vec<&str> = exec.split_whitespace().collect();
-    args.push("--help");
-    let output = Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
-        .args(&args)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "rotorfdi {}: {}",
-        args.join(" "),
-        String::from_utf8_lossy(&output.stderr)
+    output_ok(
+        Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
+            .args(exec.split_whitespace())
+            .arg("--help"),
     );
 }

@@ -4,12 +4,10 @@
 //! flag and value, with `--help` appended so nothing runs), every script, bench, example and
 //! repository path it names exists. The demo and the daemon run for real in other tests.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use crate::replay_support::root;
 
 /// Shell lines of the README's `sh` blocks (continuations joined, comments dropped), then
 /// inline code spans that are commands.

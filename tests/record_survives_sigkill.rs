@@ -3,14 +3,11 @@
 //! the simulator as the vehicle, in real time, and the daemon recording it.
 
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use crate::replay_support::{output_ok, root};
 
 fn free_udp_port() -> u16 {
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind a UDP port");
@@ -116,15 +113,10 @@ fn a_recording_killed_with_sigkill_replays_all_but_its_last_second() {
     );
     assert!(!flight.setpoint.is_empty(), "no setpoints recorded");
 
-    let replay = Command::new(binary)
-        .current_dir(root())
-        .args(["replay", "--summary"])
-        .arg(&recording)
-        .output()
-        .unwrap();
-    assert!(
-        replay.status.success(),
-        "replay of the killed recording failed: {}",
-        String::from_utf8_lossy(&replay.stderr)
+    output_ok(
+        Command::new(binary)
+            .current_dir(root())
+            .args(["replay", "--summary"])
+            .arg(&recording),
     );
 }

@@ -3,43 +3,21 @@
 //! finds both output messages, the airframe maps them onto every rotor, and with the shipped
 //! with-commands set the replay decides from the commands.
 
+use crate::daemon_support::ground_command;
 use crate::replay_support;
 
+use mavlink::MessageData;
 use mavlink::dialects::common::{
-    ACTUATOR_OUTPUT_STATUS_DATA, ATTITUDE_DATA, ATTITUDE_TARGET_DATA, COMMAND_LONG_DATA, MavCmd,
-    MavMessage, SERVO_OUTPUT_RAW_DATA,
+    ACTUATOR_OUTPUT_STATUS_DATA, ATTITUDE_DATA, ATTITUDE_TARGET_DATA, MavCmd, SERVO_OUTPUT_RAW_DATA,
 };
-use mavlink::{MavHeader, MavlinkVersion, MessageData};
 use replay_support::*;
 use rotorfdi::InputSet;
-use rotorfdi::link::{FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR, SimVehicle, encode_frame};
+use rotorfdi::link::{FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR, SimVehicle};
 use rotorfdi::replay::{ReplayEvent, flight_samples_with_commands, replay_bytes};
 use rotorfdi_flightlog::read_flight;
 use rotorfdi_sim::{Airframe, OutputMap, Scenario, SimOptions, Simulation};
 
 const MOTOR: usize = 5;
-
-fn command(command: MavCmd, params: [f32; 3]) -> Vec<u8> {
-    let message = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: params[0],
-        param2: params[1],
-        param3: params[2],
-        param4: 0.0,
-        param5: 0.0,
-        param6: 0.0,
-        param7: 0.0,
-        command,
-        target_system: 1,
-        target_component: 1,
-        confirmation: 0,
-    });
-    let header = MavHeader {
-        system_id: 255,
-        component_id: 190,
-        sequence: 0,
-    };
-    encode_frame(MavlinkVersion::V2, header, &message).unwrap()
-}
 
 /// The vehicle's frames as a tlog: each record an 8-byte big-endian UNIX µs stamp, then the
 /// frame.
@@ -54,9 +32,10 @@ fn sim_tlog() -> Vec<u8> {
         ACTUATOR_OUTPUT_STATUS_DATA::ID,
         SERVO_OUTPUT_RAW_DATA::ID,
     ] {
-        vehicle.receive_datagram(&command(
+        vehicle.receive_datagram(&ground_command(
             MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
             [id as f32, 20_000.0, 0.0],
+            1,
         ));
     }
     let mut tlog = Vec::new();
@@ -65,9 +44,10 @@ fn sim_tlog() -> Vec<u8> {
     while t < 16.0 {
         t += 0.01;
         if (t - 9.0).abs() < 0.005 {
-            vehicle.receive_datagram(&command(
+            vehicle.receive_datagram(&ground_command(
                 MavCmd::MAV_CMD_INJECT_FAILURE,
                 [FAILURE_UNIT_SYSTEM_MOTOR, FAILURE_TYPE_OFF, MOTOR as f32],
+                1,
             ));
         }
         vehicle.advance_to(t);

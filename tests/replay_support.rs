@@ -1,6 +1,5 @@
-//! Shared by the `replay_*` tests through `#[path = "replay_support.rs"] mod replay_support;`
-//! (compiled on its own it is an empty test crate): throwaway detectors, temporary folders,
-//! the shared real-log folder and the shipped weights.
+//! Shared by the `replay_*` tests and the binary-level ones: the repository root, throwaway
+//! detectors, temporary folders, the shared real-log folder and the shipped weights.
 #![allow(dead_code)]
 
 use crate::detector_support as support;
@@ -17,6 +16,18 @@ pub use support::{Rig, airframe_path};
 /// The repository root.
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs `command` to its end and returns its output; the test fails with the command's
+/// stderr unless it exited successfully.
+pub fn output_ok(command: &mut std::process::Command) -> std::process::Output {
+    let output = command.output().expect("the command starts");
+    assert!(
+        output.status.success(),
+        "{command:?} failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
 }
 
 /// The shared real third-party logs, or `None` (with the reason printed) when absent.

@@ -60,33 +60,17 @@ fn le_u32(bytes: &[u8], at: usize) -> Option<u32> {
 ///
 /// A damaged outer record structure (or a truncated file) ends the check silently: the main
 /// reader meets it too and reports it with the message count and input offset.
-pub(crate) fn check_uncompressed_chunks(bytes: &[u8]) -> Result<(), BadChunk> {
+///
+/// Returns where the chunk an `mcap` writer was filling when it stopped starts, if the data
+/// section runs into one: the file ends there as far as whole records go (a recording killed
+/// mid-flight, `rotorfdi run --record` under SIGKILL).
+pub(crate) fn check_uncompressed_chunks(bytes: &[u8]) -> Result<Option<usize>, BadChunk> {
     let mut chunk_index = 0_u64;
-    walk_records(bytes, MAGIC_LEN, &mut chunk_index)?;
+    let unfinished = walk_records(bytes, MAGIC_LEN, &mut chunk_index)?;
     if let Some(summary_start) = summary_start(bytes) {
         walk_records(bytes, summary_start, &mut chunk_index)?;
     }
-    Ok(())
-}
-
-/// Where the chunk an `mcap` writer was filling when it stopped starts, if the data section
-/// runs into one: the file ends there as far as whole records go (a recording killed
-/// mid-flight, `rotorfdi run --record` under SIGKILL).
-pub(crate) fn unfinished_chunk(bytes: &[u8]) -> Option<usize> {
-    let mut at = MAGIC_LEN;
-    while let (Some(&opcode), Some(length)) = (bytes.get(at), le_u64(bytes, at + 1)) {
-        if opcode == CHUNK_OPCODE && length == UNFINISHED_CHUNK_LEN {
-            return Some(at);
-        }
-        let end = usize::try_from(length)
-            .ok()
-            .and_then(|l| (at + RECORD_FRAME_LEN).checked_add(l))?;
-        if end > bytes.len() || opcode == FOOTER_OPCODE {
-            return None;
-        }
-        at = end;
-    }
-    None
+    Ok(unfinished)
 }
 
 /// Where the footer says the summary section starts, if the file ends in a footer and magic
@@ -103,8 +87,13 @@ fn summary_start(bytes: &[u8]) -> Option<usize> {
 }
 
 /// Walks records from `at` to the footer or the first record that does not fit the file,
-/// checking every chunk on the way; `chunk_index` counts chunks in file order.
-fn walk_records(bytes: &[u8], mut at: usize, chunk_index: &mut u64) -> Result<(), BadChunk> {
+/// checking every chunk on the way; `chunk_index` counts chunks in file order. Returns the
+/// offset of an unfinished chunk (see [`check_uncompressed_chunks`]) if it stopped at one.
+fn walk_records(
+    bytes: &[u8],
+    mut at: usize,
+    chunk_index: &mut u64,
+) -> Result<Option<usize>, BadChunk> {
     while let (Some(&opcode), Some(length)) = (bytes.get(at), le_u64(bytes, at + 1)) {
         let body_start = at + RECORD_FRAME_LEN;
         let body_end = usize::try_from(length)
@@ -112,7 +101,7 @@ fn walk_records(bytes: &[u8], mut at: usize, chunk_index: &mut u64) -> Result<()
             .and_then(|l| body_start.checked_add(l));
         if opcode == CHUNK_OPCODE && length == UNFINISHED_CHUNK_LEN {
             // The chunk the writer was filling when it died: it is truncation, not damage.
-            break;
+            return Ok(Some(at));
         }
         if opcode == CHUNK_OPCODE {
             let declared = usize::try_from(length).unwrap_or(usize::MAX);
@@ -128,7 +117,7 @@ fn walk_records(bytes: &[u8], mut at: usize, chunk_index: &mut u64) -> Result<()
             _ => break,
         }
     }
-    Ok(())
+    Ok(None)
 }
 
 /// One chunk record's body: `available` is what the file holds of it (it may be truncated),

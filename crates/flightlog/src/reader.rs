@@ -306,10 +306,11 @@ pub fn read_mcap(bytes: &[u8]) -> Result<Px4Log, LogError> {
             checked: bytes.len().min(mcap::MAGIC.len()),
         });
     }
-    guard::check_uncompressed_chunks(bytes).map_err(|bad| LogError::CorruptChunk {
-        chunk_index: bad.chunk_index,
-        reason: bad.reason,
-    })?;
+    let unfinished_chunk =
+        guard::check_uncompressed_chunks(bytes).map_err(|bad| LogError::CorruptChunk {
+            chunk_index: bad.chunk_index,
+            reason: bad.reason,
+        })?;
     let mut warnings = Vec::new();
     let mut channels: BTreeMap<u16, ChannelState> = BTreeMap::new();
 
@@ -338,7 +339,7 @@ pub fn read_mcap(bytes: &[u8]) -> Result<Px4Log, LogError> {
     );
     // A recording whose writer was killed ends in the chunk it was filling; everything before
     // that chunk is whole and is read, the rest is reported, not fatal.
-    let whole = match guard::unfinished_chunk(bytes) {
+    let whole = match unfinished_chunk {
         Some(at) => {
             warnings.push(format!(
                 "the file ends in an unfinished chunk at offset {at} (its writer stopped without \
