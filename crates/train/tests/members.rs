@@ -22,6 +22,18 @@ fn train(out: &Path, extra: &[&str]) -> std::process::Output {
         .arg("--out")
         .arg(out)
         .arg("--quick")
+        // What is checked is the folder and the card, not the models: one epoch of narrow
+        // models on a few windows keeps the two runs to seconds in the unoptimised candle of
+        // test builds (`--quick` alone took two minutes there).
+        .args([
+            "--epochs",
+            "1",
+            "--hidden-region",
+            "8",
+            "--hidden-locator",
+            "8",
+        ])
+        .args(["--region-windows", "60", "60", "--locator-windows", "30"])
         .args(extra)
         .output()
         .unwrap()
