@@ -128,6 +128,8 @@ fn fly(
             let probe = MavMessage::TIMESYNC(TIMESYNC_DATA {
                 tc1: 0,
                 ts1: nanos_since(epoch),
+                // Broadcast, as a plain time probe.
+                ..TIMESYNC_DATA::DEFAULT
             });
             datagram.extend(frame(PROBE_SYSTEM_ID, &probe));
             let _ = socket.send(&datagram);

@@ -31,41 +31,68 @@ fn commands_with_spreads(s1: f32, s2: f32) -> Vec<f32> {
         .collect()
 }
 
+/// Which message carries the outputs, laid out as which autopilot sends it.
+#[derive(Debug, Clone, Copy)]
+enum Outputs {
+    /// `ACTUATOR_OUTPUT_STATUS`, normalised (PX4).
+    Status,
+    /// `SERVO_OUTPUT_RAW` ports 0 and 1, eight each, the extension empty (PX4's MAIN and AUX).
+    ServoMainAux,
+    /// `SERVO_OUTPUT_RAW` port 0 with all sixteen, 9–16 in the MAVLink 2 extension (ArduPilot).
+    ServoSixteen,
+}
+
 /// One 50 Hz step with these attitude residuals and, when given, the outputs of the same
-/// instant: `ACTUATOR_OUTPUT_STATUS` (normalised) or `SERVO_OUTPUT_RAW` ports 0 and 1 (PWM).
-fn step(h: &mut Harness, (roll, pitch): (f32, f32), outputs: Option<(&[f32], bool)>) {
+/// instant in that layout.
+fn step(h: &mut Harness, (roll, pitch): (f32, f32), outputs: Option<(&[f32], Outputs)>) {
     let t_ms = h.vehicle_ms;
     h.step(roll, pitch);
-    let Some((commands, servo)) = outputs else {
+    let Some((commands, layout)) = outputs else {
         return;
     };
     let time_us = u64::from(t_ms) * 1000;
-    if servo {
-        for port in 0..2usize {
-            let pwm = |i: usize| (1000.0 + 1000.0 * commands[port * 8 + i]).round() as u16;
-            h.vehicle_sends(&MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
-                time_usec: time_us as u32,
-                port: port as u8,
-                servo1_raw: pwm(0),
-                servo2_raw: pwm(1),
-                servo3_raw: pwm(2),
-                servo4_raw: pwm(3),
-                servo5_raw: pwm(4),
-                servo6_raw: pwm(5),
-                servo7_raw: pwm(6),
-                servo8_raw: pwm(7),
-            }));
+    let pwm = |i: usize| (1000.0 + 1000.0 * commands[i]).round() as u16;
+    let servo = |port: u8, first: usize, extension: bool| {
+        let at = |i: usize| pwm(first + i);
+        let ext = |i: usize| if extension { at(i) } else { 0 };
+        MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+            time_usec: time_us as u32,
+            port,
+            servo1_raw: at(0),
+            servo2_raw: at(1),
+            servo3_raw: at(2),
+            servo4_raw: at(3),
+            servo5_raw: at(4),
+            servo6_raw: at(5),
+            servo7_raw: at(6),
+            servo8_raw: at(7),
+            servo9_raw: ext(8),
+            servo10_raw: ext(9),
+            servo11_raw: ext(10),
+            servo12_raw: ext(11),
+            servo13_raw: ext(12),
+            servo14_raw: ext(13),
+            servo15_raw: ext(14),
+            servo16_raw: ext(15),
+        })
+    };
+    match layout {
+        Outputs::ServoMainAux => {
+            h.vehicle_sends(&servo(0, 0, false));
+            h.vehicle_sends(&servo(1, 8, false));
         }
-    } else {
-        let mut actuator = [0.0f32; 32];
-        actuator[..16].copy_from_slice(commands);
-        h.vehicle_sends(&MavMessage::ACTUATOR_OUTPUT_STATUS(
-            ACTUATOR_OUTPUT_STATUS_DATA {
-                time_usec: time_us,
-                active: 0xffff,
-                actuator,
-            },
-        ));
+        Outputs::ServoSixteen => h.vehicle_sends(&servo(0, 0, true)),
+        Outputs::Status => {
+            let mut actuator = [0.0f32; 32];
+            actuator[..16].copy_from_slice(commands);
+            h.vehicle_sends(&MavMessage::ACTUATOR_OUTPUT_STATUS(
+                ACTUATOR_OUTPUT_STATUS_DATA {
+                    time_usec: time_us,
+                    active: 0xffff,
+                    actuator,
+                },
+            ));
+        }
     }
 }
 
@@ -112,7 +139,13 @@ fn the_daemon_asks_for_the_outputs_when_a_set_reads_them() {
 
 #[test]
 fn outputs_decide_while_sent_and_attitude_after_they_stop() {
-    for servo in [false, true] {
+    // ServoSixteen is the regression: outputs 9–16 in the extension were once dropped, so a
+    // 16-rotor ArduPilot never delivered a complete set of commands.
+    for layout in [
+        Outputs::Status,
+        Outputs::ServoMainAux,
+        Outputs::ServoSixteen,
+    ] {
         let (mut h, commands) = harness();
         let quiet = (h.rig.roll_for(None), 0.0);
         let motor = 7;
@@ -121,23 +154,23 @@ fn outputs_decide_while_sent_and_attitude_after_they_stop() {
             commands.pitch_for(motor),
         );
         for _ in 0..60 {
-            step(&mut h, quiet, Some((&failed, servo)));
+            step(&mut h, quiet, Some((&failed, layout)));
         }
-        assert_eq!(motor_decided(&h), [motor], "servo {servo}: {:?}", h.events);
+        assert_eq!(motor_decided(&h), [motor], "{layout:?}: {:?}", h.events);
         assert_eq!(inputs(&h), [InputSet::Commands]);
 
         // A fresh flight on the same link: outputs first, then only attitude, which says 12.
         let (mut h, commands) = harness();
         let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
         for _ in 0..40 {
-            step(&mut h, quiet, Some((&healthy, servo)));
+            step(&mut h, quiet, Some((&healthy, layout)));
         }
         let failure = h.rig.failure_of(12);
         for _ in 0..40 {
             step(&mut h, failure, None);
         }
         assert_eq!(inputs(&h), [InputSet::Commands, InputSet::Attitude]);
-        assert_eq!(motor_decided(&h), [12], "servo {servo}");
+        assert_eq!(motor_decided(&h), [12], "{layout:?}");
     }
 }
 
@@ -147,7 +180,7 @@ fn the_commands_rate_is_reported_with_the_streams() {
     let quiet = (h.rig.roll_for(None), 0.0);
     let healthy = commands_with_spreads(commands.roll_for(None), 0.0);
     for _ in 0..150 {
-        step(&mut h, quiet, Some((&healthy, false)));
+        step(&mut h, quiet, Some((&healthy, Outputs::Status)));
     }
     let reported = h.events.iter().find_map(|e| match e {
         DaemonEvent::StreamOk {

@@ -414,6 +414,7 @@ fn acks_of_our_requests_are_reported_and_commands_from_others_ignored() {
         MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
             command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
             result,
+            ..COMMAND_ACK_DATA::DEFAULT
         })
     };
     h.vehicle_sends(&ack(MavResult::MAV_RESULT_ACCEPTED));
@@ -518,6 +519,7 @@ fn the_first_attitude_message_kind_is_kept() {
         rollspeed: 0.0,
         pitchspeed: 0.0,
         yawspeed: 0.0,
+        ..ATTITUDE_QUATERNION_DATA::DEFAULT
     }));
     h.steps(5, 0.0, 0.0);
     let counters = h.core.counters();

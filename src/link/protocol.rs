@@ -66,9 +66,16 @@ pub fn set_message_interval(
     })
 }
 
-/// `COMMAND_ACK`.
-pub fn command_ack(command: MavCmd, result: MavResult) -> MavMessage {
-    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command, result })
+/// `COMMAND_ACK` to the system and component that sent the command (the MAVLink 2
+/// extension fields; a MAVLink 1 receiver ignores them).
+pub fn command_ack(command: MavCmd, result: MavResult, requester: (u8, u8)) -> MavMessage {
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command,
+        result,
+        target_system: requester.0,
+        target_component: requester.1,
+        ..COMMAND_ACK_DATA::DEFAULT
+    })
 }
 
 /// The critical STATUSTEXT a ground station shows (and speaks) on a decision.
@@ -76,6 +83,8 @@ pub fn statustext_fault(motor: usize, region: usize) -> MavMessage {
     MavMessage::STATUSTEXT(STATUSTEXT_DATA {
         severity: MavSeverity::MAV_SEVERITY_CRITICAL,
         text: fault_text(motor, region).as_str().into(),
+        // One message, not a chunk of a longer text.
+        ..STATUSTEXT_DATA::DEFAULT
     })
 }
 

@@ -405,13 +405,14 @@ impl SimVehicle {
 
     fn on_motors(&mut self, m: &MotorSample) {
         if self.stream_due(SERVO_OUTPUT_RAW_DATA::ID, m.timestamp_us) {
-            // PWM 1000–2000 µs, eight outputs per port, as ArduPilot and PX4 report them.
+            // PWM 1000–2000 µs, sixteen outputs per message (the MAVLink 2 extension carries
+            // 9–16) and a second `port` for 17–32, as ArduPilot sends them.
             let pwm: Vec<u16> = m
                 .commands
                 .iter()
                 .map(|c| (1000.0 + 1000.0 * c.clamp(0.0, 1.0)).round() as u16)
                 .collect();
-            for (port, chunk) in pwm.chunks(8).enumerate() {
+            for (port, chunk) in pwm.chunks(16).enumerate() {
                 let at = |i: usize| chunk.get(i).copied().unwrap_or(0);
                 self.send(&MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
                     // 32 bits of µs since boot, wrapping as the message's does.
@@ -425,6 +426,14 @@ impl SimVehicle {
                     servo6_raw: at(5),
                     servo7_raw: at(6),
                     servo8_raw: at(7),
+                    servo9_raw: at(8),
+                    servo10_raw: at(9),
+                    servo11_raw: at(10),
+                    servo12_raw: at(11),
+                    servo13_raw: at(12),
+                    servo14_raw: at(13),
+                    servo15_raw: at(14),
+                    servo16_raw: at(15),
                 }));
             }
         }
@@ -497,7 +506,14 @@ impl SimVehicle {
                 result: format!("{result:?}"),
             });
         }
-        self.send(&protocol::command_ack(command.command, result));
+        self.send(&protocol::command_ack(
+            command.command,
+            result,
+            (
+                u8::try_from(frame.header.system_id).unwrap_or(0),
+                frame.header.component_id,
+            ),
+        ));
     }
 
     fn set_interval(&mut self, command: &COMMAND_LONG_DATA) -> MavResult {

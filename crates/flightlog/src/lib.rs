@@ -137,7 +137,7 @@ pub use msgs::{
     VehicleAttitudeSetpointV0, VehicleRatesSetpoint,
 };
 pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};
-pub use tlog::{TlogStats, place_servo_outputs, read_tlog, unwrap_wrapped_us};
+pub use tlog::{ServoPortWidth, TlogStats, place_servo_outputs, read_tlog, unwrap_wrapped_us};
 pub use ulog::{UlogStats, read_ulog};
 pub use writer::{
     CDR_MESSAGE_ENCODING, Compression, DEFAULT_CHUNK_SIZE, DEFAULT_TOPIC_PREFIX,

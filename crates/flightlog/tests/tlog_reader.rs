@@ -278,6 +278,8 @@ fn actuator_status_then_servo_outputs_merged_over_ports() {
                 servo6_raw: pwm,
                 servo7_raw: pwm,
                 servo8_raw: 0,
+                // PX4's MAIN and AUX: eight per port, the extension empty.
+                ..SERVO_OUTPUT_RAW_DATA::DEFAULT
             });
             b.record(t, Version::V2, 1, 1, &servo);
         }
@@ -300,4 +302,63 @@ fn actuator_status_then_servo_outputs_merged_over_ports() {
     assert_eq!((values[0], values[8]), (1100.0, 1200.0));
     assert!(values[7].is_nan() && values[15].is_nan(), "0 is unused");
     assert_eq!(servo.records[4].time_us, 80_000);
+}
+
+/// Regression: outputs 9–16 in `SERVO_OUTPUT_RAW`'s MAVLink 2 extension were dropped, so a
+/// 16-rotor ArduPilot's tlog never had a complete set of motor commands.
+#[test]
+fn servo_outputs_nine_to_sixteen_come_from_the_extension_and_port_one_is_seventeen_on() {
+    use mavlink::dialects::common::SERVO_OUTPUT_RAW_DATA;
+    let mut b = TlogBuilder::default();
+    let ardupilot = heartbeat(
+        MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+        MavType::MAV_TYPE_DODECAROTOR,
+    );
+    b.record(T0_US, Version::V2, 1, 1, &ardupilot);
+    for i in 0..10_u32 {
+        let t = T0_US + 20_000 * u64::from(i);
+        b.record(t, Version::V2, 1, 1, &attitude(20 * i, 0.0, 0.0, 0.0));
+        // Port 0 carries outputs 1–16 (1001, 1002, …); port 1 carries 17 and 18 only, its
+        // extension empty as ArduPilot leaves it when nothing is on 25–32.
+        let port0 = MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+            time_usec: 20_000 * i,
+            port: 0,
+            servo1_raw: 1001,
+            servo2_raw: 1002,
+            servo3_raw: 1003,
+            servo4_raw: 1004,
+            servo5_raw: 1005,
+            servo6_raw: 1006,
+            servo7_raw: 1007,
+            servo8_raw: 1008,
+            servo9_raw: 1009,
+            servo10_raw: 1010,
+            servo11_raw: 1011,
+            servo12_raw: 1012,
+            servo13_raw: 1013,
+            servo14_raw: 1014,
+            servo15_raw: 1015,
+            servo16_raw: 1016,
+        });
+        let port1 = MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+            time_usec: 20_000 * i,
+            port: 1,
+            servo1_raw: 1017,
+            servo2_raw: 1018,
+            ..SERVO_OUTPUT_RAW_DATA::DEFAULT
+        });
+        b.record(t, Version::V2, 1, 1, &port1);
+        b.record(t, Version::V2, 1, 1, &port0);
+    }
+    let data = read_tlog(&b.bytes).unwrap();
+    assert_eq!(data.outputs.len(), 1, "{:?}", data.warnings);
+    let servo = &data.outputs[0];
+    assert_eq!(servo.records.len(), 10);
+    for record in &servo.records {
+        let values = &record.values;
+        // Port 1 arrives first in every instant, and still lands on 17 and 18, not 9 and 10.
+        let expected: Vec<f32> = (1001..=1018).map(|pwm| pwm as f32).collect();
+        assert_eq!(&values[..18], &expected[..], "{values:?}");
+        assert!(values[18..].iter().all(|v| v.is_nan()), "{values:?}");
+    }
 }

@@ -399,6 +399,7 @@ impl DaemonCore {
                 self.send(&protocol::command_ack(
                     command,
                     MavResult::MAV_RESULT_UNSUPPORTED,
+                    (system_id, component_id),
                 ));
             }
             return;

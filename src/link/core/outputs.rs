@@ -1,16 +1,20 @@
 //! The motor outputs on the live link: `ACTUATOR_OUTPUT_STATUS` (PX4, up to 32) or
-//! `SERVO_OUTPUT_RAW` (eight per port), mapped through the airframe's `[outputs]` table into
+//! `SERVO_OUTPUT_RAW` (eight or sixteen per port), mapped through the airframe's `[outputs]` table into
 //! per-rotor commands for the monitor's with-commands set. Only requested, and only read,
 //! when the monitor has such a set.
 //!
-//! `SERVO_OUTPUT_RAW` carries eight outputs per message; a sample is pushed once every rotor's
-//! channel of the same instant has arrived (ports of one instant share `time_usec`).
+//! `SERVO_OUTPUT_RAW` carries eight outputs per message, or sixteen with its MAVLink 2
+//! extension; the stream counts as sixteen wide from the first message that fills the
+//! extension ([`rotorfdi_flightlog::ServoPortWidth`]: ArduPilot sends 1–16 on port 0, PX4 MAIN
+//! and AUX eight each). A sample is pushed once every rotor's channel of the same instant has
+//! arrived (ports of one instant share `time_usec`).
 //! Its `time_usec` is 32 bits of µs since boot and wraps every 71 minutes: it is placed at
 //! the wrap nearest the vehicle clock the attitude stream keeps. `ACTUATOR_OUTPUT_STATUS`
 //! wins once seen (it is complete in one message), as `ATTITUDE_QUATERNION` wins over
 //! `ATTITUDE`.
 
 use mavlink::dialects::common::{ACTUATOR_OUTPUT_STATUS_DATA, SERVO_OUTPUT_RAW_DATA};
+use rotorfdi_flightlog::ServoPortWidth;
 use rotorfdi_residual::{CommandSample, MAX_COMMANDS};
 
 use super::DaemonCore;
@@ -39,6 +43,7 @@ pub(super) struct OutputAssembly {
     time_us: Option<u64>,
     values: [f32; MAX_COMMANDS],
     commands: [f64; MAX_COMMANDS],
+    servo_width: ServoPortWidth,
 }
 
 impl OutputAssembly {
@@ -47,6 +52,7 @@ impl OutputAssembly {
             time_us: None,
             values: [f32::NAN; MAX_COMMANDS],
             commands: [0.0; MAX_COMMANDS],
+            servo_width: ServoPortWidth::default(),
         }
     }
 }
@@ -76,18 +82,19 @@ impl DaemonCore {
             return;
         }
         self.output_source = Some(OutputSource::ServoRaw);
-        // Eight outputs per port; a port beyond the buffer is not ours to place.
-        if usize::from(m.port) >= MAX_COMMANDS / 8 {
-            return;
-        }
         let estimate_us = self.latest_vehicle_ms.map(|ms| u64::from(ms) * 1000);
         let time_us = rotorfdi_flightlog::unwrap_wrapped_us(m.time_usec, estimate_us);
         let assembly = &mut self.outputs;
+        assembly.servo_width.observe(m);
+        // A port beyond the buffer is not ours to place.
+        if (usize::from(m.port) + 1) * assembly.servo_width.outputs() > MAX_COMMANDS {
+            return;
+        }
         if assembly.time_us != Some(time_us) {
             assembly.values.fill(f32::NAN);
             assembly.time_us = Some(time_us);
         }
-        rotorfdi_flightlog::place_servo_outputs(m, &mut assembly.values);
+        rotorfdi_flightlog::place_servo_outputs(m, assembly.servo_width, &mut assembly.values);
         self.push_outputs(now, time_us, Some(true));
     }
 

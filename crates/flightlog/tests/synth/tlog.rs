@@ -106,6 +106,7 @@ pub fn attitude_quaternion(time_boot_ms: u32, q: [f32; 4]) -> MavMessage {
         rollspeed: 0.0,
         pitchspeed: 0.0,
         yawspeed: 0.0,
+        ..ATTITUDE_QUATERNION_DATA::DEFAULT
     })
 }
 
