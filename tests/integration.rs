@@ -37,4 +37,5 @@ mod replay_hostile;
 mod replay_real;
 mod replay_sim;
 mod replay_sim_tlog;
+mod replay_sim_ulog;
 mod shipped_weights;

@@ -1,4 +1,4 @@
-//! `rotorfdi sim`: one flight to one MCAP file, or a randomized batch into a folder.
+//! `rotorfdi sim`: one flight to one MCAP or ULog file, or a randomized batch into a folder.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -32,7 +32,8 @@ pub struct SimArgs {
     /// Random seed: the same seed gives a byte-identical log.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output file (single flight) or folder (--batch).
+    /// Output file (single flight: `.ulg` writes a PX4 ULog, anything else MCAP) or folder
+    /// (--batch, MCAP files).
     #[arg(long)]
     pub out: PathBuf,
     /// Fly the nominal vehicle in still air with noise-free sensors.
@@ -133,9 +134,17 @@ fn restrict_physics(scenario: &mut Scenario, members: &[PhysicsMember]) {
 fn write_flight(flight: &rotorfdi_sim::Flight, path: &Path) -> Result<()> {
     // Write next to the target and rename, so an interrupted run never leaves a half file
     // under the final name.
-    let tmp = path.with_extension("mcap.tmp");
+    let ulog = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ulg"));
+    let tmp = path.with_extension(if ulog { "ulg.tmp" } else { "mcap.tmp" });
     let file = File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    rotorfdi_sim::log::write_mcap(flight, BufWriter::new(file))
+    let written = if ulog {
+        rotorfdi_sim::log::write_ulog(flight, BufWriter::new(file))
+    } else {
+        rotorfdi_sim::log::write_mcap(flight, BufWriter::new(file))
+    };
+    written
         .with_context(|| format!("writing {}", tmp.display()))?
         .into_inner()
         .map_err(|e| anyhow::anyhow!("flushing {}: {}", tmp.display(), e.error()))?;

@@ -22,6 +22,15 @@ pub enum LogError {
     /// Closing a chunk, flushing, or writing the summary section and footer failed.
     #[error("cannot write out the MCAP file")]
     Finish(#[source] mcap::McapError),
+    /// Writing a ULog file failed (`what`: the message or topic being written).
+    #[error("ULog write failed on {what}")]
+    UlogWrite {
+        /// The message or topic being written.
+        what: String,
+        /// The underlying I/O error, or why the message could not be encoded.
+        #[source]
+        source: std::io::Error,
+    },
     /// CDR serialisation failed (only possible with a broken serde impl or an I/O error).
     #[error("CDR encoding failed on topic `{topic}`")]
     CdrEncode {

@@ -138,7 +138,7 @@ pub use msgs::{
 };
 pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};
 pub use tlog::{ServoPortWidth, TlogStats, place_servo_outputs, read_tlog, unwrap_wrapped_us};
-pub use ulog::{UlogStats, read_ulog};
+pub use ulog::{LOG_LEVEL_CRITICAL, LOG_LEVEL_INFO, UlogStats, UlogWriter, read_ulog};
 pub use writer::{
     CDR_MESSAGE_ENCODING, Compression, DEFAULT_CHUNK_SIZE, DEFAULT_TOPIC_PREFIX,
     JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, LIBRARY, LogWriter, ROS2_PROFILE,

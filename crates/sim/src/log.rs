@@ -1,4 +1,5 @@
-//! Flight logs: a simulated flight as an MCAP file in the PX4 ROS 2 message layouts.
+//! Flight logs: a simulated flight as an MCAP file in the PX4 ROS 2 message layouts, or as
+//! the ULog a PX4 SITL run would write ([`write_ulog`]).
 //!
 //! Attitude, attitude setpoint, angular velocity, rates setpoint and motor outputs go out as
 //! `px4_msgs` CDR on the topics a ROS 2 bag of a real PX4 vehicle would use, so one reader
@@ -9,10 +10,10 @@
 use std::io::{Seek, Write};
 
 use rotorfdi_flightlog::msgs::{
-    ACTUATOR_MOTORS_NUM_CONTROLS, ACTUATOR_OUTPUTS_NUM_OUTPUTS, ActuatorMotors, ActuatorOutputs,
-    VehicleAngularVelocity, VehicleAttitude, VehicleAttitudeSetpoint, VehicleRatesSetpoint,
+    ACTUATOR_OUTPUTS_NUM_OUTPUTS, ActuatorMotors, ActuatorOutputs, VehicleAngularVelocity,
+    VehicleAttitude, VehicleAttitudeSetpoint, VehicleRatesSetpoint,
 };
-use rotorfdi_flightlog::{LogWriter, WriterOptions};
+use rotorfdi_flightlog::{LOG_LEVEL_CRITICAL, LogWriter, UlogWriter, WriterOptions};
 
 use crate::SimError;
 use crate::flight::{AttitudeSample, Flight, MotorSample, SetpointSample};
@@ -104,19 +105,28 @@ fn write_attitude<W: Write + Seek>(
     writer: &mut LogWriter<W>,
     s: &AttitudeSample,
 ) -> Result<(), rotorfdi_flightlog::LogError> {
-    writer.attitude(&VehicleAttitude {
-        timestamp: s.timestamp_us,
-        timestamp_sample: s.timestamp_us,
-        q: f32x(&s.q),
-        delta_q_reset: [0.0; 4],
-        quat_reset_counter: 0,
-    })?;
-    writer.angular_velocity(&VehicleAngularVelocity {
-        timestamp: s.timestamp_us,
-        timestamp_sample: s.timestamp_us,
-        xyz: f32x(&s.rates),
-        xyz_derivative: [0.0; 3],
-    })
+    let (attitude, rates) = attitude_messages(s);
+    writer.attitude(&attitude)?;
+    writer.angular_velocity(&rates)
+}
+
+/// A sample's `vehicle_attitude` and `vehicle_angular_velocity`, for either format.
+fn attitude_messages(s: &AttitudeSample) -> (VehicleAttitude, VehicleAngularVelocity) {
+    (
+        VehicleAttitude {
+            timestamp: s.timestamp_us,
+            timestamp_sample: s.timestamp_us,
+            q: f32x(&s.q),
+            delta_q_reset: [0.0; 4],
+            quat_reset_counter: 0,
+        },
+        VehicleAngularVelocity {
+            timestamp: s.timestamp_us,
+            timestamp_sample: s.timestamp_us,
+            xyz: f32x(&s.rates),
+            xyz_derivative: [0.0; 3],
+        },
+    )
 }
 
 fn write_setpoint<W: Write + Seek>(
@@ -124,32 +134,107 @@ fn write_setpoint<W: Write + Seek>(
     s: &SetpointSample,
     motors: &MotorSample,
 ) -> Result<(), rotorfdi_flightlog::LogError> {
-    writer.attitude_setpoint(&VehicleAttitudeSetpoint {
-        timestamp: s.timestamp_us,
-        yaw_sp_move_rate: 0.0,
-        q_d: f32x(&s.q_d),
-        thrust_body: f32x(&s.thrust_body),
-    })?;
-    writer.rates_setpoint(&VehicleRatesSetpoint {
-        timestamp: s.timestamp_us,
-        roll: s.rates[0] as f32,
-        pitch: s.rates[1] as f32,
-        yaw: s.rates[2] as f32,
-        thrust_body: f32x(&s.thrust_body),
-        reset_integral: false,
-    })?;
-    // ActuatorMotors has 12 slots; larger airframes are complete in ActuatorOutputs (16).
-    let controls: [f32; ACTUATOR_MOTORS_NUM_CONTROLS] = f32x(&motors.commands);
-    writer.actuator_motors(&ActuatorMotors {
-        timestamp: motors.timestamp_us,
-        timestamp_sample: motors.timestamp_us,
-        reversible_flags: 0,
-        control: controls,
-    })?;
-    let outputs: [f32; ACTUATOR_OUTPUTS_NUM_OUTPUTS] = f32x(&motors.commands);
-    writer.actuator_outputs(&ActuatorOutputs {
-        timestamp: motors.timestamp_us,
-        noutputs: motors.commands.len().min(ACTUATOR_OUTPUTS_NUM_OUTPUTS) as u32,
-        output: outputs,
-    })
+    let m = setpoint_messages(s, motors);
+    writer.attitude_setpoint(&m.attitude)?;
+    writer.rates_setpoint(&m.rates)?;
+    writer.actuator_motors(&m.motors)?;
+    writer.actuator_outputs(&m.outputs)
+}
+
+/// The messages of one controller step.
+struct SetpointMessages {
+    attitude: VehicleAttitudeSetpoint,
+    rates: VehicleRatesSetpoint,
+    motors: ActuatorMotors,
+    outputs: ActuatorOutputs,
+}
+
+fn setpoint_messages(s: &SetpointSample, motors: &MotorSample) -> SetpointMessages {
+    SetpointMessages {
+        attitude: VehicleAttitudeSetpoint {
+            timestamp: s.timestamp_us,
+            yaw_sp_move_rate: 0.0,
+            q_d: f32x(&s.q_d),
+            thrust_body: f32x(&s.thrust_body),
+        },
+        rates: VehicleRatesSetpoint {
+            timestamp: s.timestamp_us,
+            roll: s.rates[0] as f32,
+            pitch: s.rates[1] as f32,
+            yaw: s.rates[2] as f32,
+            thrust_body: f32x(&s.thrust_body),
+            reset_integral: false,
+        },
+        // ActuatorMotors has 12 slots; larger airframes are complete in ActuatorOutputs (16).
+        motors: ActuatorMotors {
+            timestamp: motors.timestamp_us,
+            timestamp_sample: motors.timestamp_us,
+            reversible_flags: 0,
+            control: f32x(&motors.commands),
+        },
+        outputs: ActuatorOutputs {
+            timestamp: motors.timestamp_us,
+            noutputs: motors.commands.len().min(ACTUATOR_OUTPUTS_NUM_OUTPUTS) as u32,
+            output: f32x(&motors.commands),
+        },
+    }
+}
+
+/// The ULog info key holding the ground truth (JSON), beside PX4's `sys_name` and `ver_sw`.
+pub const ULOG_GROUND_TRUTH_KEY: &str = "rotorfdi_ground_truth";
+
+/// Writes `flight` as a PX4 ULog into `w` and returns it: the topics an MCAP of the flight
+/// holds, under their uORB names and layouts; the ground truth as the info message
+/// [`ULOG_GROUND_TRUTH_KEY`] and each fault onset as a critical logged string. Same flight,
+/// same bytes.
+pub fn write_ulog<W: Write>(flight: &Flight, w: W) -> Result<W, SimError> {
+    let log = |e: rotorfdi_flightlog::LogError| SimError::Log(e.to_string());
+    let truth = &flight.truth;
+    let mut writer = UlogWriter::new(w, truth.boot_offset_us).map_err(log)?;
+    writer.info("sys_name", "rotorfdi-sim").map_err(log)?;
+    let truth_json = serde_json::to_string(truth).map_err(|e| SimError::Log(e.to_string()))?;
+    writer
+        .info(ULOG_GROUND_TRUTH_KEY, &truth_json)
+        .map_err(log)?;
+    let mut faults: Vec<_> = truth.faults.iter().collect();
+    faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    let mut faults = faults.into_iter().peekable();
+    let (mut a, mut s) = (
+        flight.attitude.iter().peekable(),
+        flight.setpoint.iter().zip(&flight.motors).peekable(),
+    );
+    loop {
+        let next_a = a.peek().map(|x| x.timestamp_us);
+        let next_s = s.peek().map(|(x, _)| x.timestamp_us);
+        let next = match (next_a, next_s) {
+            (None, None) => u64::MAX,
+            (Some(t), None) | (None, Some(t)) => t,
+            (Some(x), Some(y)) => x.min(y),
+        };
+        while let Some(f) = faults.next_if(|f| truth.timestamp_us(f.time_s) <= next) {
+            let text = format!(
+                "rotorfdi-sim: motor {} failed at {:.3} s ({:?})",
+                f.motor, f.time_s, f.kind
+            );
+            writer
+                .logged_string(LOG_LEVEL_CRITICAL, truth.timestamp_us(f.time_s), &text)
+                .map_err(log)?;
+        }
+        if next == u64::MAX {
+            break;
+        }
+        if let Some(x) = a.next_if(|x| x.timestamp_us == next) {
+            let (attitude, rates) = attitude_messages(x);
+            writer.attitude(&attitude).map_err(log)?;
+            writer.angular_velocity(&rates).map_err(log)?;
+        }
+        if let Some((sp, motors)) = s.next_if(|(x, _)| x.timestamp_us == next) {
+            let m = setpoint_messages(sp, motors);
+            writer.attitude_setpoint(&m.attitude).map_err(log)?;
+            writer.rates_setpoint(&m.rates).map_err(log)?;
+            writer.actuator_motors(&m.motors).map_err(log)?;
+            writer.actuator_outputs(&m.outputs).map_err(log)?;
+        }
+    }
+    writer.finish().map_err(log)
 }

@@ -1,4 +1,5 @@
-//! PX4 ULog reader: attitude, attitude setpoint and RflyMAD fault markers.
+//! PX4 ULog reader (attitude, attitude setpoint, motor outputs and RflyMAD fault markers),
+//! and the writer the simulator logs PX4-SITL-style files with ([`UlogWriter`]).
 //!
 //! # Why our own parser
 //!
@@ -28,6 +29,7 @@
 mod layout;
 mod outputs;
 mod parse;
+mod writer;
 
 use std::collections::BTreeMap;
 
@@ -38,6 +40,7 @@ use crate::flight::{
 };
 use layout::{FlatField, Layout};
 use parse::UlogFile;
+pub use writer::{LOG_LEVEL_CRITICAL, LOG_LEVEL_INFO, UlogWriter};
 
 const MICROS_PER_SECOND: f64 = 1e6;
 const QUATERNION_LEN: usize = 4;

@@ -1,0 +1,154 @@
+//! A PX4-SITL-style ULog of the simulator (`rotorfdi sim --out flight.ulg`), replayed end to
+//! end: the same samples as the flight's MCAP, bit for bit, the outputs mapped onto every
+//! rotor; the shipped with-commands set decides from it through the binary; and an independent
+//! reader (pyulog) finds every topic and message we wrote.
+
+use crate::replay_support;
+
+use std::io::Cursor;
+use std::process::Command;
+
+use replay_support::*;
+use rotorfdi::feed::Sample;
+use rotorfdi::replay::flight_samples_with_commands;
+use rotorfdi_flightlog::read_flight;
+use rotorfdi_sim::{Airframe, Fault, Flight, OutputMap, Scenario, SimOptions, Simulation};
+
+const MOTOR: usize = 5;
+const FAULT_S: f64 = 12.0;
+
+fn fly(seed: u64) -> Flight {
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let scenario = Scenario::from_file(&root().join("sim/scenarios/orbit.toml")).unwrap();
+    Simulation::new(
+        &airframe,
+        &scenario,
+        vec![Fault::stop(MOTOR, FAULT_S)],
+        seed,
+        SimOptions::default(),
+    )
+    .unwrap()
+    .run()
+}
+
+/// Every sample as text: `Sample` carries f64 times and f32 values, compared exactly.
+fn samples_of(bytes: &[u8]) -> (Vec<String>, Option<String>) {
+    let data = read_flight(bytes).unwrap();
+    assert!(data.warnings.is_empty(), "{:?}", data.warnings);
+    let converted = flight_samples_with_commands(&data, &OutputMap::default(), 16);
+    assert_eq!(converted.commands.unmapped, 0);
+    let samples = converted
+        .samples
+        .iter()
+        .map(|s: &Sample| format!("{s:?}"))
+        .collect();
+    (samples, converted.commands.source)
+}
+
+#[test]
+fn a_sim_ulog_holds_the_samples_of_its_mcap_bit_for_bit() {
+    let flight = fly(3);
+    let ulog = rotorfdi_sim::log::write_ulog(&flight, Vec::new()).unwrap();
+    let mcap = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
+        .unwrap()
+        .into_inner();
+    let (from_ulog, ulog_source) = samples_of(&ulog);
+    let (from_mcap, _) = samples_of(&mcap);
+    assert_eq!(from_ulog.len(), from_mcap.len());
+    assert_eq!(from_ulog, from_mcap);
+    // actuator_motors has 12 slots, so for 16 rotors the 16-wide actuator_outputs is used.
+    assert_eq!(ulog_source.as_deref(), Some("actuator_outputs (output)"));
+    // Same flight, same bytes.
+    assert_eq!(
+        rotorfdi_sim::log::write_ulog(&flight, Vec::new()).unwrap(),
+        ulog
+    );
+}
+
+#[test]
+fn the_binary_writes_a_ulog_that_replay_decides() {
+    let dir = std::env::temp_dir().join(format!("rotorfdi-sim-ulog-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("flight.ulg");
+    let exe = env!("CARGO_BIN_EXE_rotorfdi");
+    output_ok(
+        Command::new(exe)
+            .arg("sim")
+            .arg("--airframe")
+            .arg(reference_airframe())
+            .arg("--scenario")
+            .arg(root().join("sim/scenarios/orbit.toml"))
+            .args(["--fault", &format!("{MOTOR}@{FAULT_S}"), "--seed", "3"])
+            .arg("--out")
+            .arg(&log),
+    );
+    let bytes = std::fs::read(&log).unwrap();
+    assert_eq!(&bytes[..7], b"ULog\x01\x12\x35", "a ULog, by its magic");
+    assert!(!dir.join("flight.ulg.tmp").exists());
+
+    if let Some(weights) = shipped_weights() {
+        let out = output_ok(
+            Command::new(exe)
+                .arg("replay")
+                .arg(&log)
+                .arg("--airframe")
+                .arg(reference_airframe())
+                .arg("--weights")
+                .arg(&weights)
+                .arg("--json"),
+        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        let decided: Vec<u64> = text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter(|v| v["event"] == "fault_detected")
+            .filter_map(|v| v["motor"].as_u64())
+            .collect();
+        assert_eq!(decided, [MOTOR as u64], "{text}");
+    }
+
+    // pyulog, PX4's own reader, as the independent check of the format.
+    let script = r#"
+import sys
+from pyulog import ULog
+u = ULog(sys.argv[1])
+for d in sorted(u.data_list, key=lambda d: d.name):
+    print(d.name, d.multi_id, len(d.data['timestamp']))
+print('sys_name', u.msg_info_dict['sys_name'])
+print('logged', len(u.logged_messages))
+"#;
+    match Command::new("python3")
+        .args(["-c", script])
+        .arg(&log)
+        .output()
+    {
+        Ok(out) if out.status.success() => {
+            let text = String::from_utf8_lossy(&out.stdout);
+            let flight = fly(3);
+            let (attitude, setpoints) = (flight.attitude.len(), flight.setpoint.len());
+            for (topic, count) in [
+                ("actuator_motors", setpoints),
+                ("actuator_outputs", setpoints),
+                ("vehicle_angular_velocity", attitude),
+                ("vehicle_attitude", attitude),
+                ("vehicle_attitude_setpoint", setpoints),
+                ("vehicle_rates_setpoint", setpoints),
+            ] {
+                let line = format!("{topic} 0 {count}");
+                assert!(text.lines().any(|l| l == line), "{line} not in {text}");
+            }
+            assert!(text.contains("sys_name rotorfdi-sim"), "{text}");
+            assert!(text.contains("logged 1"), "one fault onset: {text}");
+        }
+        Ok(out) => {
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                stderr.contains("No module named 'pyulog'"),
+                "pyulog failed on our ULog: {stderr}"
+            );
+            println!("skipping the pyulog check: pyulog is not installed");
+        }
+        Err(e) => println!("skipping the pyulog check: no python3 ({e})"),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
