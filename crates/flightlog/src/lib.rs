@@ -1,6 +1,7 @@
 //! Flight-log formats shared by the rotorfdi simulator (writer) and replay tool (reader).
 //!
-//! The simulator writes MCAP ([`LogWriter`]); the replay tool reads MCAP ([`read_mcap`]), PX4
+//! The simulator writes MCAP ([`LogWriter`]) or PX4 ULog ([`UlogWriter`], the topics and
+//! layouts a PX4 SITL run logs); the replay tool reads MCAP ([`read_mcap`]), PX4
 //! ULog ([`read_ulog`]), MAVLink telemetry logs ([`read_tlog`]) and ArduPilot DataFlash logs
 //! ([`read_dataflash`]). [`read_flight`] tells them apart by their leading bytes
 //! ([`detect_format`]) and returns one shape for all four, [`FlightData`]: see "One shape for
