@@ -5,9 +5,7 @@ use crate::daemon_support as daemon;
 
 use daemon::models::Rig;
 use daemon::*;
-use mavlink::dialects::common::{
-    ACTUATOR_OUTPUT_STATUS_DATA, MavCmd, MavMessage, SERVO_OUTPUT_RAW_DATA,
-};
+use mavlink::dialects::common::{ACTUATOR_OUTPUT_STATUS_DATA, MavCmd, MavMessage};
 use rotorfdi::InputSet;
 use rotorfdi::detector::DetectorConfig;
 use rotorfdi::link::{DaemonConfig, DaemonEvent, protocol};
@@ -51,37 +49,18 @@ fn step(h: &mut Harness, (roll, pitch): (f32, f32), outputs: Option<(&[f32], Out
         return;
     };
     let time_us = u64::from(t_ms) * 1000;
-    let pwm = |i: usize| (1000.0 + 1000.0 * commands[i]).round() as u16;
-    let servo = |port: u8, first: usize, extension: bool| {
-        let at = |i: usize| pwm(first + i);
-        let ext = |i: usize| if extension { at(i) } else { 0 };
-        MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
-            time_usec: time_us as u32,
-            port,
-            servo1_raw: at(0),
-            servo2_raw: at(1),
-            servo3_raw: at(2),
-            servo4_raw: at(3),
-            servo5_raw: at(4),
-            servo6_raw: at(5),
-            servo7_raw: at(6),
-            servo8_raw: at(7),
-            servo9_raw: ext(8),
-            servo10_raw: ext(9),
-            servo11_raw: ext(10),
-            servo12_raw: ext(11),
-            servo13_raw: ext(12),
-            servo14_raw: ext(13),
-            servo15_raw: ext(14),
-            servo16_raw: ext(15),
-        })
-    };
+    let pwm: Vec<u16> = commands
+        .iter()
+        .map(|c| (1000.0 + 1000.0 * c).round() as u16)
+        .collect();
+    let servo =
+        |port: u8, outputs: &[u16]| protocol::servo_output_raw(time_us as u32, port, outputs);
     match layout {
         Outputs::ServoMainAux => {
-            h.vehicle_sends(&servo(0, 0, false));
-            h.vehicle_sends(&servo(1, 8, false));
+            h.vehicle_sends(&servo(0, &pwm[..8]));
+            h.vehicle_sends(&servo(1, &pwm[8..16]));
         }
-        Outputs::ServoSixteen => h.vehicle_sends(&servo(0, 0, true)),
+        Outputs::ServoSixteen => h.vehicle_sends(&servo(0, &pwm[..16])),
         Outputs::Status => {
             let mut actuator = [0.0f32; 32];
             actuator[..16].copy_from_slice(commands);

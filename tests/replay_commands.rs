@@ -10,25 +10,11 @@ use replay_support::*;
 use rotorfdi::feed::{Sample, seconds, sim_samples_with_commands};
 use rotorfdi::replay::flight_samples_with_commands;
 use rotorfdi_flightlog::read_flight;
-use rotorfdi_sim::{Airframe, Fault, Flight, OutputMap, Scenario, SimOptions, Simulation};
-
-fn fly(seed: u64) -> Flight {
-    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
-    let scenario = Scenario::from_file(&root().join("sim/scenarios/orbit.toml")).unwrap();
-    Simulation::new(
-        &airframe,
-        &scenario,
-        vec![Fault::stop(5, 12.0)],
-        seed,
-        SimOptions::default(),
-    )
-    .unwrap()
-    .run()
-}
+use rotorfdi_sim::OutputMap;
 
 #[test]
 fn a_sim_log_replays_the_commands_the_flight_published() {
-    let flight = fly(3);
+    let flight = orbit_with_stop(5, 12.0, 3);
     let bytes = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
         .unwrap()
         .into_inner();
@@ -63,7 +49,7 @@ fn a_sim_log_replays_the_commands_the_flight_published() {
 
 #[test]
 fn a_rewired_airframe_reads_each_rotor_from_its_own_channel() {
-    let flight = fly(4);
+    let flight = orbit_with_stop(5, 12.0, 4);
     let bytes = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
         .unwrap()
         .into_inner();

@@ -9,24 +9,10 @@ use replay_support::*;
 use rotorfdi::feed::{drive, seconds, sim_samples};
 use rotorfdi::replay::{FileStatus, ReplayEvent, replay_bytes};
 use rotorfdi::{Monitor, MonitorEvent};
-use rotorfdi_sim::{Airframe, Fault, Flight, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::Flight;
 
 const MOTOR: usize = 8;
 const FAULT_S: f64 = 15.0;
-
-fn fly(seed: u64) -> Flight {
-    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
-    let scenario = Scenario::from_file(&root().join("sim/scenarios/orbit.toml")).unwrap();
-    Simulation::new(
-        &airframe,
-        &scenario,
-        vec![Fault::stop(MOTOR, FAULT_S)],
-        seed,
-        SimOptions::default(),
-    )
-    .unwrap()
-    .run()
-}
 
 /// Events and steps the way the evaluation harness gets them: the in-memory flight's samples.
 fn in_memory(
@@ -75,7 +61,7 @@ fn decisions(events: &[ReplayEvent]) -> Vec<(usize, usize, f64, f64, f64)> {
 
 #[test]
 fn replayed_sim_log_decides_like_the_in_memory_flight() {
-    let flight = fly(3);
+    let flight = orbit_with_stop(MOTOR, FAULT_S, 3);
     let bytes = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
         .unwrap()
         .into_inner();
@@ -128,7 +114,7 @@ fn replayed_sim_log_decides_like_the_in_memory_flight() {
 
 #[test]
 fn replay_is_far_faster_than_real_time() {
-    let flight = fly(4);
+    let flight = orbit_with_stop(MOTOR, FAULT_S, 4);
     let bytes = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
         .unwrap()
         .into_inner();

@@ -12,24 +12,10 @@ use replay_support::*;
 use rotorfdi::feed::Sample;
 use rotorfdi::replay::flight_samples_with_commands;
 use rotorfdi_flightlog::read_flight;
-use rotorfdi_sim::{Airframe, Fault, Flight, OutputMap, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::OutputMap;
 
 const MOTOR: usize = 5;
 const FAULT_S: f64 = 12.0;
-
-fn fly(seed: u64) -> Flight {
-    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
-    let scenario = Scenario::from_file(&root().join("sim/scenarios/orbit.toml")).unwrap();
-    Simulation::new(
-        &airframe,
-        &scenario,
-        vec![Fault::stop(MOTOR, FAULT_S)],
-        seed,
-        SimOptions::default(),
-    )
-    .unwrap()
-    .run()
-}
 
 /// Every sample as text: `Sample` carries f64 times and f32 values, compared exactly.
 fn samples_of(bytes: &[u8]) -> (Vec<String>, Option<String>) {
@@ -47,7 +33,7 @@ fn samples_of(bytes: &[u8]) -> (Vec<String>, Option<String>) {
 
 #[test]
 fn a_sim_ulog_holds_the_samples_of_its_mcap_bit_for_bit() {
-    let flight = fly(3);
+    let flight = orbit_with_stop(MOTOR, FAULT_S, 3);
     let ulog = rotorfdi_sim::log::write_ulog(&flight, Vec::new()).unwrap();
     let mcap = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
         .unwrap()
@@ -124,7 +110,7 @@ print('logged', len(u.logged_messages))
     {
         Ok(out) if out.status.success() => {
             let text = String::from_utf8_lossy(&out.stdout);
-            let flight = fly(3);
+            let flight = orbit_with_stop(MOTOR, FAULT_S, 3);
             let (attitude, setpoints) = (flight.attitude.len(), flight.setpoint.len());
             for (topic, count) in [
                 ("actuator_motors", setpoints),

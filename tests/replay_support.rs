@@ -1,5 +1,6 @@
 //! Shared by the `replay_*` tests and the binary-level ones: the repository root, throwaway
-//! detectors, temporary folders, the shared real-log folder and the shipped weights.
+//! detectors, temporary folders, the shared real-log folder, the shipped weights and the
+//! simulated orbit with one motor stop that the log round trips fly.
 #![allow(dead_code)]
 
 use crate::detector_support as support;
@@ -55,6 +56,23 @@ pub fn shipped_weights() -> Option<PathBuf> {
 /// The reference airframe file.
 pub fn reference_airframe() -> PathBuf {
     airframe_path("hexadecarotor")
+}
+
+/// The reference airframe's orbit (`sim/scenarios/orbit.toml`) with `motor` stopped at
+/// `at_s`, randomized by `seed`.
+pub fn orbit_with_stop(motor: usize, at_s: f64, seed: u64) -> rotorfdi_sim::Flight {
+    use rotorfdi_sim::{Airframe, Fault, Scenario, SimOptions, Simulation};
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let scenario = Scenario::from_file(&root().join("sim/scenarios/orbit.toml")).unwrap();
+    Simulation::new(
+        &airframe,
+        &scenario,
+        vec![Fault::stop(motor, at_s)],
+        seed,
+        SimOptions::default(),
+    )
+    .unwrap()
+    .run()
 }
 
 // Not every test file that includes this module uses it.

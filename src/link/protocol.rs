@@ -4,7 +4,7 @@ use mavlink::MessageData;
 use mavlink::dialects::common::{
     ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA, COMMAND_ACK_DATA,
     COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavResult,
-    MavSeverity, MavState, MavType, NAMED_VALUE_INT_DATA, STATUSTEXT_DATA,
+    MavSeverity, MavState, MavType, NAMED_VALUE_INT_DATA, SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA,
 };
 
 /// `ATTITUDE` message id.
@@ -17,7 +17,7 @@ pub const ATTITUDE_TARGET_ID: u32 = ATTITUDE_TARGET_DATA::ID;
 pub const ACTUATOR_OUTPUT_STATUS_ID: u32 =
     mavlink::dialects::common::ACTUATOR_OUTPUT_STATUS_DATA::ID;
 /// `SERVO_OUTPUT_RAW` message id.
-pub const SERVO_OUTPUT_RAW_ID: u32 = mavlink::dialects::common::SERVO_OUTPUT_RAW_DATA::ID;
+pub const SERVO_OUTPUT_RAW_ID: u32 = SERVO_OUTPUT_RAW_DATA::ID;
 /// Name of the `NAMED_VALUE_INT` carrying the fault mask.
 pub const FDI_MASK_NAME: &str = "FDI_MASK";
 /// `MAVLINK_VERSION` as sent in heartbeats.
@@ -63,6 +63,32 @@ pub fn set_message_interval(
         target_system,
         target_component,
         confirmation: 0,
+    })
+}
+
+/// `SERVO_OUTPUT_RAW` of one `port`: up to sixteen PWM values (µs), 9–16 in the MAVLink 2
+/// extension; outputs not given are 0 (unused).
+pub fn servo_output_raw(time_usec: u32, port: u8, pwm: &[u16]) -> MavMessage {
+    let at = |i: usize| pwm.get(i).copied().unwrap_or(0);
+    MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+        time_usec,
+        port,
+        servo1_raw: at(0),
+        servo2_raw: at(1),
+        servo3_raw: at(2),
+        servo4_raw: at(3),
+        servo5_raw: at(4),
+        servo6_raw: at(5),
+        servo7_raw: at(6),
+        servo8_raw: at(7),
+        servo9_raw: at(8),
+        servo10_raw: at(9),
+        servo11_raw: at(10),
+        servo12_raw: at(11),
+        servo13_raw: at(12),
+        servo14_raw: at(13),
+        servo15_raw: at(14),
+        servo16_raw: at(15),
     })
 }
 

@@ -413,28 +413,9 @@ impl SimVehicle {
                 .map(|c| (1000.0 + 1000.0 * c.clamp(0.0, 1.0)).round() as u16)
                 .collect();
             for (port, chunk) in pwm.chunks(16).enumerate() {
-                let at = |i: usize| chunk.get(i).copied().unwrap_or(0);
-                self.send(&MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
-                    // 32 bits of µs since boot, wrapping as the message's does.
-                    time_usec: m.timestamp_us as u32,
-                    port: port as u8,
-                    servo1_raw: at(0),
-                    servo2_raw: at(1),
-                    servo3_raw: at(2),
-                    servo4_raw: at(3),
-                    servo5_raw: at(4),
-                    servo6_raw: at(5),
-                    servo7_raw: at(6),
-                    servo8_raw: at(7),
-                    servo9_raw: at(8),
-                    servo10_raw: at(9),
-                    servo11_raw: at(10),
-                    servo12_raw: at(11),
-                    servo13_raw: at(12),
-                    servo14_raw: at(13),
-                    servo15_raw: at(14),
-                    servo16_raw: at(15),
-                }));
+                // 32 bits of µs since boot, wrapping as the message's does.
+                let time_usec = m.timestamp_us as u32;
+                self.send(&protocol::servo_output_raw(time_usec, port as u8, chunk));
             }
         }
         if !self.stream_due(ACTUATOR_OUTPUT_STATUS_DATA::ID, m.timestamp_us) {

@@ -16,6 +16,7 @@ use rotorfdi_flightlog::msgs::{
 use rotorfdi_flightlog::{LOG_LEVEL_CRITICAL, LogWriter, UlogWriter, WriterOptions};
 
 use crate::SimError;
+use crate::faults::Fault;
 use crate::flight::{AttitudeSample, Flight, MotorSample, SetpointSample};
 
 /// Topic of the one-off ground-truth record.
@@ -34,6 +35,50 @@ fn f32x<const N: usize>(v: &[f64]) -> [f32; N] {
     out
 }
 
+/// One record of a flight, in the order both log formats write them.
+enum Record<'f> {
+    /// A fault's onset.
+    Fault(&'f Fault),
+    Attitude(&'f AttitudeSample),
+    /// A controller step: the setpoint and the motor commands of the same step.
+    Setpoint(&'f SetpointSample, &'f MotorSample),
+}
+
+/// The flight's records in time order: at each instant the faults up to it first, then its
+/// attitude sample, then its setpoint; faults after the last sample at the end.
+fn in_time_order(flight: &Flight) -> Vec<Record<'_>> {
+    let truth = &flight.truth;
+    let mut faults: Vec<&Fault> = truth.faults.iter().collect();
+    faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    let mut faults = faults.into_iter().peekable();
+    let (mut a, mut s) = (
+        flight.attitude.iter().peekable(),
+        flight.setpoint.iter().zip(&flight.motors).peekable(),
+    );
+    let mut records = Vec::with_capacity(flight.attitude.len() + flight.setpoint.len());
+    loop {
+        let next = match (
+            a.peek().map(|x| x.timestamp_us),
+            s.peek().map(|(x, _)| x.timestamp_us),
+        ) {
+            (None, None) => break,
+            (Some(t), None) | (None, Some(t)) => t,
+            (Some(x), Some(y)) => x.min(y),
+        };
+        while let Some(f) = faults.next_if(|f| truth.timestamp_us(f.time_s) <= next) {
+            records.push(Record::Fault(f));
+        }
+        if let Some(x) = a.next_if(|x| x.timestamp_us == next) {
+            records.push(Record::Attitude(x));
+        }
+        if let Some((sp, motors)) = s.next_if(|(x, _)| x.timestamp_us == next) {
+            records.push(Record::Setpoint(sp, motors));
+        }
+    }
+    records.extend(faults.map(Record::Fault));
+    records
+}
+
 /// Writes `flight` as MCAP into `w` and returns it. Same flight, same bytes.
 pub fn write_mcap<W: Write + Seek>(flight: &Flight, w: W) -> Result<W, SimError> {
     let log = |e: rotorfdi_flightlog::LogError| SimError::Log(e.to_string());
@@ -49,65 +94,39 @@ pub fn write_mcap<W: Write + Seek>(flight: &Flight, w: W) -> Result<W, SimError>
             &truth_json,
         )
         .map_err(log)?;
-
-    let mut faults: Vec<_> = truth.faults.iter().collect();
-    faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
-    let mut faults = faults.into_iter().peekable();
-    let (mut a, mut s) = (
-        flight.attitude.iter().peekable(),
-        flight.setpoint.iter().zip(&flight.motors).peekable(),
-    );
-    loop {
-        let next_a = a.peek().map(|x| x.timestamp_us);
-        let next_s = s.peek().map(|(x, _)| x.timestamp_us);
-        let next = match (next_a, next_s) {
-            (None, None) => break,
-            (Some(t), None) | (None, Some(t)) => t,
-            (Some(x), Some(y)) => x.min(y),
-        };
-        while let Some(f) = faults.next_if(|f| truth.timestamp_us(f.time_s) <= next) {
-            let event = serde_json::json!({
-                "motor": f.motor, "time_s": f.time_s, "timestamp_us": truth.timestamp_us(f.time_s), "kind": f.kind,
-            });
-            writer
-                .json(
+    for record in in_time_order(flight) {
+        match record {
+            Record::Fault(f) => {
+                let timestamp_us = truth.timestamp_us(f.time_s);
+                let event = serde_json::json!({
+                    "motor": f.motor, "time_s": f.time_s, "timestamp_us": timestamp_us, "kind": f.kind,
+                });
+                writer.json(
                     FAULT_EVENTS_TOPIC,
                     "rotorfdi.FaultEvent",
                     FAULT_EVENT_SCHEMA,
-                    truth.timestamp_us(f.time_s),
+                    timestamp_us,
                     &event,
                 )
-                .map_err(log)?;
+            }
+            Record::Attitude(x) => {
+                let (attitude, rates) = attitude_messages(x);
+                writer
+                    .attitude(&attitude)
+                    .and_then(|()| writer.angular_velocity(&rates))
+            }
+            Record::Setpoint(sp, motors) => {
+                let m = setpoint_messages(sp, motors);
+                writer
+                    .attitude_setpoint(&m.attitude)
+                    .and_then(|()| writer.rates_setpoint(&m.rates))
+                    .and_then(|()| writer.actuator_motors(&m.motors))
+                    .and_then(|()| writer.actuator_outputs(&m.outputs))
+            }
         }
-        if let Some(sample) = a.next_if(|x| x.timestamp_us == next) {
-            write_attitude(&mut writer, sample).map_err(log)?;
-        }
-        if let Some((sp, motors)) = s.next_if(|(x, _)| x.timestamp_us == next) {
-            write_setpoint(&mut writer, sp, motors).map_err(log)?;
-        }
-    }
-    for f in faults {
-        let event = serde_json::json!({"motor": f.motor, "time_s": f.time_s, "timestamp_us": truth.timestamp_us(f.time_s), "kind": f.kind});
-        writer
-            .json(
-                FAULT_EVENTS_TOPIC,
-                "rotorfdi.FaultEvent",
-                FAULT_EVENT_SCHEMA,
-                truth.timestamp_us(f.time_s),
-                &event,
-            )
-            .map_err(log)?;
+        .map_err(log)?;
     }
     writer.finish().map_err(log)
-}
-
-fn write_attitude<W: Write + Seek>(
-    writer: &mut LogWriter<W>,
-    s: &AttitudeSample,
-) -> Result<(), rotorfdi_flightlog::LogError> {
-    let (attitude, rates) = attitude_messages(s);
-    writer.attitude(&attitude)?;
-    writer.angular_velocity(&rates)
 }
 
 /// A sample's `vehicle_attitude` and `vehicle_angular_velocity`, for either format.
@@ -127,18 +146,6 @@ fn attitude_messages(s: &AttitudeSample) -> (VehicleAttitude, VehicleAngularVelo
             xyz_derivative: [0.0; 3],
         },
     )
-}
-
-fn write_setpoint<W: Write + Seek>(
-    writer: &mut LogWriter<W>,
-    s: &SetpointSample,
-    motors: &MotorSample,
-) -> Result<(), rotorfdi_flightlog::LogError> {
-    let m = setpoint_messages(s, motors);
-    writer.attitude_setpoint(&m.attitude)?;
-    writer.rates_setpoint(&m.rates)?;
-    writer.actuator_motors(&m.motors)?;
-    writer.actuator_outputs(&m.outputs)
 }
 
 /// The messages of one controller step.
@@ -196,45 +203,31 @@ pub fn write_ulog<W: Write>(flight: &Flight, w: W) -> Result<W, SimError> {
     writer
         .info(ULOG_GROUND_TRUTH_KEY, &truth_json)
         .map_err(log)?;
-    let mut faults: Vec<_> = truth.faults.iter().collect();
-    faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
-    let mut faults = faults.into_iter().peekable();
-    let (mut a, mut s) = (
-        flight.attitude.iter().peekable(),
-        flight.setpoint.iter().zip(&flight.motors).peekable(),
-    );
-    loop {
-        let next_a = a.peek().map(|x| x.timestamp_us);
-        let next_s = s.peek().map(|(x, _)| x.timestamp_us);
-        let next = match (next_a, next_s) {
-            (None, None) => u64::MAX,
-            (Some(t), None) | (None, Some(t)) => t,
-            (Some(x), Some(y)) => x.min(y),
-        };
-        while let Some(f) = faults.next_if(|f| truth.timestamp_us(f.time_s) <= next) {
-            let text = format!(
-                "rotorfdi-sim: motor {} failed at {:.3} s ({:?})",
-                f.motor, f.time_s, f.kind
-            );
-            writer
-                .logged_string(LOG_LEVEL_CRITICAL, truth.timestamp_us(f.time_s), &text)
-                .map_err(log)?;
+    for record in in_time_order(flight) {
+        match record {
+            Record::Fault(f) => {
+                let text = format!(
+                    "rotorfdi-sim: motor {} failed at {:.3} s ({:?})",
+                    f.motor, f.time_s, f.kind
+                );
+                writer.logged_string(LOG_LEVEL_CRITICAL, truth.timestamp_us(f.time_s), &text)
+            }
+            Record::Attitude(x) => {
+                let (attitude, rates) = attitude_messages(x);
+                writer
+                    .attitude(&attitude)
+                    .and_then(|()| writer.angular_velocity(&rates))
+            }
+            Record::Setpoint(sp, motors) => {
+                let m = setpoint_messages(sp, motors);
+                writer
+                    .attitude_setpoint(&m.attitude)
+                    .and_then(|()| writer.rates_setpoint(&m.rates))
+                    .and_then(|()| writer.actuator_motors(&m.motors))
+                    .and_then(|()| writer.actuator_outputs(&m.outputs))
+            }
         }
-        if next == u64::MAX {
-            break;
-        }
-        if let Some(x) = a.next_if(|x| x.timestamp_us == next) {
-            let (attitude, rates) = attitude_messages(x);
-            writer.attitude(&attitude).map_err(log)?;
-            writer.angular_velocity(&rates).map_err(log)?;
-        }
-        if let Some((sp, motors)) = s.next_if(|(x, _)| x.timestamp_us == next) {
-            let m = setpoint_messages(sp, motors);
-            writer.attitude_setpoint(&m.attitude).map_err(log)?;
-            writer.rates_setpoint(&m.rates).map_err(log)?;
-            writer.actuator_motors(&m.motors).map_err(log)?;
-            writer.actuator_outputs(&m.outputs).map_err(log)?;
-        }
+        .map_err(log)?;
     }
     writer.finish().map_err(log)
 }
