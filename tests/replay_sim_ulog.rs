@@ -112,9 +112,10 @@ print('logged', len(u.logged_messages))
             let text = String::from_utf8_lossy(&out.stdout);
             let flight = orbit_with_stop(MOTOR, FAULT_S, 3);
             let (attitude, setpoints) = (flight.attitude.len(), flight.setpoint.len());
+            let motors = flight.motors.len();
             for (topic, count) in [
-                ("actuator_motors", setpoints),
-                ("actuator_outputs", setpoints),
+                ("actuator_motors", motors),
+                ("actuator_outputs", motors),
                 ("vehicle_angular_velocity", attitude),
                 ("vehicle_attitude", attitude),
                 ("vehicle_attitude_setpoint", setpoints),

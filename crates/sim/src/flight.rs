@@ -602,7 +602,8 @@ impl Simulation {
 
     fn publish(&mut self, t: f64) {
         let timestamp_us = self.truth.timestamp_us(t);
-        if self.attitude_schedule.due(t, &mut self.publish_rng) {
+        let attitude_due = self.attitude_schedule.due(t, &mut self.publish_rng);
+        if attitude_due {
             let (q, gyro) = self.estimate;
             self.outbox.push(Published::Attitude(AttitudeSample {
                 timestamp_us,
@@ -646,6 +647,12 @@ impl Simulation {
                 rates: [self.rate_sp.x, self.rate_sp.y, self.rate_sp.z],
                 thrust_body: [0.0, 0.0, -self.target.thrust_n / max_thrust],
             }));
+        }
+        // The outputs go out every control cycle, after the attitude and setpoint they were
+        // computed from (a PX4 `actuator_motors`, an `ACTUATOR_OUTPUT_STATUS` at 50 Hz), not
+        // only with a new setpoint: held over two steps they would teach the models a 25 Hz
+        // staircase no autopilot sends.
+        if attitude_due {
             let sensors = &self.truth.world.sensors;
             self.outbox.push(Published::Motors(MotorSample {
                 timestamp_us,

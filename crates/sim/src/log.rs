@@ -40,30 +40,32 @@ enum Record<'f> {
     /// A fault's onset.
     Fault(&'f Fault),
     Attitude(&'f AttitudeSample),
-    /// A controller step: the setpoint and the motor commands of the same step.
-    Setpoint(&'f SetpointSample, &'f MotorSample),
+    Setpoint(&'f SetpointSample),
+    /// The motor commands of one control cycle.
+    Motors(&'f MotorSample),
 }
 
 /// The flight's records in time order: at each instant the faults up to it first, then its
-/// attitude sample, then its setpoint; faults after the last sample at the end.
+/// attitude sample, its setpoint and its motor commands (one control cycle's order); faults
+/// after the last sample at the end.
 fn in_time_order(flight: &Flight) -> Vec<Record<'_>> {
     let truth = &flight.truth;
     let mut faults: Vec<&Fault> = truth.faults.iter().collect();
     faults.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
     let mut faults = faults.into_iter().peekable();
-    let (mut a, mut s) = (
-        flight.attitude.iter().peekable(),
-        flight.setpoint.iter().zip(&flight.motors).peekable(),
-    );
-    let mut records = Vec::with_capacity(flight.attitude.len() + flight.setpoint.len());
+    let mut a = flight.attitude.iter().peekable();
+    let mut s = flight.setpoint.iter().peekable();
+    let mut m = flight.motors.iter().peekable();
+    let mut records =
+        Vec::with_capacity(flight.attitude.len() + flight.setpoint.len() + flight.motors.len());
     loop {
-        let next = match (
+        let heads = [
             a.peek().map(|x| x.timestamp_us),
-            s.peek().map(|(x, _)| x.timestamp_us),
-        ) {
-            (None, None) => break,
-            (Some(t), None) | (None, Some(t)) => t,
-            (Some(x), Some(y)) => x.min(y),
+            s.peek().map(|x| x.timestamp_us),
+            m.peek().map(|x| x.timestamp_us),
+        ];
+        let Some(next) = heads.into_iter().flatten().min() else {
+            break;
         };
         while let Some(f) = faults.next_if(|f| truth.timestamp_us(f.time_s) <= next) {
             records.push(Record::Fault(f));
@@ -71,8 +73,11 @@ fn in_time_order(flight: &Flight) -> Vec<Record<'_>> {
         if let Some(x) = a.next_if(|x| x.timestamp_us == next) {
             records.push(Record::Attitude(x));
         }
-        if let Some((sp, motors)) = s.next_if(|(x, _)| x.timestamp_us == next) {
-            records.push(Record::Setpoint(sp, motors));
+        if let Some(x) = s.next_if(|x| x.timestamp_us == next) {
+            records.push(Record::Setpoint(x));
+        }
+        if let Some(x) = m.next_if(|x| x.timestamp_us == next) {
+            records.push(Record::Motors(x));
         }
     }
     records.extend(faults.map(Record::Fault));
@@ -115,13 +120,17 @@ pub fn write_mcap<W: Write + Seek>(flight: &Flight, w: W) -> Result<W, SimError>
                     .attitude(&attitude)
                     .and_then(|()| writer.angular_velocity(&rates))
             }
-            Record::Setpoint(sp, motors) => {
-                let m = setpoint_messages(sp, motors);
+            Record::Setpoint(x) => {
+                let (attitude, rates) = setpoint_messages(x);
                 writer
-                    .attitude_setpoint(&m.attitude)
-                    .and_then(|()| writer.rates_setpoint(&m.rates))
-                    .and_then(|()| writer.actuator_motors(&m.motors))
-                    .and_then(|()| writer.actuator_outputs(&m.outputs))
+                    .attitude_setpoint(&attitude)
+                    .and_then(|()| writer.rates_setpoint(&rates))
+            }
+            Record::Motors(x) => {
+                let (motors, outputs) = motor_messages(x);
+                writer
+                    .actuator_motors(&motors)
+                    .and_then(|()| writer.actuator_outputs(&outputs))
             }
         }
         .map_err(log)?;
@@ -148,23 +157,16 @@ fn attitude_messages(s: &AttitudeSample) -> (VehicleAttitude, VehicleAngularVelo
     )
 }
 
-/// The messages of one controller step.
-struct SetpointMessages {
-    attitude: VehicleAttitudeSetpoint,
-    rates: VehicleRatesSetpoint,
-    motors: ActuatorMotors,
-    outputs: ActuatorOutputs,
-}
-
-fn setpoint_messages(s: &SetpointSample, motors: &MotorSample) -> SetpointMessages {
-    SetpointMessages {
-        attitude: VehicleAttitudeSetpoint {
+/// A setpoint's `vehicle_attitude_setpoint` and `vehicle_rates_setpoint`, for either format.
+fn setpoint_messages(s: &SetpointSample) -> (VehicleAttitudeSetpoint, VehicleRatesSetpoint) {
+    (
+        VehicleAttitudeSetpoint {
             timestamp: s.timestamp_us,
             yaw_sp_move_rate: 0.0,
             q_d: f32x(&s.q_d),
             thrust_body: f32x(&s.thrust_body),
         },
-        rates: VehicleRatesSetpoint {
+        VehicleRatesSetpoint {
             timestamp: s.timestamp_us,
             roll: s.rates[0] as f32,
             pitch: s.rates[1] as f32,
@@ -172,19 +174,25 @@ fn setpoint_messages(s: &SetpointSample, motors: &MotorSample) -> SetpointMessag
             thrust_body: f32x(&s.thrust_body),
             reset_integral: false,
         },
-        // ActuatorMotors has 12 slots; larger airframes are complete in ActuatorOutputs (16).
-        motors: ActuatorMotors {
-            timestamp: motors.timestamp_us,
-            timestamp_sample: motors.timestamp_us,
+    )
+}
+
+/// A control cycle's `actuator_motors` and `actuator_outputs`, for either format.
+/// `ActuatorMotors` has 12 slots; larger airframes are complete in `ActuatorOutputs` (16).
+fn motor_messages(m: &MotorSample) -> (ActuatorMotors, ActuatorOutputs) {
+    (
+        ActuatorMotors {
+            timestamp: m.timestamp_us,
+            timestamp_sample: m.timestamp_us,
             reversible_flags: 0,
-            control: f32x(&motors.commands),
+            control: f32x(&m.commands),
         },
-        outputs: ActuatorOutputs {
-            timestamp: motors.timestamp_us,
-            noutputs: motors.commands.len().min(ACTUATOR_OUTPUTS_NUM_OUTPUTS) as u32,
-            output: f32x(&motors.commands),
+        ActuatorOutputs {
+            timestamp: m.timestamp_us,
+            noutputs: m.commands.len().min(ACTUATOR_OUTPUTS_NUM_OUTPUTS) as u32,
+            output: f32x(&m.commands),
         },
-    }
+    )
 }
 
 /// The ULog info key holding the ground truth (JSON), beside PX4's `sys_name` and `ver_sw`.
@@ -218,13 +226,17 @@ pub fn write_ulog<W: Write>(flight: &Flight, w: W) -> Result<W, SimError> {
                     .attitude(&attitude)
                     .and_then(|()| writer.angular_velocity(&rates))
             }
-            Record::Setpoint(sp, motors) => {
-                let m = setpoint_messages(sp, motors);
+            Record::Setpoint(x) => {
+                let (attitude, rates) = setpoint_messages(x);
                 writer
-                    .attitude_setpoint(&m.attitude)
-                    .and_then(|()| writer.rates_setpoint(&m.rates))
-                    .and_then(|()| writer.actuator_motors(&m.motors))
-                    .and_then(|()| writer.actuator_outputs(&m.outputs))
+                    .attitude_setpoint(&attitude)
+                    .and_then(|()| writer.rates_setpoint(&rates))
+            }
+            Record::Motors(x) => {
+                let (motors, outputs) = motor_messages(x);
+                writer
+                    .actuator_motors(&motors)
+                    .and_then(|()| writer.actuator_outputs(&outputs))
             }
         }
         .map_err(log)?;

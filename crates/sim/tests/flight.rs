@@ -430,3 +430,23 @@ fn setpoint_heading_rate_mean_and_worst_jump(flight: &rotorfdi_sim::Flight) -> (
         .fold(0.0, f64::max);
     (rates.iter().sum::<f64>() / rates.len() as f64, worst_jump)
 }
+
+/// Regression: the commands went out only with a new attitude setpoint, which the
+/// publication jitter of a randomized flight skips whenever the position loop has not run
+/// since the last one (about 25 Hz), so the with-commands models learned a staircase held
+/// over two steps that no autopilot streams.
+#[test]
+fn motor_commands_go_out_every_control_cycle_not_only_with_a_new_setpoint() {
+    let scenario = Scenario::from_file(&sim_dir().join("scenarios/hover_low.toml")).unwrap();
+    let flight = fly_scenario(&scenario, 3);
+    assert!(
+        flight.setpoint.len() < flight.attitude.len() * 9 / 10,
+        "{} setpoints, {} attitudes: the flight does not skip setpoints",
+        flight.setpoint.len(),
+        flight.attitude.len()
+    );
+    assert_eq!(flight.motors.len(), flight.attitude.len());
+    for (m, a) in flight.motors.iter().zip(&flight.attitude) {
+        assert_eq!(m.timestamp_us, a.timestamp_us);
+    }
+}

@@ -66,6 +66,7 @@ fn mcap_crate_reads_our_channels_and_schemas() {
     }
     let n_att = flight.attitude.len();
     let n_sp = flight.setpoint.len();
+    let n_motors = flight.motors.len();
     let expected: BTreeMap<(String, String, String), usize> = [
         (
             "/fmu/out/vehicle_attitude",
@@ -95,13 +96,13 @@ fn mcap_crate_reads_our_channels_and_schemas() {
             "/fmu/out/actuator_motors",
             "px4_msgs/msg/ActuatorMotors",
             "cdr",
-            n_sp,
+            n_motors,
         ),
         (
             "/fmu/out/actuator_outputs",
             "px4_msgs/msg/ActuatorOutputs",
             "cdr",
-            n_sp,
+            n_motors,
         ),
         ("/rotorfdi/ground_truth", "rotorfdi.GroundTruth", "json", 1),
         ("/rotorfdi/fault_events", "rotorfdi.FaultEvent", "json", 1),
