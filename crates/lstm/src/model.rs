@@ -95,21 +95,67 @@ impl FusedLayer {
 
     /// One time step. The input part of `state.concat` must already hold this step's input.
     fn advance(&self, state: &mut LayerState, gates: &mut [f32]) {
-        let hidden = self.hidden_size;
-        let gates = &mut gates[..GATES * hidden];
         let used = self.input_size + self.hidden_size + 1;
-        let x = &state.concat[..used];
         let blocks = self.blocks.chunks_exact(used * ROW_BLOCK);
-        for (out, block) in gates.chunks_mut(ROW_BLOCK).zip(blocks) {
+        for (out, block) in gates[..GATES * self.hidden_size]
+            .chunks_mut(ROW_BLOCK)
+            .zip(blocks)
+        {
             let mut acc = [0.0f32; ROW_BLOCK];
-            let (columns, _) = block.as_chunks::<ROW_BLOCK>();
-            for (column, &xj) in columns.iter().zip(x) {
-                for (a, &w) in acc.iter_mut().zip(column) {
-                    *a += w * xj;
-                }
-            }
+            accumulate(&mut acc, block, &state.concat[..used]);
             out.copy_from_slice(&acc[..out.len()]);
         }
+        self.activate(state, gates);
+    }
+
+    /// Length of the buffer [`FusedLayer::project_input`] fills: every row block's lanes.
+    pub(crate) fn projection_len(&self) -> usize {
+        (GATES * self.hidden_size).div_ceil(ROW_BLOCK) * ROW_BLOCK
+    }
+
+    /// The input columns' share of every gate pre-activation, `W_ih · x`, accumulated exactly
+    /// as [`FusedLayer::advance`] does before it reaches the hidden columns. Streams that read
+    /// the same row compute it once and each finish it with [`FusedLayer::advance_projected`]:
+    /// the sums run in the same order, so the result is bit for bit that of `advance`.
+    pub(crate) fn project_input(&self, x: &[f32], projection: &mut [f32]) {
+        let used = self.input_size + self.hidden_size + 1;
+        let blocks = self.blocks.chunks_exact(used * ROW_BLOCK);
+        for (out, block) in projection.chunks_exact_mut(ROW_BLOCK).zip(blocks) {
+            let mut acc = [0.0f32; ROW_BLOCK];
+            accumulate(&mut acc, block, &x[..self.input_size]);
+            out.copy_from_slice(&acc);
+        }
+    }
+
+    /// One time step from a row's [`FusedLayer::project_input`]: only the hidden columns and
+    /// the bias are this state's own. The input part of `state.concat` is not read.
+    pub(crate) fn advance_projected(
+        &self,
+        projection: &[f32],
+        state: &mut LayerState,
+        gates: &mut [f32],
+    ) {
+        let used = self.input_size + self.hidden_size + 1;
+        let own = &state.concat[self.input_size..used];
+        let blocks = self.blocks.chunks_exact(used * ROW_BLOCK);
+        let partials = projection.chunks_exact(ROW_BLOCK);
+        for ((out, block), partial) in gates[..GATES * self.hidden_size]
+            .chunks_mut(ROW_BLOCK)
+            .zip(blocks)
+            .zip(partials)
+        {
+            let mut acc = [0.0f32; ROW_BLOCK];
+            acc.copy_from_slice(partial);
+            accumulate(&mut acc, &block[self.input_size * ROW_BLOCK..], own);
+            out.copy_from_slice(&acc[..out.len()]);
+        }
+        self.activate(state, gates);
+    }
+
+    /// Gate activations and the cell update, from the pre-activations in `gates`.
+    fn activate(&self, state: &mut LayerState, gates: &mut [f32]) {
+        let hidden = self.hidden_size;
+        let gates = &mut gates[..GATES * hidden];
         // PyTorch gate order along the 4H axis: input, forget, cell candidate, output.
         // Activations first, each over a contiguous slice, so each loop vectorizes.
         let (input_gate, rest) = gates.split_at_mut(hidden);
@@ -139,6 +185,18 @@ impl FusedLayer {
     }
 }
 
+/// `acc[lane] += Σ_j column_j[lane] · x[j]`, walking the columns of one row block in order
+/// (the order every caller relies on to get the same bits).
+#[inline(always)]
+fn accumulate(acc: &mut [f32; ROW_BLOCK], block: &[f32], x: &[f32]) {
+    let (columns, _) = block.as_chunks::<ROW_BLOCK>();
+    for (column, &xj) in columns.iter().zip(x) {
+        for (a, &w) in acc.iter_mut().zip(column) {
+            *a += w * xj;
+        }
+    }
+}
+
 /// How the first layer's input is produced from the caller's row.
 #[derive(Clone, Copy)]
 pub(crate) enum Feed<'a> {
@@ -156,20 +214,54 @@ pub(crate) fn advance_stack(
     row: &[f32],
     feed: Feed<'_>,
 ) {
-    let mut previous_hidden: Option<&[f32]> = None;
-    for (layer, state) in layers.iter().zip(states.iter_mut()) {
-        let input = &mut state.concat[..layer.input_size];
-        match (previous_hidden, feed) {
-            (Some(h), _) => input.copy_from_slice(h),
-            (None, Feed::AsGiven) => input.copy_from_slice(row),
-            (None, Feed::Normalize { mean, std }) => {
-                for (((dst, &x), &m), &s) in input.iter_mut().zip(row).zip(mean).zip(std) {
-                    *dst = (x - m) / s;
-                }
+    let (Some((first, upper)), Some((state, upper_states))) =
+        (layers.split_first(), states.split_first_mut())
+    else {
+        return;
+    };
+    let input = &mut state.concat[..first.input_size];
+    match feed {
+        Feed::AsGiven => input.copy_from_slice(row),
+        Feed::Normalize { mean, std } => {
+            for (((dst, &x), &m), &s) in input.iter_mut().zip(row).zip(mean).zip(std) {
+                *dst = (x - m) / s;
             }
         }
+    }
+    first.advance(state, gates);
+    advance_upper(first, state, upper, upper_states, gates);
+}
+
+/// [`advance_stack`] for a row whose first-layer input share is already in `projection`
+/// ([`FusedLayer::project_input`]); bit for bit the same step.
+pub(crate) fn advance_stack_projected(
+    layers: &[FusedLayer],
+    states: &mut [LayerState],
+    gates: &mut [f32],
+    projection: &[f32],
+) {
+    let (Some((first, upper)), Some((state, upper_states))) =
+        (layers.split_first(), states.split_first_mut())
+    else {
+        return;
+    };
+    first.advance_projected(projection, state, gates);
+    advance_upper(first, state, upper, upper_states, gates);
+}
+
+/// The layers above the first, each fed the `h` the layer below just computed.
+fn advance_upper(
+    first: &FusedLayer,
+    first_state: &LayerState,
+    layers: &[FusedLayer],
+    states: &mut [LayerState],
+    gates: &mut [f32],
+) {
+    let mut previous_hidden = &first_state.concat[first.hidden_range()];
+    for (layer, state) in layers.iter().zip(states.iter_mut()) {
+        state.concat[..layer.input_size].copy_from_slice(previous_hidden);
         layer.advance(state, gates);
-        previous_hidden = Some(&state.concat[layer.hidden_range()]);
+        previous_hidden = &state.concat[layer.hidden_range()];
     }
 }
 

@@ -15,7 +15,7 @@
 //! [`StaggeredStreams::reset`] never allocate.
 
 use crate::error::InputError;
-use crate::model::{Feed, LayerState, Model, advance_stack};
+use crate::model::{LayerState, Model, advance_stack_projected};
 
 /// A ring of zero-start LSTM streams over one model's layers; see the module documentation.
 #[derive(Debug, Clone)]
@@ -28,6 +28,9 @@ pub struct StaggeredStreams {
     slots: Vec<Vec<LayerState>>,
     /// Rows pushed since the last reset.
     rows: u64,
+    /// The first layer's input share of this row's gates, computed once for every stream
+    /// (they all read the same row): [`crate::model::FusedLayer::project_input`].
+    projection: Vec<f32>,
     gates: Vec<f32>,
     logits: Vec<f32>,
     probs: Vec<f32>,
@@ -53,6 +56,7 @@ impl StaggeredStreams {
             shape: shape_of(model),
             slots: (0..slot_count).map(|_| head.zero_states()).collect(),
             rows: 0,
+            projection: vec![0.0; head.layers.first().map_or(0, |l| l.projection_len())],
             gates: vec![0.0; model.gate_buffer_len()],
             logits: vec![0.0; model.num_classes()],
             probs: vec![0.0; model.num_classes()],
@@ -109,8 +113,13 @@ impl StaggeredStreams {
         }
         // Slots not started yet advance too; their state is zeroed when they start. Stepping
         // every slot keeps the loop branch-free and costs at most one step more than needed.
+        // Every stream reads this row, so its share of the first layer's gates is computed
+        // once: half of a step's multiply-adds for a 46-input, hidden-32 model.
+        if let Some(first) = head.layers.first() {
+            first.project_input(row, &mut self.projection);
+        }
         for states in &mut self.slots {
-            advance_stack(head.layers, states, &mut self.gates, row, Feed::AsGiven);
+            advance_stack_projected(head.layers, states, &mut self.gates, &self.projection);
         }
         self.rows = row_index.saturating_add(1);
         let seen = self.rows;

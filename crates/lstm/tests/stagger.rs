@@ -98,3 +98,27 @@ fn a_wrong_row_or_another_model_is_an_error_not_a_panic() {
         Err(InputError::StreamShape)
     ));
 }
+
+/// The streams compute the first layer's input share of the gates once per row for all of
+/// them; at the shipped with-commands shape (46 inputs, hidden 32: four row blocks, 79 columns)
+/// that must still be the window's arithmetic to the bit.
+#[test]
+fn shared_input_projection_is_bit_identical_at_the_shipped_commands_shape() {
+    let (input, window, spacing, total) = (46, 30, 6, 70);
+    let mut model = model(input, &[32], 5, 7);
+    let rows = common::rows(total, input, 21);
+    let mut streams = StaggeredStreams::new(&model, window, spacing);
+    for (index, row) in rows.chunks_exact(input).enumerate() {
+        let seen = index + 1;
+        let got = streams.push(&model, row).unwrap().map(<[f32]>::to_vec);
+        if seen < window {
+            continue;
+        }
+        let start = (seen - window) / spacing * spacing;
+        let reference = model
+            .classify_window(&rows[start * input..seen * input])
+            .unwrap()
+            .to_vec();
+        assert_eq!(got, Some(reference), "row {index}");
+    }
+}
