@@ -278,3 +278,66 @@ fn a_decision_the_attitude_set_made_unheard_never_becomes_the_flags() {
     assert!(decided(&events).is_empty(), "{events:?}");
     assert!(!monitor.flags().any(), "no flag without its decision");
 }
+
+#[test]
+fn the_attitude_set_on_standby_runs_no_model_and_votes_from_the_step_it_takes_over() {
+    // The attitude set used to run its whole cascade beside the commands set (twice the cost
+    // per step); on standby it only fills its windows, and its region streams catch up on
+    // them in one burst when the commands stop.
+    let (attitude, commands) = rigs();
+    let config = DetectorConfig {
+        region_stream_spacing: 2,
+        ..DetectorConfig::default()
+    };
+    let mut monitor = Monitor::new(attitude.detector(config), PipelineConfig::default())
+        .unwrap()
+        .with_commands(commands.detector(config))
+        .unwrap();
+    let quiet = (attitude.roll_for(None), 0.0);
+    let healthy = commands_with_spreads(ROTORS, commands.roll_for(None), 0.0);
+    let motor = 12;
+    let mut events = Vec::new();
+    let mut standby_cost = None;
+    let mut took_over = None;
+    for k in 0..90 {
+        let (residuals, sent) = if k < 40 {
+            (quiet, Some(healthy.as_slice()))
+        } else {
+            (attitude.failure_of(motor), None)
+        };
+        push_step(&mut monitor, k, residuals, sent);
+        let seen = events.len();
+        drain(&mut monitor, &mut events);
+        let detector = monitor.attitude_detector();
+        let cost = detector.counters().lstm_steps;
+        if monitor.inputs() == InputSet::Commands {
+            // (The step it hands over on, it still ran: it decided until then.)
+            if standby_cost.is_some() {
+                assert!(detector.region_probabilities().is_empty(), "step {k}");
+            }
+            assert_eq!(
+                *standby_cost.get_or_insert(cost),
+                cost,
+                "step {k}: a model ran"
+            );
+        }
+        for event in &events[seen..] {
+            if let MonitorEvent::InputsChanged {
+                time_s,
+                inputs: InputSet::Attitude,
+            } = event
+            {
+                took_over = Some(*time_s);
+                // Its windows were full: the region model classified this very step.
+                assert_eq!(detector.region_probabilities_time_s(), Some(*time_s));
+                assert!(cost > standby_cost.unwrap(), "the streams caught up");
+            }
+        }
+    }
+    assert!(standby_cost.is_some() && took_over.is_some(), "{events:?}");
+    assert_eq!(
+        input_changes(&events),
+        [InputSet::Commands, InputSet::Attitude]
+    );
+    assert_eq!(decided(&events), [motor]);
+}

@@ -109,6 +109,40 @@ impl Detector {
         events
     }
 
+    /// Feeds one pipeline event into the windows only, for a set on standby (the monitor's
+    /// attitude set while the commands decide): no model runs, no vote counts, nothing is
+    /// reported. The next [`Detector::update`] brings the region streams up to date from the
+    /// windows in one burst and starts a fresh run of votes, so the set can decide from the
+    /// step it takes over. Never allocates.
+    pub(super) fn observe(&mut self, event: &PipelineEvent) {
+        let step = match event {
+            PipelineEvent::SegmentReset { .. } => {
+                self.update(event);
+                return;
+            }
+            PipelineEvent::Step(step) => step,
+        };
+        self.counters.steps += 1;
+        if self.phase == Phase::Latched || !self.admit(step) {
+            return;
+        }
+        self.region.observe(step);
+        for locator in &mut self.locators {
+            locator.push(step);
+        }
+        self.region_probabilities.clear();
+        self.locator_probabilities.clear();
+        self.phase = if self.windows_full() {
+            Phase::Watching {
+                since_ready: 0,
+                run: None,
+                lead: None,
+            }
+        } else {
+            Phase::Filling
+        };
+    }
+
     /// Back to the freshly built state: flags cleared, latch released, windows emptied, votes
     /// forgotten. Counters are kept.
     pub fn reset(&mut self) {
@@ -278,12 +312,7 @@ impl Detector {
         if self.phase == Phase::Latched {
             return;
         }
-        // The pipeline only emits finite steps; a non-finite one can only come from another
-        // producer, and would poison every window it enters for a whole window length. Treat
-        // it as the end of the segment.
-        if !step.time_s.is_finite() || step.features.iter().any(|f| !f.is_finite()) {
-            self.counters.invalid_steps += 1;
-            self.restart();
+        if !self.admit(step) {
             return;
         }
         let time_s = step.time_s;
@@ -313,6 +342,18 @@ impl Detector {
         if let Phase::Locating(locating) = self.phase {
             self.phase = self.locate(locating, time_s, events);
         }
+    }
+
+    /// Whether `step` may enter the windows. The pipeline only emits finite steps; a
+    /// non-finite one can only come from another producer, and would poison every window it
+    /// enters for a whole window length: it ends the segment instead.
+    fn admit(&mut self, step: &ResidualStep) -> bool {
+        let finite = step.time_s.is_finite() && step.features.iter().all(|f| f.is_finite());
+        if !finite {
+            self.counters.invalid_steps += 1;
+            self.restart();
+        }
+        finite
     }
 
     /// One step of the watching phase: run the region model if due, count the vote, run the

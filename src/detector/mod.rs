@@ -101,13 +101,18 @@
 //!
 //! A [`Monitor`] may carry a second cascade whose models also read the motor commands
 //! ([`Monitor::with_commands`]; `weights/commands/` for the shipped set). Which one decides is
-//! chosen per step by what the stream delivers, never by configuration: the attitude set runs on
-//! every step (so it is warm whenever it must take over), the commands set sees only steps whose
-//! commands cover every rotor and restarts its windows on any other step, so none of its
-//! windows mixes steps with and without commands. The commands set decides once its windows
-//! are full, the attitude set otherwise, and [`MonitorEvent::InputsChanged`] reports every
-//! switch. Once a set has decided, the monitor latches on it. Both sets are built for the same
-//! airframe, regions and grid rate, checked when the second is added.
+//! chosen per step by what the stream delivers, never by configuration: the commands set sees
+//! only steps whose commands cover every rotor and restarts its windows on any other step, so
+//! none of its windows mixes steps with and without commands. The commands set decides once its
+//! windows are full, the attitude set otherwise, and [`MonitorEvent::InputsChanged`] reports
+//! every switch. Once a set has decided, the monitor latches on it. Both sets are built for the
+//! same airframe, regions and grid rate, checked when the second is added.
+//!
+//! Only the deciding set runs its models. The attitude set on standby still pushes every step
+//! into its windows (nanoseconds), so when the commands stop it restarts its region streams
+//! over the rows its windows hold (one burst of up to a window's LSTM steps, ~0.4 ms for the
+//! shipped region model, once per switch) and votes from the step it takes over: the
+//! with-commands path costs one cascade, not two, and the hand-over loses no window.
 //!
 //! # The injected clock, one path for every front end
 //!

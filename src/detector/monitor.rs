@@ -125,7 +125,8 @@ pub struct MonitorCounters {
 #[derive(Debug, Clone)]
 pub struct Monitor {
     pipeline: ResidualPipeline,
-    /// The attitude-only cascade: fed every step, so it is warm whenever it must take over.
+    /// The attitude-only cascade. While the with-commands set decides it only keeps its
+    /// windows full ([`Detector::observe`]) and catches up in one burst when it takes over.
     detector: Detector,
     /// The with-commands cascade, fed only steps whose commands cover every rotor; any other
     /// step restarts its windows, so none of its windows mixes the two kinds of step.
@@ -286,11 +287,11 @@ impl Monitor {
         }
     }
 
-    /// Runs both sets on one pipeline event and queues the events of the set that decides.
+    /// Runs the deciding set on one pipeline event (the other one keeps its windows filled)
+    /// and queues its events.
     fn dispatch(&mut self, event: &PipelineEvent) {
-        let attitude = self.detector.update(event);
         let Some(commands) = self.commands.as_mut() else {
-            for detected in attitude {
+            for detected in self.detector.update(event) {
                 self.pending.push_back(detected.into());
             }
             return;
@@ -313,39 +314,48 @@ impl Monitor {
             }
             PipelineEvent::Step(_) => None,
         };
+        let commands_status = commands.status();
         // Once the deciding set has latched, it stays the one (its flags are the monitor's).
-        let deciding = match self.active {
-            InputSet::Attitude => self.detector.status(),
-            InputSet::Commands => commands.status(),
-        };
-        if deciding != DetectorStatus::Latched {
-            let ready = commands.status() != DetectorStatus::NoData;
-            let next = if ready {
-                InputSet::Commands
-            } else {
-                InputSet::Attitude
-            };
-            if next != self.active {
-                self.active = next;
-                // A decision the attitude set made while the commands decided was never
-                // reported: it must not become the monitor's flags now.
-                if next == InputSet::Attitude && self.detector.status() == DetectorStatus::Latched {
-                    self.detector.reset();
-                }
-                if let PipelineEvent::Step(step) = event {
-                    self.pending.push_back(MonitorEvent::InputsChanged {
-                        time_s: step.time_s,
-                        inputs: next,
-                    });
-                }
+        // The commands set hands back before the attitude set runs, so the attitude set
+        // decides from this very step.
+        if self.active == InputSet::Commands && commands_status == DetectorStatus::NoData {
+            self.switch_to(InputSet::Attitude, event);
+        }
+        // The attitude set runs its models only while it decides; otherwise it keeps its
+        // windows full, which costs a window push instead of a second cascade.
+        let attitude = match self.active {
+            InputSet::Attitude => Some(self.detector.update(event)),
+            InputSet::Commands => {
+                self.detector.observe(event);
+                None
             }
+        };
+        if self.active == InputSet::Attitude
+            && commands_status != DetectorStatus::NoData
+            && self.detector.status() != DetectorStatus::Latched
+        {
+            self.switch_to(InputSet::Commands, event);
         }
         let chosen = match self.active {
-            InputSet::Attitude => Some(attitude),
+            InputSet::Attitude => attitude,
             InputSet::Commands => with_commands,
         };
         for detected in chosen.into_iter().flatten() {
             self.pending.push_back(detected.into());
+        }
+    }
+
+    /// Makes `next` the deciding set and reports it (on a step).
+    fn switch_to(&mut self, next: InputSet, event: &PipelineEvent) {
+        if self.active == next {
+            return;
+        }
+        self.active = next;
+        if let PipelineEvent::Step(step) = event {
+            self.pending.push_back(MonitorEvent::InputsChanged {
+                time_s: step.time_s,
+                inputs: next,
+            });
         }
     }
 

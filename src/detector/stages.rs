@@ -28,6 +28,9 @@ pub(super) struct RegionMember {
     streams: Option<StaggeredStreams>,
     /// The streams' output for the current step, if they have one.
     stream_output: Probabilities,
+    /// Rows went into the window without advancing the streams ([`RegionStage::observe`]):
+    /// the next push restarts them over the window's rows.
+    streams_behind: bool,
 }
 
 impl RegionMember {
@@ -38,6 +41,7 @@ impl RegionMember {
             window,
             streams: None,
             stream_output,
+            streams_behind: false,
         }
     }
 }
@@ -89,11 +93,14 @@ impl RegionStage {
                 streams.reset();
             }
             member.stream_output.clear();
+            member.streams_behind = false;
         }
     }
 
     /// Pushes the step into every window and advances the streams, if any; returns the LSTM
-    /// steps that took.
+    /// steps that took. Streams left behind by [`RegionStage::observe`] first start over on
+    /// the rows the window holds (one burst of up to `window` rows), so this step has the
+    /// output a window classification of those rows would give.
     pub(super) fn push(&mut self, step: &ResidualStep, time_s: f64) -> u64 {
         let mut cost = 0;
         for member in &mut self.members {
@@ -101,17 +108,35 @@ impl RegionStage {
             let Some(streams) = &mut member.streams else {
                 continue;
             };
-            cost += streams.steps_per_row() as u64;
-            let output = match member.window.latest_row() {
-                Some(row) => streams.push(&member.model, row).ok().flatten(),
-                None => None,
+            let width = member.window.spec().width();
+            let rows = if member.streams_behind {
+                member.streams_behind = false;
+                streams.reset();
+                member.window.rows()
+            } else {
+                member.window.latest_row().unwrap_or(&[])
             };
+            let mut output = None;
+            for row in rows.chunks_exact(width) {
+                cost += streams.steps_per_row() as u64;
+                output = streams.push(&member.model, row).ok().flatten();
+            }
             match output {
                 Some(probabilities) => member.stream_output.store(probabilities, time_s),
                 None => member.stream_output.clear(),
             }
         }
         cost
+    }
+
+    /// Pushes the step into every window only: no model runs (a set on standby). The streams
+    /// catch up on the next [`RegionStage::push`].
+    pub(super) fn observe(&mut self, step: &ResidualStep) {
+        for member in &mut self.members {
+            member.window.push(step);
+            member.streams_behind = member.streams.is_some();
+            member.stream_output.clear();
+        }
     }
 
     /// The region stage's output for this step (the mean over the members of the streams'

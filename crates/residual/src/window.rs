@@ -208,6 +208,17 @@ impl Window {
         self.buffer.get(row * width..(row + 1) * width)
     }
 
+    /// Every row pushed since the last reset (at most `length`), oldest first, row-major, as
+    /// one contiguous slice: empty while the window is. Lets a streaming consumer that fell
+    /// behind catch up on what the window holds.
+    pub fn rows(&self) -> &[f32] {
+        let width = self.spec.width();
+        let end = self.next_row + self.spec.length;
+        self.buffer
+            .get((end - self.filled) * width..end * width)
+            .unwrap_or(&[])
+    }
+
     /// The last `length` rows, oldest first, row-major `[length × width]`, as
     /// one contiguous slice. `None` until the window is full.
     pub fn as_contiguous(&self) -> Option<&[f32]> {
@@ -319,6 +330,23 @@ mod tests {
         assert!(window.latest_row().is_none());
         window.push(&step(9.0, 42.0));
         assert_slices_close(window.latest_row().unwrap(), &[42.0]);
+    }
+
+    #[test]
+    fn rows_are_everything_since_the_reset_oldest_first_while_filling_and_after_wrapping() {
+        let spec = WindowSpec::from_names(3, &names(&["roll"]), vec![0.0], vec![1.0]).unwrap();
+        let mut window = Window::new(spec).unwrap();
+        assert!(window.rows().is_empty());
+        for i in 0..8usize {
+            window.push(&step(i as f64, i as f32));
+            let expected: Vec<f32> = (i.saturating_sub(2)..=i).map(|b| b as f32).collect();
+            assert_slices_close(window.rows(), &expected);
+        }
+        assert_eq!(Some(window.rows()), window.as_contiguous());
+        window.reset();
+        assert!(window.rows().is_empty());
+        window.push(&step(9.0, 42.0));
+        assert_slices_close(window.rows(), &[42.0]);
     }
 
     #[test]
