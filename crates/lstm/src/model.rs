@@ -187,7 +187,12 @@ impl FusedLayer {
 
 /// `acc[lane] += Σ_j column_j[lane] · x[j]`, walking the columns of one row block in order
 /// (the order every caller relies on to get the same bits).
-#[inline(always)]
+///
+/// Kept out of line on purpose: inlined into [`FusedLayer::advance_projected`], whose
+/// accumulators start from the shared projection, LLVM stopped vectorizing the column loop and
+/// a staggered push took 21 µs instead of 8 (hidden 32, six streams); out of line it is
+/// compiled once, vectorized, for every caller.
+#[inline(never)]
 fn accumulate(acc: &mut [f32; ROW_BLOCK], block: &[f32], x: &[f32]) {
     let (columns, _) = block.as_chunks::<ROW_BLOCK>();
     for (column, &xj) in columns.iter().zip(x) {
