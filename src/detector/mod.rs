@@ -110,9 +110,9 @@
 //!
 //! Only the deciding set runs its models. The attitude set on standby still pushes every step
 //! into its windows (nanoseconds), so when the commands stop it restarts its region streams
-//! over the rows its windows hold (one burst of up to a window's LSTM steps, ~0.4 ms for the
-//! shipped region model, once per switch) and votes from the step it takes over: the
-//! with-commands path costs one cascade, not two, and the hand-over loses no window.
+//! over the rows its windows hold (one burst, once per switch: 130 rows through six streams,
+//! 780 LSTM steps or about 1 ms for the shipped region model) and votes from the step it takes
+//! over: the with-commands path costs one cascade, not two, and the hand-over loses no window.
 //!
 //! # The injected clock, one path for every front end
 //!
