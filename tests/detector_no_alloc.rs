@@ -228,9 +228,12 @@ fn only_the_decision_allocates_and_latched_steps_do_not() {
 fn the_with_commands_path_never_allocates_either() {
     let attitude = Rig::hexadecarotor();
     let commands = Rig::reading("hexadecarotor", "command_1", "command_2");
+    // Staggered streams as shipped, so the attitude set's catch-up over its windows when the
+    // commands stop (the stand-by's one burst) is inside the count too.
     let never_decide = DetectorConfig {
         locator_confidence: 1.0,
         locator_max_wait_steps: u32::MAX,
+        region_stream_spacing: 3,
         ..DetectorConfig::default()
     };
     let mut monitor = Monitor::new(attitude.detector(never_decide), PipelineConfig::default())
