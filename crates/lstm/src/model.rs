@@ -158,12 +158,14 @@ impl FusedLayer {
         let gates = &mut gates[..GATES * hidden];
         // PyTorch gate order along the 4H axis: input, forget, cell candidate, output.
         // Activations first, each over a contiguous slice, so each loop vectorizes.
-        let (input_gate, rest) = gates.split_at_mut(hidden);
-        let (forget_gate, rest) = rest.split_at_mut(hidden);
-        let (candidate, output_gate) = rest.split_at_mut(hidden);
-        for g in input_gate.iter_mut().chain(forget_gate.iter_mut()) {
+        // (The input and forget gates are adjacent, so one loop covers both: over `chain`ed
+        // halves LLVM kept the loop scalar, and it was half of a streamed step.)
+        let (input_and_forget, rest) = gates.split_at_mut(2 * hidden);
+        for g in input_and_forget.iter_mut() {
             *g = sigmoid(*g);
         }
+        let (input_gate, forget_gate) = input_and_forget.split_at(hidden);
+        let (candidate, output_gate) = rest.split_at_mut(hidden);
         for g in output_gate.iter_mut() {
             *g = sigmoid(*g);
         }
