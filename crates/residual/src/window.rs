@@ -222,12 +222,7 @@ impl Window {
     /// The last `length` rows, oldest first, row-major `[length × width]`, as
     /// one contiguous slice. `None` until the window is full.
     pub fn as_contiguous(&self) -> Option<&[f32]> {
-        if !self.is_full() {
-            return None;
-        }
-        let width = self.spec.width();
-        let start = self.next_row * width;
-        self.buffer.get(start..start + self.spec.length * width)
+        self.is_full().then(|| self.rows())
     }
 }
 

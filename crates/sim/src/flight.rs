@@ -650,8 +650,8 @@ impl Simulation {
         }
         // The outputs go out every control cycle, after the attitude and setpoint they were
         // computed from (a PX4 `actuator_motors`, an `ACTUATOR_OUTPUT_STATUS` at 50 Hz), not
-        // only with a new setpoint: held over two steps they would teach the models a 25 Hz
-        // staircase no autopilot sends.
+        // only with a new setpoint: held over steps they would teach the models the setpoint's
+        // 20-50 Hz staircase, which no autopilot streaming them at 50 Hz sends.
         if attitude_due {
             let sensors = &self.truth.world.sensors;
             self.outbox.push(Published::Motors(MotorSample {
