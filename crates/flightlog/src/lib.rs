@@ -111,6 +111,7 @@ mod flight;
 mod guard;
 pub mod mavlink_header;
 pub mod msgs;
+mod params_file;
 mod reader;
 pub mod schema;
 mod tlog;
@@ -137,6 +138,7 @@ pub use msgs::{
     VehicleAttitude, VehicleAttitudeSetpoint, VehicleAttitudeSetpointUnversioned,
     VehicleAttitudeSetpointV0, VehicleRatesSetpoint,
 };
+pub use params_file::{ParameterFile, ParameterFileError, parse_parameter_file};
 pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};
 pub use tlog::{ServoPortWidth, TlogStats, place_servo_outputs, read_tlog, unwrap_wrapped_us};
 pub use ulog::{LOG_LEVEL_CRITICAL, LOG_LEVEL_INFO, UlogStats, UlogWriter, read_ulog};

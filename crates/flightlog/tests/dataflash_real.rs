@@ -128,7 +128,18 @@ fn shared_bin_files_read_with_their_counts_rates_and_airframe() {
             ("SERVO5_FUNCTION", 0.0),
         ] {
             assert_eq!(st.parameter(param), Some(value), "{name}: {param}");
+            assert_eq!(
+                data.parameters.get(param).copied(),
+                Some(f64::from(value)),
+                "{name}: {param} among the flight's parameters"
+            );
         }
+        // Every PARM name, not only the kept ones, for the airframe import.
+        assert!(
+            data.parameters.len() > 500,
+            "{name}: {}",
+            data.parameters.len()
+        );
         assert!(st.truncated_tail, "{name}");
         assert_eq!(data.skipped, 1, "{name}: only the cut-off last record");
         assert_eq!(

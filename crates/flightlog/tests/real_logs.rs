@@ -296,3 +296,58 @@ fn rosbag2_mcap_files_have_no_attitude_and_say_what_they_have() {
         assert!(missing.starts_with("no attitude and no attitude setpoint: MCAP file has /"));
     }
 }
+
+#[test]
+fn parameters_and_vehicle_type_match_pyulog_and_pymavlink() {
+    // (file, parameters, MAV_TYPE: the ULog parameter or the tlog heartbeat, FRAME_CLASS).
+    // Counts: pyulog's `initial_parameters`; pymavlink's first PARAM_VALUE per name from the
+    // vehicle's system.
+    let cases = [
+        (
+            "rflymad_lerlis/TestCase_1_2000000000.ulg",
+            785,
+            Some(2.0),
+            None,
+            None,
+        ),
+        ("pyulog/sample.ulg", 493, Some(2.0), None, None),
+        ("roboto_px4_actions/test.ulg", 867, Some(2.0), None, None),
+        (
+            "tlog_misc/ahmadkhanfar_TLOG_test.tlog",
+            1390,
+            None,
+            Some(2),
+            Some(1.0),
+        ),
+        (
+            "tlog_misc/GadzAero_ros2_DUAV_mav.tlog",
+            1376,
+            None,
+            Some(2),
+            Some(1.0),
+        ),
+        ("uavlogviewer/vtol.tlog", 1053, None, Some(1), None),
+    ];
+    for (name, count, mav_type_param, heartbeat_type, frame_class) in cases {
+        let Some(data) = read(name) else {
+            return;
+        };
+        assert_eq!(data.parameters.len(), count, "{name}");
+        assert_eq!(
+            data.parameters.get("MAV_TYPE").copied(),
+            mav_type_param,
+            "{name}"
+        );
+        assert_eq!(data.vehicle_type, heartbeat_type, "{name}");
+        assert_eq!(
+            data.parameters.get("FRAME_CLASS").copied(),
+            frame_class,
+            "{name}"
+        );
+    }
+    let Some(px4) = read("rflymad_lerlis/TestCase_1_2000000000.ulg") else {
+        return;
+    };
+    assert_eq!(px4.parameters["SYS_AUTOSTART"], 4050.0);
+    assert_eq!(px4.parameters["MPC_THR_HOVER"], 0.5);
+}

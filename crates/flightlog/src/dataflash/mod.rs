@@ -366,14 +366,17 @@ fn read_parameters(file: &DataFlashFile<'_>, stats: &mut DataFlashStats, data: &
         .filter_map(|(layout, payload)| {
             let name = layout.field("Name")?.text(payload)?;
             let value = layout.field("Value")?.number(payload)? as f32;
-            if !kept(&name) {
-                return None;
-            }
             Some((layout.time_us(payload)?, name, value))
         })
         .collect();
     values.sort_by_key(|(t, _, _)| *t);
     for (time_us, name, value) in values {
+        data.parameters
+            .entry(name.clone())
+            .or_insert(f64::from(value));
+        if !kept(&name) {
+            continue;
+        }
         let Some(&before) = stats.parameters.get(&name) else {
             stats.parameters.insert(name, value);
             continue;

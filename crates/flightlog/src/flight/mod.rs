@@ -202,6 +202,12 @@ pub struct FlightData {
     pub system_id: Option<u8>,
     /// tlog: the component id of the vehicle's autopilot.
     pub component_id: Option<u8>,
+    /// The autopilot's parameters as the log starts: ULog `P` messages, tlog `PARAM_VALUE`
+    /// from the vehicle, DataFlash `PARM` (the kept ones, see [`crate::KEPT_PARAMETERS`]).
+    /// The first value of each; integers as `f64`. What the airframe checks read.
+    pub parameters: BTreeMap<String, f64>,
+    /// tlog: the vehicle's `HEARTBEAT.type` (`MAV_TYPE`, e.g. 2 quadrotor, 14 octorotor).
+    pub vehicle_type: Option<u8>,
     /// Start of the log on the vehicle clock, µs: the ULog header timestamp; for MCAP and tlog
     /// the earliest attitude or setpoint time. `None` when there is none.
     pub log_start_us: Option<u64>,
@@ -232,6 +238,8 @@ impl FlightData {
             outputs: Vec::new(),
             system_id: None,
             component_id: None,
+            parameters: BTreeMap::new(),
+            vehicle_type: None,
             log_start_us: None,
             duration_s: 0.0,
             skipped: 0,

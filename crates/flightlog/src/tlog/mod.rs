@@ -31,6 +31,7 @@
 
 mod frames;
 mod outputs;
+mod params;
 
 use std::collections::BTreeMap;
 
@@ -74,6 +75,9 @@ struct Collected {
     nav: Vec<Sent<NAV_CONTROLLER_OUTPUT_DATA>>,
     actuator_status: Vec<Sent<ACTUATOR_OUTPUT_STATUS_DATA>>,
     servo: Vec<Sent<SERVO_OUTPUT_RAW_DATA>>,
+    /// First heartbeat of each sender: `MAV_TYPE` and autopilot.
+    heartbeats: BTreeMap<(u8, u8), (u8, MavAutopilot)>,
+    parameters: Vec<params::SentParameter>,
     first_record_us: Option<u64>,
     last_record_us: u64,
     decoded: u64,
@@ -90,11 +94,17 @@ impl Collected {
         let seq = self.decoded;
         self.decoded += 1;
         match record.message {
-            MavMessage::HEARTBEAT(hb)
-                if self.vehicle.is_none()
-                    && hb.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID =>
-            {
-                self.vehicle = Some(sender);
+            MavMessage::HEARTBEAT(hb) => {
+                if self.vehicle.is_none() && hb.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID {
+                    self.vehicle = Some(sender);
+                }
+                self.heartbeats
+                    .entry(sender)
+                    .or_insert((hb.mavtype as u8, hb.autopilot));
+            }
+            MavMessage::PARAM_VALUE(message) => {
+                self.parameters
+                    .extend(params::SentParameter::from_message(sender, &message));
             }
             MavMessage::ATTITUDE(message) => self.attitude.push(Sent {
                 seq,
@@ -233,6 +243,13 @@ pub fn read_tlog(bytes: &[u8]) -> Result<FlightData, LogError> {
                 others.join(", ")
             ));
         }
+        let heartbeat = collected.heartbeats.get(&vehicle).copied();
+        data.vehicle_type = heartbeat.map(|(mav_type, _)| mav_type);
+        data.parameters = params::vehicle_parameters(
+            &collected.parameters,
+            vehicle,
+            heartbeat.map(|(_, autopilot)| autopilot),
+        );
         let clock = attitude(&collected, vehicle, &mut data);
         setpoint(&collected, vehicle, &clock, &mut data);
         let status: Vec<_> = collected

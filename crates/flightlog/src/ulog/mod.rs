@@ -84,6 +84,7 @@ pub fn read_ulog(bytes: &[u8]) -> Result<FlightData, LogError> {
     read_setpoint(&file, &mut data);
     outputs::read_outputs(&file, &mut data);
     data.fault_markers = rfly_markers(&file, &mut data);
+    data.parameters.clone_from(&file.parameters);
     data.details = LogDetails::Ulog(UlogStats {
         logged_strings: file.logged_strings,
         tagged_strings: file.tagged_strings,

@@ -59,6 +59,9 @@ pub(crate) struct UlogFile<'a> {
     pub dropouts: u64,
     pub dropout_ms: u64,
     pub appended_sections: u64,
+    /// `P` messages: each parameter's first value (the configuration the log starts with;
+    /// changes in flight are not the airframe's identity). `int32_t` values as `f64`.
+    pub parameters: BTreeMap<String, f64>,
     pub skipped: u64,
     pub warnings: Vec<String>,
 }
@@ -251,7 +254,8 @@ impl<'a> Parser<'a> {
                 }
                 None => false,
             },
-            // Info, multi-info, parameters, defaults, sync, a late flag-bits message: nothing
+            b'P' => self.parameter(body),
+            // Info, multi-info, parameter defaults, sync, a late flag-bits message: nothing
             // here needs them.
             _ => true,
         };
@@ -259,6 +263,33 @@ impl<'a> Parser<'a> {
             self.file.skipped += 1;
             *self.malformed.entry(char::from(kind)).or_default() += 1;
         }
+    }
+
+    /// A `P` message: key length (`u8`), key `"<type> <name>"`, value. Only `int32_t` and
+    /// `float` are defined for parameters; anything else is malformed.
+    fn parameter(&mut self, body: &[u8]) -> bool {
+        let Some((&key_len, rest)) = body.split_first() else {
+            return false;
+        };
+        let Some((key, value)) = rest.split_at_checked(usize::from(key_len)) else {
+            return false;
+        };
+        let Some((kind, name)) = std::str::from_utf8(key)
+            .ok()
+            .and_then(|k| k.split_once(' '))
+        else {
+            return false;
+        };
+        let Ok(bytes) = <[u8; 4]>::try_from(value) else {
+            return false;
+        };
+        let value = match kind {
+            "int32_t" => f64::from(i32::from_le_bytes(bytes)),
+            "float" => f64::from(f32::from_le_bytes(bytes)),
+            _ => return false,
+        };
+        self.file.parameters.entry(name.to_owned()).or_insert(value);
+        true
     }
 
     fn format(&mut self, body: &[u8], pos: usize) -> bool {
