@@ -8,9 +8,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-weights}
+# AIRFRAME: the airframe file the set is for; TRAIN_BIN: a built rotorfdi-train to run instead
+# of `cargo run` (so that a long run does not pick up edits made meanwhile).
+AIRFRAME=${AIRFRAME:-sim/airframes/hexadecarotor.toml}
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 FEATURES=${FEATURES:-roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint}
-TRAIN="cargo run --release -q -p rotorfdi-train -- --airframe sim/airframes/hexadecarotor.toml --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"
+TRAIN="${TRAIN_BIN:-cargo run --release -q -p rotorfdi-train --} --airframe $AIRFRAME --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"
 step() { echo "== $* ($(date -u +%H:%M:%S))"; }
 
 if [ "${SKIP_REGION:-0}" = 1 ]; then step "region kept ($OUT/region.safetensors)"; else

@@ -113,7 +113,7 @@ impl Airframe {
         self.rotor.iter().map(Rotor::max_thrust_n).sum()
     }
 
-    fn validate(&self) -> Result<(), SimError> {
+    pub(crate) fn validate(&self) -> Result<(), SimError> {
         let bad = |what: String| {
             Err(SimError::Invalid(format!(
                 "airframe {:?}: {what}",

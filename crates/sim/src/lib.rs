@@ -65,6 +65,7 @@ pub mod dynamics;
 pub mod effectiveness;
 pub mod faults;
 pub mod flight;
+pub mod import;
 pub mod log;
 pub mod mission;
 pub mod outputs;

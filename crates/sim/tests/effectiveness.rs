@@ -102,6 +102,7 @@ fn other_airframes_match_table_1_counts() {
         ("quadx", 1, 0),
         ("hexax", 1, 2),
         ("octax", 2, 0),
+        ("octaquad", 2, 0),
         ("dodecarotor", 2, 2),
         ("hexadecarotor", 4, 0),
     ] {
@@ -127,11 +128,11 @@ fn on_axis_rotors_form_their_own_groups() {
         .iter()
         .find(|r| r.name == "right")
         .expect("a right-axis group");
-    assert_eq!(right.motors, vec![2]); // the rotor at 90°
+    assert_eq!(right.motors, vec![1]); // the rotor at 90° (ArduPilot's hexa X motor 1)
     let left = p
         .regions
         .iter()
         .find(|r| r.name == "left")
         .expect("a left-axis group");
-    assert_eq!(left.motors, vec![5]); // the rotor at 270°
+    assert_eq!(left.motors, vec![2]); // the rotor at 270°
 }

@@ -7,6 +7,7 @@ mod common;
 mod effectiveness;
 mod flight;
 mod fuzz_regressions;
+mod import;
 mod log;
 mod physics;
 mod trajectory;

@@ -194,6 +194,21 @@ fn the_reference_airframes_coaxial_pairs_are_arm_k_over_k_plus_8() {
 }
 
 #[test]
+fn the_octaquads_coaxial_pairs_follow_ardupilots_table() {
+    // Top rotor first: 1/6 front-right, 2/5 front-left, 3/8 rear-left, 4/7 rear-right.
+    let mut pairs = coaxial_pairs(&airframe("octaquad"));
+    pairs.sort_unstable();
+    assert_eq!(pairs, vec![(0, 5), (1, 4), (2, 7), (3, 6)]);
+    let dodeca = coaxial_pairs(&airframe("dodecarotor"));
+    assert_eq!(dodeca.len(), 6);
+    assert!(
+        dodeca
+            .iter()
+            .all(|&(top, bottom)| top % 2 == 0 && bottom == top + 1)
+    );
+}
+
+#[test]
 fn ground_effect_adds_thrust_near_the_ground_only() {
     let aero = DrawnAero {
         ground_effect: 1.0,
