@@ -30,7 +30,7 @@ use mavlink::{MavHeader, MavlinkVersion};
 use rotorfdi::Monitor;
 use rotorfdi::feed::Sample;
 use rotorfdi::link::{SimVehicle, encode_frame, protocol, publish_at_internal_rate};
-use rotorfdi::replay::{flight_samples, replay, replay_bytes};
+use rotorfdi::replay::{ReplayOptions, flight_samples, replay, replay_bytes};
 use rotorfdi_flightlog::read_flight;
 use rotorfdi_lstm::{Model, StaggeredStreams};
 use rotorfdi_residual::{PipelineEvent, ResidualPipeline, Window};
@@ -141,7 +141,10 @@ fn replay_speed(c: &mut Criterion) {
     for log in &logs {
         group.throughput(Throughput::Elements(log.samples as u64));
         group.bench_function(log.name, |b| {
-            b.iter(|| replay_bytes(log.name, &log.bytes, &monitor).expect("replay"))
+            b.iter(|| {
+                replay_bytes(log.name, &log.bytes, &monitor, ReplayOptions::default())
+                    .expect("replay")
+            })
         });
     }
     group.finish();
@@ -269,7 +272,8 @@ fn print_table(since: SystemTime) {
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     for log in &logs {
-        let done = replay_bytes(log.name, &log.bytes, &monitor).expect("replay");
+        let done =
+            replay_bytes(log.name, &log.bytes, &monitor, ReplayOptions::default()).expect("replay");
         let counters = done.replay.as_ref().map(|r| r.counters).unwrap_or_default();
         let timing = measured("replay", log.name, "", since);
         let both = |format: &dyn Fn(f64) -> String| {
@@ -294,7 +298,8 @@ fn print_table(since: SystemTime) {
     // Stages compared by their fastest samples: each was timed at a different moment of a
     // shared machine's load, and the fastest sample is the one least inflated by it.
     let log = &logs[0];
-    let done = replay_bytes(log.name, &log.bytes, &monitor).expect("replay");
+    let done =
+        replay_bytes(log.name, &log.bytes, &monitor, ReplayOptions::default()).expect("replay");
     let counters = done.replay.as_ref().map(|r| r.counters).unwrap_or_default();
     let fastest = |group: &str, name: &str| measured(group, name, "", since).map(|t| t.fastest_ns);
     let total = fastest("replay", log.name);

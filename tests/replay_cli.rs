@@ -145,6 +145,40 @@ fn summary_over_several_files_reports_each_and_exits_2_for_the_unreadable_one() 
 }
 
 #[test]
+fn a_log_of_another_airframe_is_refused_with_exit_2_unless_forced() {
+    // A PX4 quadrotor's tlog (heartbeat MAV_TYPE 2) against 16-rotor weights.
+    let f = fixture("refuse");
+    let quad = root().join("fuzz/corpus/tlog/px4-mavlink2.tlog");
+    let mut args = base_args(&f);
+    args.extend([s(&quad), s(&f.sim)]);
+    let out = rotorfdi(&args);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("px4-mavlink2.tlog: refused: the vehicle has 4 rotors (HEARTBEAT type 2")
+            && stderr.contains("--force-airframe replays it anyway"),
+        "{stderr}"
+    );
+    assert!(
+        stdout.contains("refused: the vehicle has 4 rotors"),
+        "{stdout}"
+    );
+    // The simulator's MCAP says nothing about its vehicle: replayed, with the assumption said.
+    assert!(
+        stdout.contains("airframe unknown: the log does not say"),
+        "{stdout}"
+    );
+    args.push("--force-airframe");
+    let out = rotorfdi(&args);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("airframe mismatch: the vehicle has 4 rotors"),
+        "{stdout}"
+    );
+}
+
+#[test]
 fn unusable_files_are_reported_but_do_not_fail_the_run() {
     let f = fixture("exit0");
     let mut args = base_args(&f);

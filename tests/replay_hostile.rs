@@ -171,7 +171,9 @@ fn hostile_files_in_one_batch_get_clear_errors_and_the_good_ones_are_still_repla
         write(dir, "broken-format.ulg", &broken_format),
         write(dir, "good.tlog", &corpus_file("tlog", "px4-mavlink2.tlog")),
     ];
-    let out = replay(&weights, &["--summary"], &files);
+    // The tlog is a PX4 quadrotor's and the weights a 16-rotor's: forced, because this test is
+    // about damaged files (the refusal has its own tests).
+    let out = replay(&weights, &["--summary", "--force-airframe"], &files);
     let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
     assert_eq!(assert_clean_exit(&out), 2, "{stdout}\n{stderr}");
     let rows = rows(&stdout);

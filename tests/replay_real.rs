@@ -8,14 +8,25 @@ use crate::replay_support;
 use std::path::Path;
 
 use replay_support::*;
-use rotorfdi::replay::{FileReplay, FileStatus, replay_bytes};
+use rotorfdi::replay::{FileReplay, FileStatus, ReplayOptions, replay_bytes};
 use rotorfdi_flightlog::LogFormat;
 
 fn replay_path(path: &Path, monitor: &rotorfdi::Monitor) -> FileReplay {
+    replay_with(path, monitor, ReplayOptions::default())
+}
+
+fn replay_with(path: &Path, monitor: &rotorfdi::Monitor, options: ReplayOptions) -> FileReplay {
     let bytes = std::fs::read(path).unwrap();
-    replay_bytes(&path.display().to_string(), &bytes, monitor)
+    replay_bytes(&path.display().to_string(), &bytes, monitor, options)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
+
+/// The shipped weights are the 16-rotor reference's and these vehicles are quadrotors and a
+/// VTOL: replayed anyway, because the tests that use it are about false alarms on real
+/// attitude data, which any vehicle's residuals exercise.
+const FORCED: ReplayOptions = ReplayOptions {
+    force_airframe: true,
+};
 
 #[test]
 fn every_ulog_and_tlog_replays_with_its_attitude_and_setpoint_sources() {
@@ -140,7 +151,9 @@ fn dataflash_bin_files_are_refused_with_a_reason() {
     let monitor = throwaway_monitor();
     for path in files_with(&dir, &["BIN", "bin"]) {
         let bytes = std::fs::read(&path).unwrap();
-        let error = replay_bytes("x", &bytes, &monitor).unwrap_err().to_string();
+        let error = replay_bytes("x", &bytes, &monitor, ReplayOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(
             error.contains("LOG_BITMASK bit 0 (ATTITUDE_FAST"),
             "{error}"
@@ -193,7 +206,7 @@ fn fault_free_multirotor_flights_raise_no_flag_with_the_shipped_weights() {
     assert_eq!(files.len(), 8, "{files:?}");
     let mut false_alarms = Vec::new();
     for path in files {
-        let done = replay_path(&path, &monitor);
+        let done = replay_with(&path, &monitor, FORCED);
         assert_eq!(done.summary.status, FileStatus::Replayed);
         let origin = done.summary.log_start_s.unwrap_or(0.0);
         for fault in &done.summary.faults {
@@ -221,7 +234,7 @@ fn regression_disarmed_bench_log_never_reaches_the_detector() {
         return;
     };
     let monitor = shipped_monitor(&weights);
-    let done = replay_path(&dir.join("pyulog/sample.ulg"), &monitor);
+    let done = replay_with(&dir.join("pyulog/sample.ulg"), &monitor, FORCED);
     assert_eq!(done.summary.status, FileStatus::Replayed);
     let counters = done.summary.counters.expect("replayed files have counters");
     assert!(
@@ -231,4 +244,75 @@ fn regression_disarmed_bench_log_never_reaches_the_detector() {
     );
     assert_eq!(counters.steps, 0, "no residual step while not flying");
     assert!(done.summary.faults.is_empty(), "{:?}", done.summary.faults);
+}
+
+/// Regression (issue 24): the RflyMAD quadrotor's motor-stop log, replayed with the 16-rotor
+/// weights, answered "FAULT: motor 2 (region 1 front-right)" without a word of warning. Its
+/// parameters say MAV_TYPE 2 (quadrotor): refused, with the reason; forced, it replays and the
+/// summary says the flags are another vehicle's motor numbers.
+#[test]
+fn regression_rflymad_quad_log_is_refused_not_answered_with_a_16_rotor_motor() {
+    let Some(dir) = real_data() else { return };
+    let Some(weights) = shipped_weights() else {
+        return;
+    };
+    let monitor = shipped_monitor(&weights);
+    let path = dir.join("rflymad_lerlis/TestCase_1_2000000000.ulg");
+    let refused = replay_path(&path, &monitor);
+    let FileStatus::Refused { reason } = &refused.summary.status else {
+        panic!("not refused: {:?}", refused.summary.status);
+    };
+    assert!(
+        reason.contains("4 rotors")
+            && reason.contains("MAV_TYPE = 2")
+            && reason.contains("hexadecarotor (16 rotors)"),
+        "{reason}"
+    );
+    assert!(refused.replay.is_none() && refused.summary.faults.is_empty());
+    assert!(refused.summary.markdown_row().contains("refused: "));
+
+    let forced = replay_with(&path, &monitor, FORCED);
+    assert_eq!(forced.summary.status, FileStatus::Replayed);
+    assert!(
+        forced
+            .summary
+            .warnings
+            .iter()
+            .any(|w| w.contains("--force-airframe")),
+        "{:?}",
+        forced.summary.warnings
+    );
+    assert!(
+        forced
+            .summary
+            .airframe_check
+            .as_deref()
+            .unwrap()
+            .starts_with("mismatch: ")
+    );
+}
+
+/// Every real log names its vehicle, and none of them is the 16-rotor reference: with the
+/// shipped weights each is refused or unusable, and no flag comes out of any of them.
+#[test]
+fn no_real_log_of_another_vehicle_gets_a_flag_from_the_shipped_weights() {
+    let Some(dir) = real_data() else { return };
+    let Some(weights) = shipped_weights() else {
+        return;
+    };
+    let monitor = shipped_monitor(&weights);
+    for path in files_with(&dir, &["ulg", "tlog"]) {
+        let done = replay_path(&path, &monitor);
+        let name = path.display();
+        assert!(
+            matches!(
+                done.summary.status,
+                FileStatus::Refused { .. } | FileStatus::Unusable { .. }
+            ),
+            "{name}: {:?} ({:?})",
+            done.summary.status,
+            done.summary.airframe_check
+        );
+        assert!(done.summary.faults.is_empty(), "{name}");
+    }
 }

@@ -7,7 +7,7 @@ use std::io::Cursor;
 
 use replay_support::*;
 use rotorfdi::feed::{drive, seconds, sim_samples};
-use rotorfdi::replay::{FileStatus, ReplayEvent, replay_bytes};
+use rotorfdi::replay::{FileStatus, ReplayEvent, ReplayOptions, replay_bytes};
 use rotorfdi::{Monitor, MonitorEvent};
 use rotorfdi_sim::Flight;
 
@@ -67,7 +67,7 @@ fn replayed_sim_log_decides_like_the_in_memory_flight() {
         .into_inner();
     let monitor = throwaway_monitor();
 
-    let from_file = replay_bytes("sim.mcap", &bytes, &monitor).unwrap();
+    let from_file = replay_bytes("sim.mcap", &bytes, &monitor, ReplayOptions::default()).unwrap();
     assert_eq!(from_file.summary.status, FileStatus::Replayed);
     let replay = from_file.replay.as_ref().unwrap();
     let (events, steps) = in_memory(&monitor, &flight);
@@ -118,7 +118,13 @@ fn replay_is_far_faster_than_real_time() {
     let bytes = rotorfdi_sim::log::write_mcap(&flight, Cursor::new(Vec::new()))
         .unwrap()
         .into_inner();
-    let done = replay_bytes("sim.mcap", &bytes, &throwaway_monitor()).unwrap();
+    let done = replay_bytes(
+        "sim.mcap",
+        &bytes,
+        &throwaway_monitor(),
+        ReplayOptions::default(),
+    )
+    .unwrap();
     let speed = done.summary.speed().unwrap();
     // Debug build of our own code on a shared machine: still far faster than the vehicle.
     assert!(speed > 20.0, "replayed at only {speed:.1}× real time");

@@ -13,7 +13,7 @@ use mavlink::dialects::common::{
 use replay_support::*;
 use rotorfdi::InputSet;
 use rotorfdi::link::{FAILURE_TYPE_OFF, FAILURE_UNIT_SYSTEM_MOTOR, SimVehicle};
-use rotorfdi::replay::{ReplayEvent, flight_samples_with_commands, replay_bytes};
+use rotorfdi::replay::{ReplayEvent, ReplayOptions, flight_samples_with_commands, replay_bytes};
 use rotorfdi_flightlog::read_flight;
 use rotorfdi_sim::{Airframe, OutputMap, Scenario, SimOptions, Simulation};
 
@@ -102,7 +102,7 @@ fn the_shipped_commands_set_decides_a_sim_vehicle_tlog() {
     }
     let airframe = Airframe::from_file(&reference_airframe()).unwrap();
     let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
-    let done = replay_bytes("sim.tlog", &sim_tlog(), &monitor).unwrap();
+    let done = replay_bytes("sim.tlog", &sim_tlog(), &monitor, ReplayOptions::default()).unwrap();
     let events = done.replay.unwrap().events;
     let switched = events.iter().any(|e| {
         matches!(

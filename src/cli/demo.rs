@@ -94,8 +94,12 @@ pub fn run(args: DemoArgs) -> Result<ExitCode> {
     );
 
     // From here on only the file is used, exactly as `rotorfdi replay` reads it.
-    let done = replay_file(&log_path, &monitor)
-        .with_context(|| format!("replaying {}", log_path.display()))?;
+    let done = replay_file(
+        &log_path,
+        &monitor,
+        rotorfdi::replay::ReplayOptions::default(),
+    )
+    .with_context(|| format!("replaying {}", log_path.display()))?;
     let Some(replay) = &done.replay else {
         bail!(
             "the simulated log cannot be replayed: {:?}",

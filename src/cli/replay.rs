@@ -5,7 +5,8 @@
 //! `{"event":"summary",...}` line per file; `--summary` prints one Markdown table row per file
 //! instead (with `--json`: only the summary lines). Exit status 0 when every file could be read,
 //! whatever was detected, also when a file was readable but lacked attitude or setpoints (that
-//! is reported as unusable); 2 when any file could not be read at all.
+//! is reported as unusable); 2 when any file could not be read at all, or was refused because
+//! its vehicle is not the weights' airframe (`--force-airframe` replays it anyway).
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -17,8 +18,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::Monitor;
 use rotorfdi::replay::{
-    FileReplay, FileStatus, FileSummary, PlotOptions, ReplayEvent, plot_png, replay_bytes,
-    write_annotated,
+    FileReplay, FileStatus, FileSummary, PlotOptions, ReplayEvent, ReplayOptions, plot_png,
+    replay_bytes, write_annotated,
 };
 use rotorfdi_sim::Airframe;
 use serde::Serialize;
@@ -49,6 +50,11 @@ pub struct ReplayArgs {
     /// JSON lines instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Replay logs whose vehicle is not the weights' airframe (another rotor count, frame or
+    /// motor numbering, as the log's parameters or heartbeat say). Without it such a log is
+    /// refused (exit status 2), because its flags would name the wrong rotors.
+    #[arg(long)]
+    pub force_airframe: bool,
 }
 
 /// Runs the subcommand.
@@ -80,6 +86,9 @@ pub fn run(args: ReplayArgs) -> Result<ExitCode> {
     } else {
         ProgressBar::hidden()
     };
+    let options = ReplayOptions {
+        force_airframe: args.force_airframe,
+    };
     let mut unreadable = 0usize;
     for path in &args.files {
         let name = path.display().to_string();
@@ -94,7 +103,7 @@ pub fn run(args: ReplayArgs) -> Result<ExitCode> {
                 .as_deref()
                 .map(|p| output_path(p, path, "mcap", several)),
         };
-        let summary = match replay_file(path, &monitor) {
+        let summary = match replay_file(path, &monitor, options) {
             Ok(done) => {
                 let mut summary = done.summary.clone();
                 for problem in write_outputs(
@@ -108,6 +117,14 @@ pub fn run(args: ReplayArgs) -> Result<ExitCode> {
                 ) {
                     progress.suspend(|| eprintln!("error: {name}: {problem:#}"));
                     summary.warnings.push(format!("{problem:#}"));
+                }
+                if let FileStatus::Refused { reason } = &summary.status {
+                    unreadable += 1;
+                    progress.suspend(|| {
+                        eprintln!(
+                            "error: {name}: refused: {reason} (--force-airframe replays it anyway)"
+                        );
+                    });
                 }
                 if let FileStatus::Unusable { reason } = &summary.status {
                     // The reader's notes say why (e.g. a format definition that does not parse,
@@ -163,9 +180,14 @@ fn output_path(given: &Path, input: &Path, extension: &str, several: bool) -> Pa
 }
 
 /// Reads and replays one file (the path `replay` and `demo` share).
-pub fn replay_file(path: &Path, monitor: &Monitor) -> Result<FileReplay> {
+pub fn replay_file(path: &Path, monitor: &Monitor, options: ReplayOptions) -> Result<FileReplay> {
     let bytes = std::fs::read(path).context("cannot read the file")?;
-    Ok(replay_bytes(&path.display().to_string(), &bytes, monitor)?)
+    Ok(replay_bytes(
+        &path.display().to_string(),
+        &bytes,
+        monitor,
+        options,
+    )?)
 }
 
 /// Writes the plot and annotated MCAP a file asked for; returns what failed.
@@ -319,7 +341,19 @@ fn print_summary(summary: &FileSummary, table: bool, json: bool) {
             );
             return;
         }
+        FileStatus::Refused { reason } => {
+            println!(
+                "== {}\n  {} file, {:.1} s, refused: {reason}",
+                summary.file,
+                summary.format.as_deref().unwrap_or("?"),
+                summary.duration_s.unwrap_or(0.0)
+            );
+            return;
+        }
         FileStatus::Replayed => {}
+    }
+    if let Some(check) = &summary.airframe_check {
+        println!("  airframe {check}");
     }
     let rate = |r: Option<f64>| r.map_or("?".to_string(), |r| format!("{r:.0} Hz"));
     if let Some(input) = &summary.input {

@@ -138,6 +138,9 @@ pub struct Monitor {
     /// Which autopilot output drives which rotor: how front ends turn an output stream into
     /// per-rotor commands for this airframe.
     output_map: rotorfdi_sim::OutputMap,
+    /// The airframe the models were trained for, when the monitor was built from a file: what
+    /// front ends compare a log's or a vehicle's own description with.
+    airframe: Option<std::sync::Arc<rotorfdi_sim::Airframe>>,
     /// Events of the pipeline event being handed out. Refilled only when empty, so it never
     /// holds more than one pipeline event's worth and never grows past its initial capacity.
     pending: VecDeque<MonitorEvent>,
@@ -163,6 +166,7 @@ impl Monitor {
             commands_fed: false,
             active: InputSet::Attitude,
             output_map: rotorfdi_sim::OutputMap::default(),
+            airframe: None,
             // A step event, an inputs change and whatever the deciding set made of that step.
             pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 2),
             step_events: false,
@@ -200,6 +204,19 @@ impl Monitor {
     pub fn with_output_map(mut self, map: rotorfdi_sim::OutputMap) -> Monitor {
         self.output_map = map;
         self
+    }
+
+    /// Sets the airframe the models were trained for (and its output wiring).
+    pub fn with_airframe(mut self, airframe: rotorfdi_sim::Airframe) -> Monitor {
+        self.output_map = airframe.outputs.clone();
+        self.airframe = Some(std::sync::Arc::new(airframe));
+        self
+    }
+
+    /// The airframe the models were trained for, if the monitor was told
+    /// ([`Monitor::with_airframe`]; [`crate::detector::load_monitor`] always does).
+    pub fn airframe(&self) -> Option<&rotorfdi_sim::Airframe> {
+        self.airframe.as_deref()
     }
 
     /// The airframe's output wiring, for front ends that map output streams to rotors.

@@ -59,7 +59,7 @@ pub fn load_attitude_monitor(dir: &Path, airframe: &Airframe) -> Result<Monitor,
         rate_hz: detector.rate_hz(),
         ..PipelineConfig::default()
     };
-    Ok(Monitor::new(detector, pipeline)?.with_output_map(airframe.outputs.clone()))
+    Ok(Monitor::new(detector, pipeline)?.with_airframe(airframe.clone()))
 }
 
 #[cfg(test)]

@@ -39,6 +39,7 @@
 //! two flat tables, so apart from amortised vector growth it allocates only when the detector
 //! decides; everything expensive (plots, JSON) happens after it.
 
+mod airframe;
 mod annotate;
 mod engine;
 mod events;
@@ -66,6 +67,9 @@ pub use summary::{
 };
 
 use rotorfdi_flightlog::{FlightData, LogError, read_flight};
+use rotorfdi_sim::import::Verdict;
+
+pub use airframe::{AirframeCheck, check_flight};
 
 /// Without the `plot` feature (the lean daemon build) there is no figure to draw: the reason,
 /// never an empty file.
@@ -111,25 +115,54 @@ pub struct FileReplay {
     pub summary: FileSummary,
 }
 
+/// How a replay treats a log whose vehicle is not the weights' airframe.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReplayOptions {
+    /// Replay a log even when it describes another vehicle than the weights' airframe. Its
+    /// flags then name rotors of the wrong vehicle; the summary and a warning say so.
+    pub force_airframe: bool,
+}
+
 /// Reads a log from its bytes and replays it through a copy of `monitor`. `name` is how the
 /// summary refers to the file. An error means the file could not be read at all; a readable
 /// file without attitude or setpoints comes back with `replay: None` and an
-/// [`FileStatus::Unusable`] summary.
-pub fn replay_bytes(name: &str, bytes: &[u8], monitor: &Monitor) -> Result<FileReplay, LogError> {
+/// [`FileStatus::Unusable`] summary, one that describes another vehicle than the monitor's
+/// airframe with `replay: None` and [`FileStatus::Refused`] (unless `options` force it).
+pub fn replay_bytes(
+    name: &str,
+    bytes: &[u8],
+    monitor: &Monitor,
+    options: ReplayOptions,
+) -> Result<FileReplay, LogError> {
     let flight = read_flight(bytes)?;
-    Ok(replay_flight(name, flight, monitor))
+    Ok(replay_flight(name, flight, monitor, options))
 }
 
 /// [`replay_bytes`] for a log already read.
-pub fn replay_flight(name: &str, flight: FlightData, monitor: &Monitor) -> FileReplay {
+pub fn replay_flight(
+    name: &str,
+    flight: FlightData,
+    monitor: &Monitor,
+    options: ReplayOptions,
+) -> FileReplay {
+    let unreplayed = |flight: FlightData, summary: FileSummary| FileReplay {
+        flight,
+        input: InputStats::default(),
+        replay: None,
+        summary,
+    };
     if flight.missing().is_some() {
         let summary = FileSummary::of_flight(name, &flight, None, None);
-        return FileReplay {
-            flight,
-            input: InputStats::default(),
-            replay: None,
-            summary,
+        return unreplayed(flight, summary);
+    }
+    let check = airframe::check_flight(monitor, &flight);
+    if let (Verdict::Mismatch { reason }, false) = (&check.verdict, options.force_airframe) {
+        let mut summary = FileSummary::of_flight(name, &flight, None, None);
+        summary.status = FileStatus::Refused {
+            reason: format!("{reason}; its flags would name the wrong rotors"),
         };
+        summary.airframe_check = Some(check.note);
+        return unreplayed(flight, summary);
     }
     // Commands only where a set reads them: an attitude-only replay stays what it was.
     let converted = if monitor.commands_detector().is_some() {
@@ -142,7 +175,11 @@ pub fn replay_flight(name: &str, flight: FlightData, monitor: &Monitor) -> FileR
         flight_samples(&flight)
     };
     let result = replay(monitor, &converted.samples);
-    let summary = FileSummary::of_flight(name, &flight, Some(&converted.stats), Some(&result));
+    let mut summary = FileSummary::of_flight(name, &flight, Some(&converted.stats), Some(&result));
+    if let Some(warning) = check.warning {
+        summary.warnings.push(warning);
+    }
+    summary.airframe_check = Some(check.note);
     FileReplay {
         flight,
         input: converted.stats,

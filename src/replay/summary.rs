@@ -28,6 +28,13 @@ pub enum FileStatus {
         /// [`FlightData::missing`]'s sentence.
         reason: String,
     },
+    /// Read, but its vehicle is not the weights' airframe (another rotor count, geometry or
+    /// numbering, as its parameters or heartbeat say): not replayed, because its flags would
+    /// name the wrong rotors. `--force-airframe` replays it anyway.
+    Refused {
+        /// What differs.
+        reason: String,
+    },
     /// Could not be read at all (not a supported log, damaged container, I/O error).
     Unreadable {
         /// The reason, with its causes.
@@ -120,6 +127,9 @@ pub struct FileSummary {
     pub skipped: u64,
     /// The reader's notes.
     pub warnings: Vec<String>,
+    /// The log's vehicle against the weights' airframe (`match: …`, `mismatch: …`,
+    /// `unknown: …`); `None` before a replay got that far.
+    pub airframe_check: Option<String>,
     /// Wall seconds of the replay loop.
     pub replay_wall_s: Option<f64>,
 }
@@ -231,6 +241,7 @@ impl FileSummary {
             markers: Vec::new(),
             skipped: 0,
             warnings: Vec::new(),
+            airframe_check: None,
             replay_wall_s: None,
         }
     }
@@ -291,6 +302,7 @@ impl FileSummary {
             }
             FileStatus::Replayed => "ok".to_string(),
             FileStatus::Unusable { reason } => format!("unusable: {reason}"),
+            FileStatus::Refused { reason } => format!("refused: {reason}"),
             FileStatus::Unreadable { error } => format!("unreadable: {error}"),
         };
         let cell = |s: &str| s.replace('|', "\\|").replace('\n', " ");
