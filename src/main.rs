@@ -32,6 +32,8 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Replay flight logs (MCAP, ULog, tlog, DataFlash) through the detector: events, plot, MCAP.
     Replay(cli::replay::ReplayArgs),
+    /// Airframe files from autopilot parameters (`import`), and log-against-airframe checks.
+    Airframe(cli::airframe::AirframeArgs),
     #[cfg(feature = "lab")]
     /// Simulate a motor failure and show the detector catching it, end to end.
     Demo(cli::demo::DemoArgs),
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
         Command::Eval(a) => cli::eval::run(a),
         Command::Run(a) => cli::run::run(a),
         Command::Replay(a) => cli::replay::run(a),
+        Command::Airframe(a) => cli::airframe::run(a),
         #[cfg(feature = "lab")]
         Command::Demo(a) => cli::demo::run(a),
     };

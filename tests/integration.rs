@@ -6,6 +6,7 @@ mod daemon_support;
 mod detector_support;
 mod replay_support;
 
+mod airframe_cli;
 mod baseline;
 mod daemon_commands;
 mod daemon_core;

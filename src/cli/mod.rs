@@ -1,5 +1,6 @@
 //! Subcommand implementations. They are thin: parse, call the library, report.
 
+pub mod airframe;
 pub mod common;
 #[cfg(feature = "lab")]
 pub mod demo;

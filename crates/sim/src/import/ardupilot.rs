@@ -461,8 +461,9 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
             assumed.coaxial_spacing_m, assumed.coaxial_bottom_share
         ));
     }
+    // Three decimals: parameters logged as f32 carry digits nobody set.
     let hover = match params.get("MOT_THST_HOVER") {
-        Some(&h) if h > 0.0 && h < 1.0 => h,
+        Some(&h) if h > 0.0 && h < 1.0 => (h * 1000.0).round() / 1000.0,
         _ => {
             assumptions.push(format!(
                 "hover thrust share {} (MOT_THST_HOVER not set)",
@@ -524,10 +525,18 @@ fn output_map(params: &Parameters, rotors: usize) -> Option<OutputMap> {
     }
     if channels.iter().all(|&c| c > 0) {
         let identity = channels.iter().enumerate().all(|(i, &c)| c == i + 1);
-        return Some(OutputMap {
+        let mut map = OutputMap {
             channels: if identity { Vec::new() } else { channels },
             ..OutputMap::default()
-        });
+        };
+        // MOT_PWM_MIN/MAX = 0 means "the throttle channel's range": left at the default.
+        if let (Some(&lo), Some(&hi)) = (params.get("MOT_PWM_MIN"), params.get("MOT_PWM_MAX"))
+            && lo > 0.0
+            && hi > lo + 100.0
+        {
+            (map.pwm_min_us, map.pwm_max_us) = (lo, hi);
+        }
+        return Some(map);
     }
     None
 }

@@ -195,9 +195,14 @@ fn geometry_difference(
     for (i, (ours, theirs)) in weights.rotor.iter().zip(&vehicle.rotor).enumerate() {
         let motor = i + 1;
         if ours.spin != theirs.spin {
+            let word = |spin: crate::Spin| match spin {
+                crate::Spin::Ccw => "CCW",
+                crate::Spin::Cw => "CW",
+            };
             return Some(format!(
-                "motor {motor} spins {:?} on the vehicle, {:?} in the weights' airframe",
-                theirs.spin, ours.spin
+                "motor {motor} spins {} on the vehicle, {} in the weights' airframe",
+                word(theirs.spin),
+                word(ours.spin)
             ));
         }
         let (a, b) = (angle_deg(ours.position_m), angle_deg(theirs.position_m));

@@ -168,7 +168,16 @@ pub fn to_toml(imported: &Imported) -> String {
     text.push('\n');
     // Serialising a validated airframe cannot fail: every field is a plain number, string,
     // enum or array.
-    text.push_str(&toml::to_string(&imported.airframe).unwrap_or_default());
+    let body = toml::to_string(&imported.airframe).unwrap_or_default();
+    let mut motor = 0;
+    for line in body.lines() {
+        text.push_str(line);
+        if line == "[[rotor]]" {
+            motor += 1;
+            text.push_str(&format!(" # motor {motor}"));
+        }
+        text.push('\n');
+    }
     text
 }
 

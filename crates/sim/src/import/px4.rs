@@ -76,8 +76,9 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
             spin_inertia_kg_m2: 3.0e-5 * ct / 8.0,
         });
     }
+    // Three decimals: parameters logged as f32 carry digits nobody set.
     let hover = match params.get("MPC_THR_HOVER") {
-        Some(&h) if h > 0.0 && h < 1.0 => h,
+        Some(&h) if h > 0.0 && h < 1.0 => (h * 1000.0).round() / 1000.0,
         _ => {
             assumptions.push(format!(
                 "hover thrust share {} (MPC_THR_HOVER not set)",
