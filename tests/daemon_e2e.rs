@@ -31,7 +31,10 @@ fn vehicle(seed: u64) -> SimVehicle {
     let mut scenario = Scenario::from_file(&root().join("sim/scenarios/hover_low.toml")).unwrap();
     publish_at_internal_rate(&mut scenario);
     let sim = Simulation::new(&airframe, &scenario, vec![], seed, SimOptions::default()).unwrap();
-    SimVehicle::new(sim, 1).unwrap()
+    // It answers PARAM_REQUEST_READ with its geometry, as PX4 does.
+    SimVehicle::new(sim, 1)
+        .unwrap()
+        .with_airframe_parameters(&airframe)
 }
 
 fn inject_failure(motor: usize) -> Vec<u8> {
@@ -254,6 +257,12 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
             seen.push(e);
         }
         assert!(seen.iter().any(|e| matches!(e, DaemonEvent::Ready { .. })), "{seen:#?}");
+        // The daemon asked the vehicle for its geometry and found the weights' airframe.
+        assert!(
+            seen.iter().any(|e| matches!(e, DaemonEvent::Airframe { verdict, detail, flagging: true, .. }
+                if verdict == "match" && detail.contains("PX4 CA_ROTOR_COUNT = 16"))),
+            "{seen:#?}"
+        );
         assert!(
             !seen.iter().any(|e| matches!(e, DaemonEvent::FaultDetected { .. })),
             "flagged before the injection: {seen:#?}"
@@ -297,5 +306,68 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
         r.vehicle.await.unwrap();
         let _ = r.stop_daemon.send(());
         r.daemon.await.unwrap();
+    });
+}
+
+#[test]
+fn a_simulated_octa_quad_on_the_16_rotor_weights_gets_no_flag_and_the_reason_once() {
+    // Its heartbeat (octorotor) allows 16 rotors; its answer CA_ROTOR_COUNT = 8 does not.
+    let weights = root().join("weights");
+    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
+        println!("skipping: no shipped weights yet");
+        return;
+    }
+    let reference = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
+    let monitor = rotorfdi::detector::load_monitor(&weights, &reference).unwrap();
+    let core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
+    let octaquad = Airframe::from_file(&root().join("sim/airframes/octaquad.toml")).unwrap();
+    let mut scenario = Scenario::from_file(&root().join("sim/scenarios/hover_low.toml")).unwrap();
+    publish_at_internal_rate(&mut scenario);
+    let sim = Simulation::new(&octaquad, &scenario, vec![], 5, SimOptions::default()).unwrap();
+    let vehicle = SimVehicle::new(sim, 1)
+        .unwrap()
+        .with_airframe_parameters(&octaquad);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let mut r = rig_up(core, vehicle, 4.0).await;
+        let mut seen = Vec::new();
+        let limit = Duration::from_secs(20);
+        let event = wait_for(
+            &mut r.daemon_events,
+            &mut seen,
+            limit,
+            |e| matches!(e, DaemonEvent::Airframe { verdict, .. } if verdict == "mismatch"),
+        )
+        .await;
+        let DaemonEvent::Airframe {
+            detail, flagging, ..
+        } = event
+        else {
+            unreachable!()
+        };
+        assert!(!flagging);
+        assert!(detail.contains("the vehicle has 8 rotors"), "{detail}");
+        r.ground.send(&inject_failure(3)).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(1500)).await;
+        let _ = r.stop_vehicle.send(());
+        let _ = r.vehicle.await.unwrap();
+        let _ = r.stop_daemon.send(());
+        r.daemon.await.unwrap();
+        while let Ok(e) = r.daemon_events.try_recv() {
+            seen.push(e);
+        }
+        assert!(
+            !seen
+                .iter()
+                .any(|e| matches!(e, DaemonEvent::FaultDetected { .. }))
+        );
+        let Some(DaemonEvent::Stopped { counters, .. }) = seen.last() else {
+            panic!("{seen:#?}")
+        };
+        assert!(counters.withheld_samples > 100, "{counters:?}");
     });
 }

@@ -8,6 +8,7 @@ mod replay_support;
 
 mod airframe_cli;
 mod baseline;
+mod daemon_airframe;
 mod daemon_commands;
 mod daemon_core;
 mod daemon_e2e;

@@ -48,7 +48,7 @@ pub fn run(args: &SimArgs, address: &Address) -> Result<ExitCode> {
         options,
     )?;
     let duration_s = sim.truth().plan.duration_s;
-    let vehicle = SimVehicle::new(sim, VEHICLE_SYSTEM_ID)?;
+    let vehicle = SimVehicle::new(sim, VEHICLE_SYSTEM_ID)?.with_airframe_parameters(&airframe);
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()

@@ -114,6 +114,18 @@ pub enum DaemonEvent {
         /// Vehicle time now, seconds.
         vehicle_time_s: f64,
     },
+    /// The vehicle was judged against the weights' airframe (its heartbeat type, then its
+    /// frame parameters as they arrive); reported whenever the verdict changes.
+    Airframe {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// `match`, `mismatch` or `unknown`.
+        verdict: String,
+        /// The evidence, or what differs, in words.
+        detail: String,
+        /// Whether the detector may flag: false on a mismatch (it is then fed nothing).
+        flagging: bool,
+    },
     /// With signing required: the first frame refused for this reason (later ones are only
     /// counted, in `stopped`).
     SigningRefused {
@@ -229,9 +241,10 @@ pub struct DaemonCounters {
     /// Of those from the vehicle, the ones not answered because an answer had just gone out.
     #[serde(default)]
     pub unanswered_commands: u64,
-    /// Attitude samples fed to the detector.
+    /// Attitude samples from the vehicle (fed to the detector unless withheld, see
+    /// `withheld_samples`).
     pub attitude_samples: u64,
-    /// Setpoint samples fed to the detector.
+    /// Setpoint samples from the vehicle (likewise).
     pub setpoint_samples: u64,
     /// Motor-command samples pushed (mapped onto every rotor), when the detector reads them.
     #[serde(default)]
@@ -240,6 +253,13 @@ pub struct DaemonCounters {
     pub unused_attitude_messages: u64,
     /// Frames we sent.
     pub frames_sent: u64,
+    /// `PARAM_REQUEST_READ`s sent to learn the vehicle's airframe.
+    #[serde(default)]
+    pub parameter_requests: u64,
+    /// Attitude and setpoint samples withheld from the detector because the vehicle is not
+    /// the weights' airframe.
+    #[serde(default)]
+    pub withheld_samples: u64,
     /// Framing losses.
     pub parse: ParseCounters,
     /// Frames refused by the signing rules (`None`: no key, signed frames taken unverified).

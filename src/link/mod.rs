@@ -93,6 +93,8 @@ pub use signing::{
     signature_timestamp,
 };
 mod vehicle;
+mod vehicle_events;
+mod vehicle_params;
 pub use vehicle::{
     DEFAULT_ACTUATOR_OUTPUT_HZ, DEFAULT_ATTITUDE_HZ, DEFAULT_ATTITUDE_TARGET_HZ, FAILURE_TYPE_OFF,
     FAILURE_TYPE_OK, FAILURE_UNIT_SYSTEM_MOTOR, INTERNAL_PUBLISH_RATE_HZ, SimVehicle, VehicleError,

@@ -4,7 +4,8 @@ use mavlink::MessageData;
 use mavlink::dialects::common::{
     ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA, COMMAND_ACK_DATA,
     COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavResult,
-    MavSeverity, MavState, MavType, NAMED_VALUE_INT_DATA, SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA,
+    MavSeverity, MavState, MavType, NAMED_VALUE_INT_DATA, PARAM_REQUEST_READ_DATA,
+    SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA,
 };
 
 /// `ATTITUDE` message id.
@@ -113,6 +114,35 @@ pub fn statustext_fault(motor: usize, region: usize) -> MavMessage {
         ..STATUSTEXT_DATA::DEFAULT
     })
 }
+
+/// `PARAM_REQUEST_READ` of `name` (by name: index −1).
+pub fn param_request_read(target: (u8, u8), name: &str) -> MavMessage {
+    MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: target.0,
+        target_component: target.1,
+        param_id: name.into(),
+    })
+}
+
+/// The one `STATUSTEXT` (warning) saying the detector is off because the vehicle is not the
+/// weights' airframe: `FDI off: vehicle is not hexadecarotor`, cut to the field's 50 bytes.
+pub fn statustext_airframe_mismatch(airframe: &str) -> MavMessage {
+    let mut text = format!("FDI off: vehicle is not {airframe}");
+    let mut end = text.len().min(STATUSTEXT_LEN);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    text.truncate(end);
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity: MavSeverity::MAV_SEVERITY_WARNING,
+        text: text.as_str().into(),
+        ..STATUSTEXT_DATA::DEFAULT
+    })
+}
+
+/// Bytes in a `STATUSTEXT` text field.
+const STATUSTEXT_LEN: usize = 50;
 
 /// `FDI: motor 8 failed (region 4)`.
 pub fn fault_text(motor: usize, region: usize) -> String {

@@ -12,11 +12,11 @@ use mavlink::dialects::common::{
 use rotorfdi_residual::attitude::quaternion_to_euler;
 use rotorfdi_sim::flight::{AttitudeSample, MotorSample, SetpointSample};
 use rotorfdi_sim::{Fault, Flight, Published, Range, Scenario, SimError, Simulation};
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::frame::{FrameEncoder, FrameParser, ParsedFrame};
 use super::protocol;
+pub use super::vehicle_events::VehicleEvent;
 
 /// Rate at which the simulation publishes internally; MAVLink streams are decimated from it to
 /// the requested intervals, as PX4 streams decimate uORB topics.
@@ -56,73 +56,6 @@ pub enum VehicleError {
     /// The simulation refused something.
     #[error(transparent)]
     Sim(#[from] SimError),
-}
-
-/// What the simulated vehicle did.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "event", rename_all = "snake_case")]
-pub enum VehicleEvent {
-    /// A stream interval was set by `MAV_CMD_SET_MESSAGE_INTERVAL`.
-    IntervalSet {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-        /// Message id.
-        message_id: u32,
-        /// New interval, µs (`None` = stream off).
-        interval_us: Option<u64>,
-    },
-    /// `MAV_CMD_INJECT_FAILURE` stopped motors.
-    Injected {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-        /// Vehicle time, seconds.
-        vehicle_time_s: f64,
-        /// Motors stopped.
-        motors: Vec<usize>,
-    },
-    /// `MAV_CMD_INJECT_FAILURE` with `FAILURE_TYPE_OK` cleared motor failures.
-    Cleared {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-        /// Motors repaired.
-        motors: Vec<usize>,
-    },
-    /// A command was refused.
-    Refused {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-        /// `MAV_CMD_*`.
-        command: String,
-        /// `MAV_RESULT_*`.
-        result: String,
-    },
-    /// The fault manager reallocated on `B_f` after a new `FDI_MASK`.
-    Reallocated {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-        /// Vehicle time, seconds.
-        vehicle_time_s: f64,
-        /// The mask received (bit i-1 = motor i).
-        mask: u32,
-        /// Motors the allocator now avoids.
-        motors: Vec<usize>,
-    },
-    /// Once per second of flight: how well the vehicle tracks its setpoint.
-    Status {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-        /// Largest angle between attitude setpoint and estimate over the last second, degrees.
-        max_attitude_error_deg: f64,
-        /// Motors with an active injected failure.
-        failed_motors: Vec<usize>,
-        /// Motors the allocator avoids.
-        reallocated_motors: Vec<usize>,
-    },
-    /// The scenario's duration has been flown.
-    Finished {
-        /// Flight time, seconds.
-        flight_time_s: f64,
-    },
 }
 
 /// One decimated MAVLink stream.
@@ -182,6 +115,8 @@ pub struct SimVehicle {
     parser: FrameParser,
     encoder: FrameEncoder,
     mav_type: MavType,
+    /// Answered to `PARAM_REQUEST_READ` (empty unless [`SimVehicle::with_airframe_parameters`]).
+    parameters: super::vehicle_params::VehicleParameters,
     streams: [Stream; 4],
     next_heartbeat_s: f64,
     next_status_s: f64,
@@ -226,6 +161,7 @@ impl SimVehicle {
             parser: FrameParser::new(),
             encoder: FrameEncoder::new(system_id, 1),
             mav_type,
+            parameters: Default::default(),
             streams: [
                 Stream::new(ATTITUDE_DATA::ID, DEFAULT_ATTITUDE_HZ),
                 Stream::new(ATTITUDE_TARGET_DATA::ID, DEFAULT_ATTITUDE_TARGET_HZ),
@@ -247,6 +183,14 @@ impl SimVehicle {
             sim,
             outbox: VehicleOutbox::default(),
         })
+    }
+
+    /// Answers `PARAM_REQUEST_READ` with `airframe`'s geometry as PX4's control-allocation
+    /// parameters, as a PX4 vehicle would (`rotorfdi sim-mavlink` does this).
+    pub fn with_airframe_parameters(mut self, airframe: &rotorfdi_sim::Airframe) -> SimVehicle {
+        self.parameters =
+            super::vehicle_params::VehicleParameters::of_airframe(airframe, self.mav_type as u8);
+        self
     }
 
     /// The simulation (ground truth, state).
@@ -463,6 +407,14 @@ impl SimVehicle {
     fn handle_frame(&mut self, frame: ParsedFrame) {
         if let Some(mask) = protocol::fdi_mask_of(&frame.message) {
             self.apply_mask(mask);
+            return;
+        }
+        if let MavMessage::PARAM_REQUEST_READ(request) = &frame.message {
+            if request.target_system == self.encoder.system_id
+                && let Some(answer) = self.parameters.answer(request)
+            {
+                self.send(&answer);
+            }
             return;
         }
         let MavMessage::COMMAND_LONG(command) = &frame.message else {

@@ -3,6 +3,7 @@
 //! monitor, `streams` keeps the link healthy.
 
 mod config;
+mod identity;
 mod outputs;
 mod samples;
 mod streams;
@@ -90,6 +91,8 @@ pub struct DaemonCore {
     /// The latest injected wall clock.
     clock_s: f64,
     next_ack_at: f64,
+    /// What the vehicle said about its airframe, and the verdict.
+    identity: identity::Identity,
 }
 
 impl DaemonCore {
@@ -142,6 +145,7 @@ impl DaemonCore {
             unix_offset_s: 0.0,
             clock_s: f64::NEG_INFINITY,
             next_ack_at: f64::NEG_INFINITY,
+            identity: identity::Identity::default(),
         })
     }
 
@@ -415,6 +419,7 @@ impl DaemonCore {
             MavMessage::ACTUATOR_OUTPUT_STATUS(m) => self.on_actuator_status(now, &m),
             MavMessage::SERVO_OUTPUT_RAW(m) => self.on_servo_output(now, &m),
             MavMessage::COMMAND_ACK(ack) => self.on_ack(now, &ack),
+            MavMessage::PARAM_VALUE(p) => self.on_param_value(now, &p),
             _ => {}
         }
     }
@@ -471,5 +476,6 @@ impl DaemonCore {
         self.next_heartbeat_at = now;
         self.next_mask_at = now;
         self.request_intervals(now);
+        self.ask_airframe(now, heartbeat.mavtype, heartbeat.autopilot);
     }
 }

@@ -116,8 +116,12 @@ impl DaemonCore {
         // One instant is pushed once, whatever arrives for it later.
         assembly.time_us = None;
         assembly.values.fill(f32::NAN);
-        self.counters.command_samples += 1;
         self.commands_rate.record(now);
+        if self.identity.refused() {
+            self.counters.withheld_samples += 1;
+            return;
+        }
+        self.counters.command_samples += 1;
         self.monitor.push_commands(&sample);
         self.after_sample(now);
     }

@@ -121,6 +121,10 @@ impl DaemonCore {
             q,
             body_rates,
         });
+        if self.identity.refused() {
+            self.counters.withheld_samples += 1;
+            return;
+        }
         self.monitor.push_measured(&MeasuredSample {
             time_s: f64::from(time_boot_ms) / 1000.0,
             attitude,
@@ -146,6 +150,10 @@ impl DaemonCore {
             body_rates: [t.body_roll_rate, t.body_pitch_rate, t.body_yaw_rate].map(f64::from),
             thrust: f64::from(t.thrust),
         });
+        if self.identity.refused() {
+            self.counters.withheld_samples += 1;
+            return;
+        }
         self.monitor.push_setpoint(&SetpointSample {
             time_s: f64::from(t.time_boot_ms) / 1000.0,
             attitude: Attitude::Quaternion(q),
@@ -183,6 +191,8 @@ impl DaemonCore {
                 self.rate_state = RateState::Unknown;
                 self.latest_vehicle_ms = Some(time_boot_ms);
                 self.request_intervals(now);
+                // The frame may have been changed before the reboot: ask again.
+                self.reask_airframe(now);
                 self.publish_mask_if_changed(now);
             }
             Some(latest) => self.latest_vehicle_ms = Some(latest.max(time_boot_ms)),
