@@ -25,6 +25,7 @@ mod detector_logic;
 mod detector_monitor;
 mod detector_props;
 mod detector_release;
+mod detector_single_rotor;
 mod detector_steady;
 mod detector_streams;
 mod detector_validation;

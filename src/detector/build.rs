@@ -132,6 +132,10 @@ pub(super) fn build(
     }
     let mut stages = Vec::with_capacity(slots.len());
     for (slot, part) in slots.into_iter().zip(&partition.regions) {
+        let slot = match (slot, part.motors.as_slice()) {
+            (None, &[motor]) => Some(LocatorStage::single(motor)),
+            (slot, _) => slot,
+        };
         let stage = slot.ok_or_else(|| DetectorError::MissingLocator {
             region: part.number,
             name: part.name,

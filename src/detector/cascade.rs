@@ -252,7 +252,7 @@ impl Detector {
     /// window (construction checked that they agree); [`Detector::locator_models`] lists all.
     pub fn locator_model(&self, number: usize) -> Option<&Model> {
         let index = self.region_index(number)?;
-        self.locators.get(index).map(LocatorStage::model)
+        self.locators.get(index).and_then(LocatorStage::model)
     }
 
     /// Every model of region `number`'s locator: one, or the members of an ensemble whose
@@ -492,6 +492,20 @@ impl Detector {
         time_s: f64,
         events: &mut DetectorEvents,
     ) -> Phase {
+        let single = self
+            .locators
+            .get(locating.evidence.region)
+            .is_some_and(LocatorStage::is_single);
+        if single {
+            // One rotor in the region: confirming it named the rotor; there is no model.
+            return match self.decide(&locating, 0, DecisionBasis::OnlyRotorInRegion, time_s) {
+                Some(decision) => {
+                    events.push(DetectorEvent::FaultDetected(decision));
+                    Phase::Latched
+                }
+                None => Phase::Locating(locating),
+            };
+        }
         self.run_locator(&mut locating.evidence, time_s);
         let evidence = locating.evidence;
         let classes = self.locator_probabilities.len;
@@ -586,6 +600,7 @@ impl Detector {
                     .map(|sum| sum / runs)
                     .collect()
             }
+            DecisionBasis::OnlyRotorInRegion => vec![1.0],
         };
         let decision = FaultDecision {
             region: region.number,

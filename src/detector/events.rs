@@ -29,6 +29,9 @@ pub enum DecisionBasis {
     /// No motor was confident enough in time: after `locator_max_wait_steps` runs the motor
     /// with the highest mean probability was taken.
     MeanProbability,
+    /// The confirmed region has one rotor (a quadrotor's regions, a hexa's rotors on the
+    /// y axis): the region model named it, and no locator exists for it.
+    OnlyRotorInRegion,
 }
 
 /// The one decision a detector makes before it latches.

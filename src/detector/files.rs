@@ -182,6 +182,10 @@ impl Detector {
         let mut locators = Vec::with_capacity(partition.regions.len());
         for part in &partition.regions {
             let path = dir.join(locator_file_name(part.number));
+            if !path.is_file() && part.motors.len() == 1 {
+                // One rotor in the region: confirming the region names it; no model to load.
+                continue;
+            }
             if !path.is_file() {
                 return Err(DetectorError::MissingLocatorFile {
                     region: part.number,

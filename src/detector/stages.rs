@@ -191,9 +191,26 @@ impl LocatorStage {
         }
     }
 
-    /// The first member, whose metadata speaks for the stage (classes, window, features).
-    pub(super) fn model(&self) -> &Model {
-        &self.members[0].model
+    /// The stage of a region of one rotor (a quadrotor's, a hexa's rotor on the y axis): no
+    /// model and no window, because confirming the region already names the rotor. The
+    /// cascade decides on the confirmation itself ([`LocatorStage::is_single`]).
+    pub(super) fn single(motor: usize) -> Self {
+        LocatorStage {
+            members: Vec::new(),
+            class_motors: vec![Some(motor)],
+            mean: MeanOutput::new(1),
+        }
+    }
+
+    /// True for a one-rotor region's stage ([`LocatorStage::single`]).
+    pub(super) fn is_single(&self) -> bool {
+        self.members.is_empty()
+    }
+
+    /// The first member, whose metadata speaks for the stage (classes, window, features);
+    /// `None` for a one-rotor region, which has no model.
+    pub(super) fn model(&self) -> Option<&Model> {
+        self.members.first().map(|m| &m.model)
     }
 
     pub(super) fn push(&mut self, step: &ResidualStep) {

@@ -15,7 +15,6 @@ use crate::dataset::{
 use crate::export::{digest_hex, export_model, git_commit, model_meta};
 use crate::flights::{FlightSet, generate_flights};
 use crate::metrics::Metrics;
-use crate::model::LstmClassifier;
 use crate::progress::Progress;
 use crate::train::{EpochReport, TrainConfig, train};
 use crate::{Split, TrainError};
@@ -94,7 +93,8 @@ pub struct ModelEntry {
     pub dataset: DatasetSizes,
     /// Hyperparameters.
     pub hyperparameters: TrainConfig,
-    /// False for a single-motor region, whose locator has nothing to decide.
+    /// Always true since one-rotor regions get no locator at all; kept so that older cards
+    /// (which listed an untrained locator for such regions) still read.
     pub trained: bool,
     /// Best (restored) epoch.
     pub best_epoch: usize,
@@ -246,7 +246,9 @@ pub fn train_members(
             "locator_hard_negative_model",
         )?,
     };
-    for region in locators {
+    // A region of one rotor (a quadrotor's, a hexa's rotor on the y axis) has nothing to
+    // locate: the detector decides on the region alone, and no model is written for it.
+    for region in locators.iter().filter(|r| r.motors.len() > 1) {
         let task = locator_dataset_mined(&set, region, &config.dataset, locator_miner.as_ref());
         let (entry, epochs) = train_and_export(
             &set,
@@ -352,16 +354,7 @@ fn train_and_export(
         git_commit: commit.to_owned(),
         member_of,
     };
-    let (weights, epochs) = if task.classes.len() < 2 {
-        // One motor in the region: the locator's answer is fixed, training would learn nothing.
-        let model = LstmClassifier::new(
-            task.features.len(),
-            &train_config.hidden,
-            task.classes.len(),
-            train_config.seed,
-        )?;
-        (model.to_weights()?, Vec::new())
-    } else {
+    let (weights, epochs) = {
         let outcome = train(task, train_config, progress)?;
         entry.trained = true;
         entry.best_epoch = outcome.best_epoch;
