@@ -54,7 +54,7 @@ fn root() -> PathBuf {
 }
 
 fn shipped_monitor() -> Result<Monitor> {
-    let weights = root().join("weights");
+    let weights = root().join("weights/hexadecarotor");
     let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml"))?;
     rotorfdi::detector::load_monitor(&weights, &airframe).context("loading the shipped weights")
 }

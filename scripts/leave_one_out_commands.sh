@@ -26,8 +26,8 @@ cargo build --release -q -p rotorfdi -p rotorfdi-train
 for member in "$@"; do
     out="$ROOT/$member"
     mkdir -p "$out/commands"
-    cp weights/*.safetensors weights/detector.json weights/model-card.json "$out/"
-    cp weights/commands/detector.json "$out/commands/"
+    cp weights/hexadecarotor/*.safetensors weights/hexadecarotor/detector.json weights/hexadecarotor/model-card.json "$out/"
+    cp weights/hexadecarotor/commands/detector.json "$out/commands/"
     hold=()
     [ "$member" = all ] || hold=(--hold-out-physics "$member")
     common=(--airframe sim/airframes/hexadecarotor.toml --scenarios sim/scenarios

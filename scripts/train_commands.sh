@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the with-commands set into weights/commands/ (or $OUT): a region model and four
+# Trains the with-commands set into weights/hexadecarotor/commands/ (or $OUT): a region model and four
 # locators that read the fourteen attitude columns plus every rotor's motor-command spread and
 # its change (`command_N`, `command_change_N`, see crates/residual/src/commands.rs), on the
 # scenarios' whole physics family with the published commands' thrust curve and PWM
@@ -7,7 +7,7 @@
 # and the set was trained within one session (flights and windows at about 60 %).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=${OUT:-weights/commands}
+OUT=${OUT:-weights/hexadecarotor/commands}
 ROTORS=${ROTORS:-16}
 mkdir -p "$OUT"
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the shipped set into weights/ (or $OUT): the region model, then the four locators (and
+# Trains the shipped set into weights/<airframe>/ (or $OUT): the region model, then the four locators (and
 # with MEMBER2=1 a second locator ensemble member), all on the scenarios' whole physics family.
 # A locator window rarely repeats a flight: 1,280 flights per motor for 4,800 windows each. Each
 # step rewrites its models and its part of the model card; SKIP_REGION=1 keeps $OUT's region
@@ -7,10 +7,10 @@
 # slower.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=${OUT:-weights}
 # AIRFRAME: the airframe file the set is for; TRAIN_BIN: a built rotorfdi-train to run instead
 # of `cargo run` (so that a long run does not pick up edits made meanwhile).
 AIRFRAME=${AIRFRAME:-sim/airframes/hexadecarotor.toml}
+OUT=${OUT:-weights/$(basename "$AIRFRAME" .toml)}
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 FEATURES=${FEATURES:-roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint}
 TRAIN="${TRAIN_BIN:-cargo run --release -q -p rotorfdi-train --} --airframe $AIRFRAME --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"

@@ -230,7 +230,7 @@ fn the_sim_vehicle_and_the_daemon_negotiate_streams_and_take_an_injected_failure
 
 #[test]
 fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
-    let weights = root().join("weights");
+    let weights = root().join("weights/hexadecarotor");
     if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
         println!("skipping: no shipped weights yet");
         return;
@@ -312,7 +312,7 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
 #[test]
 fn a_simulated_octa_quad_on_the_16_rotor_weights_gets_no_flag_and_the_reason_once() {
     // Its heartbeat (octorotor) allows 16 rotors; its answer CA_ROTOR_COUNT = 8 does not.
-    let weights = root().join("weights");
+    let weights = root().join("weights/hexadecarotor");
     if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
         println!("skipping: no shipped weights yet");
         return;

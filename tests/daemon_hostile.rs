@@ -300,7 +300,7 @@ fn a_20k_msg_per_s_flood_for_2_s_is_counted_not_stored_and_never_amplified() {
 /// The shipped detector, if this checkout has weights.
 fn shipped_monitor() -> Option<rotorfdi::detector::Monitor> {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let weights = root.join("weights");
+    let weights = root.join("weights/hexadecarotor");
     if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
         return None;
     }

@@ -44,7 +44,7 @@ pub fn real_data() -> Option<PathBuf> {
 
 /// The shipped weights folder, or `None` (with the reason printed) until models are trained.
 pub fn shipped_weights() -> Option<PathBuf> {
-    let dir = root().join("weights");
+    let dir = root().join("weights/hexadecarotor");
     if dir.join(REGION_FILE).is_file() {
         Some(dir)
     } else {

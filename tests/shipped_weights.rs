@@ -31,7 +31,7 @@ fn scenarios() -> Vec<Scenario> {
 
 #[test]
 fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
-    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/hexadecarotor");
     let airframe = Airframe::from_file(&reference_airframe()).unwrap();
     let monitor = shipped_monitor(&weights);
     let plan = EvalPlan {
@@ -132,7 +132,7 @@ const MAX_FALSE_ALARMS_WITH_COMMANDS: usize = 1;
 #[test]
 fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_physics() {
     use rotorfdi_sim::{ControllerKind, FaultKind, PhysicsMember};
-    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/hexadecarotor");
     let airframe = Airframe::from_file(&reference_airframe()).unwrap();
     let mut scenarios = scenarios();
     for s in &mut scenarios {

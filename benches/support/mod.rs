@@ -28,7 +28,7 @@ pub fn root() -> PathBuf {
 
 /// The shipped weights folder.
 pub fn weights_dir() -> PathBuf {
-    root().join("weights")
+    root().join("weights/hexadecarotor")
 }
 
 /// The reference airframe the shipped weights were trained for.

@@ -513,7 +513,7 @@ fn ulog_seeds() -> Vec<Seed> {
 /// The shipped region model, and a tiny two-layer locator.
 fn weights_seeds() -> Result<Vec<Seed>, SeedError> {
     let mut seeds = Vec::new();
-    let shipped = repo_root().join("weights/region.safetensors");
+    let shipped = repo_root().join("weights/hexadecarotor/region.safetensors");
     if let Ok(bytes) = std::fs::read(&shipped) {
         seeds.push(("shipped-region.safetensors".to_string(), bytes));
     }

@@ -22,6 +22,40 @@ pub fn shipped(relative: &str) -> PathBuf {
     installed.filter(|path| path.exists()).unwrap_or(here)
 }
 
+/// The weights folder for `airframe`: `given` (`--weights`) when there is one, else the
+/// shipped `weights/<airframe name>/`. An airframe without a shipped set is an error that
+/// lists the sets there are and how to train one.
+pub fn weights_for(given: Option<&Path>, airframe: &Airframe) -> Result<PathBuf> {
+    if let Some(dir) = given {
+        return Ok(dir.to_path_buf());
+    }
+    let dir = shipped(&format!("weights/{}", airframe.name));
+    if dir.is_dir() {
+        return Ok(dir);
+    }
+    let mut sets: Vec<String> = std::fs::read_dir(shipped("weights"))
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .filter(|e| e.path().join(rotorfdi::detector::REGION_FILE).is_file())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    sets.sort();
+    anyhow::bail!(
+        "no weights for airframe {:?}: {} does not exist (sets shipped: {}); train one with \
+         `AIRFRAME=<airframe file> scripts/train_shipped.sh` or pass --weights",
+        airframe.name,
+        dir.display(),
+        if sets.is_empty() {
+            "none".to_string()
+        } else {
+            sets.join(", ")
+        }
+    )
+}
+
 #[cfg(feature = "lab")]
 /// Every scenario file named directly or inside a named folder, sorted for determinism.
 pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {

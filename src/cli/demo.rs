@@ -39,16 +39,17 @@ pub struct DemoArgs {
     /// Folder for flight.mcap, figure18.png and annotated.mcap.
     #[arg(long, default_value = "demo-out")]
     pub out_dir: PathBuf,
-    /// Folder with the trained weights.
-    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
-    pub weights: PathBuf,
+    /// Folder with the trained weights (default: `weights/<airframe name>/`).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
 }
 
 /// Runs the subcommand.
 pub fn run(args: DemoArgs) -> Result<ExitCode> {
     let airframe = Airframe::from_file(&args.airframe)
         .with_context(|| format!("reading airframe {}", args.airframe.display()))?;
-    let monitor = load_monitor(&args.weights, &airframe)?;
+    let weights = super::common::weights_for(args.weights.as_deref(), &airframe)?;
+    let monitor = load_monitor(&weights, &airframe)?;
     let scenario = Scenario::from_file(&args.scenario)
         .with_context(|| format!("reading scenario {}", args.scenario.display()))?;
     if !(args.fault_time.is_finite() && args.fault_time >= 0.0) {

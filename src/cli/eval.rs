@@ -20,9 +20,10 @@ use rotorfdi::DetectorConfig;
 /// Arguments of `rotorfdi eval`.
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// Folder with region.safetensors and locator-r*.safetensors.
-    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
-    pub weights: PathBuf,
+    /// Folder with region.safetensors and locator-r*.safetensors (default: the shipped set
+    /// for the airframe, `weights/<airframe name>/`).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
     /// Airframe file the weights were trained for.
     #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
@@ -123,10 +124,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     for scenario in &mut scenarios {
         stress.override_randomization(&mut scenario.randomization);
     }
+    let weights = super::common::weights_for(args.weights.as_deref(), &airframe)?;
     let mut monitor = if args.attitude_only {
-        load_attitude_monitor(&args.weights, &airframe)?
+        load_attitude_monitor(&weights, &airframe)?
     } else {
-        load_monitor(&args.weights, &airframe)?
+        load_monitor(&weights, &airframe)?
     };
     if let Some(path) = &args.detector_config {
         monitor
@@ -204,7 +206,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     };
     if args.write_card {
         let command = std::env::args().collect::<Vec<_>>().join(" ");
-        write_card(&args.weights, figures(("command", command.into())))?;
+        write_card(&weights, figures(("command", command.into())))?;
     }
     if args.json {
         let report = figures(("flights", serde_json::to_value(&results)?));
@@ -212,7 +214,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     } else {
         println!(
             "## rotorfdi eval: {} on {}\n",
-            args.weights.display(),
+            weights.display(),
             airframe.name
         );
         println!(

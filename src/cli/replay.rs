@@ -32,9 +32,10 @@ pub struct ReplayArgs {
     /// Flight logs: MCAP (PX4 ROS 2 topics, our simulator), PX4 ULog, MAVLink tlog or ArduPilot DataFlash (.BIN).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
-    /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json.
-    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
-    pub weights: PathBuf,
+    /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json
+    /// (default: the shipped set for the airframe, `weights/<airframe name>/`).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
     /// Airframe file the weights were trained for.
     #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
@@ -67,7 +68,8 @@ pub fn run(args: ReplayArgs) -> Result<ExitCode> {
     }
     let airframe = Airframe::from_file(&args.airframe)
         .with_context(|| format!("reading airframe {}", args.airframe.display()))?;
-    let monitor = load_monitor(&args.weights, &airframe)?;
+    let weights = super::common::weights_for(args.weights.as_deref(), &airframe)?;
+    let monitor = load_monitor(&weights, &airframe)?;
     let several = args.files.len() > 1;
     for dir in [&args.plot, &args.mcap_out].into_iter().flatten() {
         if several {

@@ -27,9 +27,10 @@ pub struct RunArgs {
     /// Send as this component id (default 191, MAV_COMP_ID_ONBOARD_COMPUTER).
     #[arg(long, default_value_t = rotorfdi::link::DEFAULT_COMPONENT_ID)]
     pub component_id: u8,
-    /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json.
-    #[arg(long, default_value_os_t = super::common::shipped("weights"))]
-    pub weights: PathBuf,
+    /// Folder with region.safetensors, locator-r*.safetensors and optionally detector.json
+    /// (default: the shipped set for the airframe, `weights/<airframe name>/`).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
     /// Airframe file the weights were trained for.
     #[arg(long, default_value_os_t = super::common::shipped("sim/airframes/hexadecarotor.toml"))]
     pub airframe: PathBuf,
@@ -83,7 +84,8 @@ fn dated_recording_name() -> String {
 pub fn run(args: RunArgs) -> Result<ExitCode> {
     let airframe = Airframe::from_file(&args.airframe)
         .with_context(|| format!("reading airframe {}", args.airframe.display()))?;
-    let monitor = load_monitor(&args.weights, &airframe)?;
+    let weights = super::common::weights_for(args.weights.as_deref(), &airframe)?;
+    let monitor = load_monitor(&weights, &airframe)?;
     let config = DaemonConfig {
         vehicle_system_id: args.system_id,
         own_system_id: args.own_system_id,

@@ -20,9 +20,10 @@ struct Args {
     /// Directory of scenario TOML files (all `*.toml` in it), or a single scenario file.
     #[arg(long)]
     scenarios: PathBuf,
-    /// Output directory for the weights and the model card.
-    #[arg(long, default_value = "weights")]
-    out: PathBuf,
+    /// Output directory for the weights and the model card (default: `weights/<airframe name>`,
+    /// the folder the detector looks in for that airframe).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Run seed: flights, faults, splits, sampling, augmentation, initial weights, shuffles.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -350,17 +351,21 @@ fn main() -> Result<()> {
         None => 1,
         Some(k) => usize::try_from(k).context("--member")?,
     };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("weights").join(&airframe.name));
     let card = train_members(
         &airframe,
         &scenarios,
         &config,
         selection,
         member,
-        &args.out,
+        &out,
         &Progress::visible(),
     )?;
     if selection != ModelSelection::All {
-        merge_card(&args.out, &card, selection, member)?;
+        merge_card(&out, &card, selection, member)?;
     }
     eprintln!(
         "dataset: {} flights in {:.1} s; total {:.1} s",
@@ -378,7 +383,7 @@ fn main() -> Result<()> {
             score(&model.test)
         );
     }
-    eprintln!("wrote {}", args.out.join("model-card.json").display());
+    eprintln!("wrote {}", out.join("model-card.json").display());
     Ok(())
 }
 
