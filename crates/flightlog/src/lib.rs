@@ -140,6 +140,7 @@ pub use msgs::{
 };
 pub use params_file::{ParameterFile, ParameterFileError, parse_parameter_file};
 pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};
+pub use tlog::decode_param_value;
 pub use tlog::{ServoPortWidth, TlogStats, place_servo_outputs, read_tlog, unwrap_wrapped_us};
 pub use ulog::{LOG_LEVEL_CRITICAL, LOG_LEVEL_INFO, UlogStats, UlogWriter, read_ulog};
 pub use writer::{

@@ -11,6 +11,10 @@
 //! # Layers, as in PX4's control allocator
 //! - [`airframe`]: the vehicle as data (TOML in `sim/airframes/`). Nothing else in the code
 //!   assumes a rotor count.
+//! - [`import`]: airframes from the autopilot's own parameters (PX4 `CA_ROTOR*`, ArduPilot
+//!   `FRAME_CLASS`/`FRAME_TYPE` motor tables), and the check that a vehicle is the airframe a
+//!   set of weights was trained for. The shipped files other than the reference are numbered
+//!   as ArduPilot's tables number them, and a test imports each from its table.
 //! - [`outputs`]: which autopilot output drives which rotor (an airframe's optional
 //!   `[outputs]` table: channel per motor, PWM range), so motor commands read from a log or a
 //!   link reach the right rotor.

@@ -50,6 +50,7 @@ use crate::flight::{
 pub use frames::TlogStats;
 pub(crate) use frames::looks_like_tlog;
 pub use outputs::{ServoPortWidth, place_servo_outputs, unwrap_u32 as unwrap_wrapped_us};
+pub use params::decode_param_value;
 
 /// A backwards jump in `time_boot_ms` larger than this is taken as a vehicle reboot.
 const REBOOT_JUMP_US: u64 = 1_000_000;

@@ -54,6 +54,17 @@ impl SentParameter {
     }
 }
 
+/// One `PARAM_VALUE` as name and value, the value decoded as `autopilot` encodes integers;
+/// `None` when the name is not text. For live links (the daemon) as for logs.
+pub fn decode_param_value(
+    message: &PARAM_VALUE_DATA,
+    autopilot: Option<MavAutopilot>,
+) -> Option<(String, f64)> {
+    let sent = SentParameter::from_message((0, 0), message)?;
+    let value = sent.value(autopilot);
+    Some((sent.name, value))
+}
+
 /// The first value of each parameter of the vehicle: the ones its autopilot component sent,
 /// then those other components of its system sent (a companion computer or a router on the
 /// vehicle relaying the autopilot's list, as in `GadzAero_ros2_DUAV_mav.tlog`, where
