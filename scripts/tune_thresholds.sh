@@ -6,13 +6,16 @@
 #   scripts/tune_thresholds.sh WEIGHTS [SEED]
 #
 # SET=commands tunes the with-commands set (WEIGHTS/commands/) with the commands streamed;
-# the default tunes the attitude-only set on attitude alone.
+# the default tunes the attitude-only set on attitude alone. AIRFRAME=file for a set of
+# another airframe; LOCATOR_GRID="0.9 2" (one pair) for a set without locators (a quad).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WEIGHTS=${1:?weights folder}
 SEED=${2:-1}
 FLIGHTS=${FLIGHTS:-512}
 HOURS=${HOURS:-10}
+AIRFRAME=${AIRFRAME:-sim/airframes/hexadecarotor.toml}
+IFS=',' read -r -a LOCATOR_GRID <<< "${LOCATOR_GRID:-0.9 2,0.8 3,0.7 5,0.6 8}"
 if [ "${SET:-attitude}" = commands ]; then SETFLAGS="--commands-detector-config"; else SETFLAGS="--attitude-only --detector-config"; fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -21,10 +24,10 @@ echo "| region | locator | accuracy | correct / wrong / missed / early | p50 / p
 echo "|---|---|---|---|---|---|"
 for region in "0.995 2" "0.999 2" "0.999 3"; do
     set -- $region; rc=$1; rn=$2
-    for locator in "0.9 2" "0.8 3" "0.7 5" "0.6 8"; do
+    for locator in "${LOCATOR_GRID[@]}"; do
         set -- $locator; lc=$1; ln=$2
         echo "{$base, \"region_confidence\": $rc, \"region_consecutive\": $rn, \"locator_confidence\": $lc, \"locator_consecutive\": $ln}" > "$work/d.json"
-        ./target/release/rotorfdi eval --weights "$WEIGHTS" $SETFLAGS "$work/d.json" --seed "$SEED" \
+        ./target/release/rotorfdi eval --airframe "$AIRFRAME" --weights "$WEIGHTS" $SETFLAGS "$work/d.json" --seed "$SEED" \
             --failure-flights "$FLIGHTS" --fault-free-hours "$HOURS" --window-flights 0 --json 2>/dev/null > "$work/r.json"
         python3 - "$work/r.json" "$rc × $rn" "$lc × $ln" <<'PY'
 import json, sys

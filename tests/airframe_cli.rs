@@ -74,7 +74,8 @@ fn px4_parameters_import_to_the_exact_geometry_and_check_against_the_airframes()
     for (i, (a, b)) in imported.rotor.iter().zip(&shipped.rotor).enumerate() {
         assert_eq!(a.position_m, b.position_m, "motor {}", i + 1);
         assert_eq!(a.spin, b.spin, "motor {}", i + 1);
-        assert!((a.max_thrust_n() - b.max_thrust_n()).abs() < 1e-9);
+        // Six significant digits survive the f32 parameter (the file itself holds seven).
+        assert!((a.max_thrust_n() - b.max_thrust_n()).abs() < 1e-5 * b.max_thrust_n());
     }
 
     let check = |airframe: &str| {
@@ -168,9 +169,11 @@ fn real_logs_check_against_the_airframe_they_were_flown_with() {
     };
     // The RflyMAD PX4 quad (MAV_TYPE 2) and the ArduPilot quad X DataFlash logs (FRAME_CLASS 1,
     // FRAME_TYPE 1, read although their 10 Hz attitude cannot be replayed).
+    // And PX4 SITL's quad (CA_ROTOR* geometry: rotors at ±58° and ±129°, not a square X).
     let quads = [
         file("rflymad_lerlis/TestCase_1_2000000000.ulg"),
         file("rrc_fault_tolerant_control/good_prop_hover_1.BIN"),
+        file("pyulog/sample_px4_events.ulg"),
     ];
     let out = check(&quads, "sim/airframes/quadx.toml");
     let stdout = text(&out.stdout);
@@ -185,6 +188,6 @@ fn real_logs_check_against_the_airframe_they_were_flown_with() {
     );
     let out = check(&quads, "sim/airframes/hexadecarotor.toml");
     assert_eq!(out.status.code(), Some(2));
-    assert_eq!(text(&out.stdout).matches("mismatch").count(), 2);
+    assert_eq!(text(&out.stdout).matches("mismatch").count(), 3);
     assert!(Path::new(&quads[0]).exists());
 }

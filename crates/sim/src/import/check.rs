@@ -3,9 +3,14 @@
 use super::{Assumed, Parameters, ardupilot, import};
 use crate::Airframe;
 
-/// Two rotors' angles around the centre agree within this, degrees. Real frames are built to
-/// a degree or two; 10° still tells every supported table's neighbours apart (22.5° at least).
-pub const ANGLE_TOLERANCE_DEG: f64 = 10.0;
+/// Two rotors' angles around the centre agree within this, degrees, and they must lie in the
+/// same quadrant or on the same axis (what the region partition is made of). Real frames are
+/// not square: PX4's SITL quad puts its rotors at ±58° and ±129°, not ±45° and ±135°; an
+/// H-frame further still. 20° takes those and still tells apart any two rotors of one
+/// quadrant in the shipped airframes (45° apart at least, 36° in ArduPilot's deca).
+pub const ANGLE_TOLERANCE_DEG: f64 = 20.0;
+/// A hub closer to an axis than this share of its radius is on that axis.
+const ON_AXIS_SHARE: f64 = 0.1;
 /// Rotors closer to the centre than this have no meaningful angle, metres.
 const CENTRE_RADIUS_M: f64 = 0.01;
 
@@ -208,7 +213,8 @@ fn geometry_difference(
         let (a, b) = (angle_deg(ours.position_m), angle_deg(theirs.position_m));
         if let (Some(a), Some(b)) = (a, b) {
             let difference = (a - b + 540.0).rem_euclid(360.0) - 180.0;
-            if difference.abs() > ANGLE_TOLERANCE_DEG {
+            let same_side = side(ours.position_m) == side(theirs.position_m);
+            if difference.abs() > ANGLE_TOLERANCE_DEG || !same_side {
                 return Some(format!(
                     "motor {motor} sits at {b:.1}° from the nose on the vehicle, {a:.1}° in the \
                      weights' airframe"
@@ -232,6 +238,21 @@ fn geometry_difference(
         }
     }
     None
+}
+
+/// Which side of each body axis a hub is on: −1, 0 (on the axis) or +1, for x and y.
+fn side([x, y, _]: [f64; 3]) -> (i8, i8) {
+    let radius = x.hypot(y);
+    let of = |v: f64| {
+        if v.abs() < ON_AXIS_SHARE * radius {
+            0
+        } else if v > 0.0 {
+            1
+        } else {
+            -1
+        }
+    };
+    (of(x), of(y))
 }
 
 /// Angle from the nose towards the right, degrees; `None` at the centre.

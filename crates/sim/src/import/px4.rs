@@ -66,8 +66,11 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
                 why: "the thrust coefficient must be positive".into(),
             });
         }
+        // Parameters travel as f32: 0.1515 arrives as 0.15150000154972076. Micrometres and
+        // six significant digits keep every digit anyone set.
+        let (km, ct) = (significant(km), significant(ct));
         rotors.push(Rotor {
-            position_m: [get(n, "PX")?, get(n, "PY")?, get(n, "PZ")?],
+            position_m: [get(n, "PX")?, get(n, "PY")?, get(n, "PZ")?].map(micrometres),
             spin: if km >= 0.0 { Spin::Ccw } else { Spin::Cw },
             thrust_coefficient: ct / (assumed.max_speed_rad_s * assumed.max_speed_rad_s),
             yaw_moment_ratio_m: km.abs(),
@@ -118,6 +121,19 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
         assumptions,
         outputs_known: outputs_known.is_some(),
     })
+}
+
+fn micrometres(m: f64) -> f64 {
+    (m * 1e6).round() / 1e6
+}
+
+/// Six significant digits.
+fn significant(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(5 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
 }
 
 /// Two decimals: a mass estimate.
