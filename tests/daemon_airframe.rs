@@ -5,7 +5,6 @@
 use crate::daemon_support::*;
 use crate::detector_support::Rig;
 
-use mavlink::MavlinkVersion;
 use mavlink::dialects::common::{
     MavAutopilot, MavMessage, MavParamType, MavSeverity, MavType, PARAM_VALUE_DATA,
 };
@@ -194,7 +193,6 @@ fn a_flag_raised_before_the_parameters_said_quad_is_cleared() {
     assert!(h.events.iter().any(|e| matches!(e, DaemonEvent::Reset { reason, flags_cleared: true, .. } if reason == "airframe mismatch")));
     h.steps(300, roll, pitch);
     assert_eq!(h.faults().len(), 1, "no second decision");
-    let _ = MavlinkVersion::V2;
 }
 
 #[test]
@@ -207,4 +205,45 @@ fn a_monitor_without_an_airframe_asks_nothing() {
             .is_empty()
     );
     assert!(airframe_events(&h).is_empty());
+}
+
+#[test]
+fn an_ardupilot_octa_quad_is_recognised_from_its_frame_class_and_type() {
+    let rig = Rig::new("octaquad");
+    let airframe =
+        Airframe::from_file(&rotorfdi_root().join("sim/airframes/octaquad.toml")).unwrap();
+    let monitor = monitor(&rig).with_airframe(airframe);
+    let mut h = Harness::with_monitor(DaemonConfig::default(), rig, monitor);
+    h.vehicle_sends(&heartbeat(
+        MavType::MAV_TYPE_OCTOROTOR,
+        MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+    ));
+    // ArduPilot converts integers to the float (no bytewise encoding).
+    for (name, value) in [("FRAME_CLASS", 4.0), ("FRAME_TYPE", 1.0)] {
+        h.vehicle_sends(&MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+            param_value: value,
+            param_count: 1000,
+            param_index: 0,
+            param_id: name.into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_INT8,
+        }));
+    }
+    let last = airframe_events(&h).pop().unwrap();
+    assert_eq!(last.0, "match", "{last:?}");
+    assert!(
+        last.1
+            .contains("ArduPilot FRAME_CLASS 4 (OCTAQUAD), FRAME_TYPE 1 (X)"),
+        "{last:?}"
+    );
+    // The flat octo X (FRAME_CLASS 3) after a reboot into another frame: refused.
+    h.vehicle_sends(&MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+        param_value: 3.0,
+        param_count: 1000,
+        param_index: 0,
+        param_id: "FRAME_CLASS".into(),
+        param_type: MavParamType::MAV_PARAM_TYPE_INT8,
+    }));
+    let last = airframe_events(&h).pop().unwrap();
+    assert_eq!(last.0, "mismatch", "{last:?}");
+    assert_eq!(texts(&h).len(), 1);
 }
