@@ -91,6 +91,17 @@ fn the_binary_writes_a_ulog_that_replay_decides() {
             .filter_map(|v| v["motor"].as_u64())
             .collect();
         assert_eq!(decided, [MOTOR as u64], "{text}");
+        // The ULog starts with the airframe's CA_ROTOR* parameters, as PX4's do: checked.
+        let summary = text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .find(|v| v["event"] == "summary")
+            .unwrap();
+        let check = summary["airframe_check"].as_str().unwrap_or_default();
+        assert!(
+            check.starts_with("match: PX4 CA_ROTOR_COUNT = 16"),
+            "{check}"
+        );
     }
 
     // pyulog, PX4's own reader, as the independent check of the format.
@@ -102,6 +113,8 @@ for d in sorted(u.data_list, key=lambda d: d.name):
     print(d.name, d.multi_id, len(d.data['timestamp']))
 print('sys_name', u.msg_info_dict['sys_name'])
 print('logged', len(u.logged_messages))
+print('CA_ROTOR_COUNT', u.initial_parameters['CA_ROTOR_COUNT'])
+print('CA_ROTOR15_KM', round(u.initial_parameters['CA_ROTOR15_KM'], 4))
 "#;
     match Command::new("python3")
         .args(["-c", script])
@@ -126,6 +139,9 @@ print('logged', len(u.logged_messages))
             }
             assert!(text.contains("sys_name rotorfdi-sim"), "{text}");
             assert!(text.contains("logged 1"), "one fault onset: {text}");
+            // Motor 16 is the bottom rotor of arm 8, which spins CCW: KM = +c.
+            assert!(text.contains("CA_ROTOR_COUNT 16"), "{text}");
+            assert!(text.contains("CA_ROTOR15_KM 0.015"), "{text}");
         }
         Ok(out) => {
             let stderr = String::from_utf8_lossy(&out.stderr);

@@ -95,7 +95,7 @@ pub fn run(args: SimArgs) -> Result<ExitCode> {
             restrict_physics(&mut scenario, &args.physics);
             let flight =
                 Simulation::new(&airframe, &scenario, args.faults, args.seed, options)?.run();
-            write_flight(&flight, &args.out)?;
+            write_flight(&flight, &airframe, &args.out)?;
             println!(
                 "{}: {} on {}, seed {}, {:.1} s, {} attitude / {} setpoint samples, faults {:?}",
                 args.out.display(),
@@ -131,7 +131,9 @@ fn restrict_physics(scenario: &mut Scenario, members: &[PhysicsMember]) {
     }
 }
 
-fn write_flight(flight: &rotorfdi_sim::Flight, path: &Path) -> Result<()> {
+/// The flight as MCAP, or as PX4 ULog for a `.ulg` path: the ULog starts with the airframe's
+/// `CA_ROTOR*` parameters, as a PX4 log does, so replay can check it against the weights.
+fn write_flight(flight: &rotorfdi_sim::Flight, airframe: &Airframe, path: &Path) -> Result<()> {
     // Write next to the target and rename, so an interrupted run never leaves a half file
     // under the final name.
     let ulog = path
@@ -140,7 +142,7 @@ fn write_flight(flight: &rotorfdi_sim::Flight, path: &Path) -> Result<()> {
     let tmp = path.with_extension(if ulog { "ulg.tmp" } else { "mcap.tmp" });
     let file = File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     let written = if ulog {
-        rotorfdi_sim::log::write_ulog(flight, BufWriter::new(file))
+        rotorfdi_sim::log::write_ulog_of(flight, airframe, BufWriter::new(file))
     } else {
         rotorfdi_sim::log::write_mcap(flight, BufWriter::new(file))
     };
@@ -208,6 +210,7 @@ fn batch(
                             fault.map_or("nofault".to_string(), |f| format!("m{:02}", f.motor));
                         write_flight(
                             &flight,
+                            airframe,
                             &args
                                 .out
                                 .join(format!("flight-{seed:06}-{}-{tag}.mcap", scenario.name)),

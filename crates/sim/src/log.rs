@@ -16,6 +16,7 @@ use rotorfdi_flightlog::msgs::{
 use rotorfdi_flightlog::{LOG_LEVEL_CRITICAL, LogWriter, UlogWriter, WriterOptions};
 
 use crate::SimError;
+use crate::airframe::Airframe;
 use crate::faults::Fault;
 use crate::flight::{AttitudeSample, Flight, MotorSample, SetpointSample};
 
@@ -203,10 +204,44 @@ pub const ULOG_GROUND_TRUTH_KEY: &str = "rotorfdi_ground_truth";
 /// [`ULOG_GROUND_TRUTH_KEY`] and each fault onset as a critical logged string. Same flight,
 /// same bytes.
 pub fn write_ulog<W: Write>(flight: &Flight, w: W) -> Result<W, SimError> {
+    write_ulog_with(flight, None, w)
+}
+
+/// [`write_ulog`] with `airframe`'s geometry as the parameters a PX4 log of it would start
+/// with (`CA_ROTOR_COUNT`, `CA_ROTORn_PX/PY/PZ/KM/CT`), so that replay can check the log
+/// against a set of weights as it checks a real PX4 log.
+pub fn write_ulog_of<W: Write>(flight: &Flight, airframe: &Airframe, w: W) -> Result<W, SimError> {
+    write_ulog_with(flight, Some(airframe), w)
+}
+
+fn write_ulog_with<W: Write>(
+    flight: &Flight,
+    airframe: Option<&Airframe>,
+    w: W,
+) -> Result<W, SimError> {
     let log = |e: rotorfdi_flightlog::LogError| SimError::Log(e.to_string());
     let truth = &flight.truth;
     let mut writer = UlogWriter::new(w, truth.boot_offset_us).map_err(log)?;
     writer.info("sys_name", "rotorfdi-sim").map_err(log)?;
+    if let Some(airframe) = airframe {
+        let count = i32::try_from(airframe.rotor_count()).unwrap_or(i32::MAX);
+        writer.parameter_i32("CA_ROTOR_COUNT", count).map_err(log)?;
+        for (n, rotor) in airframe.rotor.iter().enumerate() {
+            let km = rotor.spin.yaw_sign() * rotor.yaw_moment_ratio_m;
+            let [x, y, z] = rotor.position_m;
+            for (field, value) in [
+                ("PX", x),
+                ("PY", y),
+                ("PZ", z),
+                ("KM", km),
+                ("CT", rotor.max_thrust_n()),
+            ] {
+                writer
+                    .parameter_f32(&format!("CA_ROTOR{n}_{field}"), value as f32)
+                    .map_err(log)?;
+            }
+        }
+    }
     let truth_json = serde_json::to_string(truth).map_err(|e| SimError::Log(e.to_string()))?;
     writer
         .info(ULOG_GROUND_TRUTH_KEY, &truth_json)

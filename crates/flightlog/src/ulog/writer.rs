@@ -113,6 +113,27 @@ impl<W: Write> UlogWriter<W> {
         })
     }
 
+    /// A parameter (`P`) of type `int32_t`, e.g. `CA_ROTOR_COUNT`. Written before the first
+    /// sample, it is one of the values the log starts with (what readers take as the
+    /// vehicle's configuration).
+    pub fn parameter_i32(&mut self, name: &str, value: i32) -> Result<(), LogError> {
+        self.parameter(&format!("int32_t {name}"), &value.to_le_bytes())
+    }
+
+    /// A parameter (`P`) of type `float`, e.g. `CA_ROTOR0_PX`.
+    pub fn parameter_f32(&mut self, name: &str, value: f32) -> Result<(), LogError> {
+        self.parameter(&format!("float {name}"), &value.to_le_bytes())
+    }
+
+    fn parameter(&mut self, key: &str, value: &[u8]) -> Result<(), LogError> {
+        let key_len = u8::try_from(key.len()).map_err(|_| too_long("a parameter name"))?;
+        self.message(b'P', "a parameter", |b| {
+            b.push(key_len);
+            b.extend_from_slice(key.as_bytes());
+            b.extend_from_slice(value);
+        })
+    }
+
     /// A logged string (`L`) at `timestamp_us`, as PX4's `mavlink_log_*` and `PX4_INFO` leave.
     pub fn logged_string(
         &mut self,
