@@ -7,7 +7,8 @@
 #
 # SET=commands tunes the with-commands set (WEIGHTS/commands/) with the commands streamed;
 # the default tunes the attitude-only set on attitude alone. AIRFRAME=file for a set of
-# another airframe; LOCATOR_GRID="0.9 2" (one pair) for a set without locators (a quad).
+# another airframe; REGION_GRID / LOCATOR_GRID="confidence consecutive,..." for other grids
+# (LOCATOR_GRID="0.9 2", one pair, for a set without locators: a quad).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WEIGHTS=${1:?weights folder}
@@ -15,6 +16,7 @@ SEED=${2:-1}
 FLIGHTS=${FLIGHTS:-512}
 HOURS=${HOURS:-10}
 AIRFRAME=${AIRFRAME:-sim/airframes/hexadecarotor.toml}
+IFS=',' read -r -a REGION_GRID <<< "${REGION_GRID:-0.995 2,0.999 2,0.999 3}"
 IFS=',' read -r -a LOCATOR_GRID <<< "${LOCATOR_GRID:-0.9 2,0.8 3,0.7 5,0.6 8}"
 if [ "${SET:-attitude}" = commands ]; then SETFLAGS="--commands-detector-config"; else SETFLAGS="--attitude-only --detector-config"; fi
 work=$(mktemp -d)
@@ -22,7 +24,7 @@ trap 'rm -rf "$work"' EXIT
 base='"region_every": 1, "region_stream_spacing": 26, "locator_max_wait_steps": 50, "locator_lead_votes": 1, "locator_undecided": "release"'
 echo "| region | locator | accuracy | correct / wrong / missed / early | p50 / p95 | false flags |"
 echo "|---|---|---|---|---|---|"
-for region in "0.995 2" "0.999 2" "0.999 3"; do
+for region in "${REGION_GRID[@]}"; do
     set -- $region; rc=$1; rn=$2
     for locator in "${LOCATOR_GRID[@]}"; do
         set -- $locator; lc=$1; ln=$2

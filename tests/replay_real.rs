@@ -316,3 +316,82 @@ fn no_real_log_of_another_vehicle_gets_a_flag_from_the_shipped_weights() {
         assert!(done.summary.faults.is_empty(), "{name}");
     }
 }
+
+/// Issue 24's real-data check: with the quad-X weights (`weights/quadx/`, trained on our
+/// simulator's physics family only), every RflyMAD motor-fault log (PX4 SIL and HIL, motor
+/// index 0 degraded to 0, 0.3 or 0.6 efficiency) is flagged as motor 1 after its fault marker
+/// and nothing before. The logs name their vehicle (MAV_TYPE 2): no force needed.
+#[test]
+fn rflymad_motor_faults_are_flagged_as_motor_1_by_the_quad_weights_after_the_marker_only() {
+    let Some(dir) = real_data() else { return };
+    let weights = root().join("weights/quadx");
+    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
+        println!("skipping: no quad-X weights");
+        return;
+    }
+    let airframe =
+        rotorfdi_sim::Airframe::from_file(&root().join("sim/airframes/quadx.toml")).unwrap();
+    let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
+    let files = files_with(&dir.join("rflymad_lerlis"), &["ulg"]);
+    assert_eq!(files.len(), 6, "{files:?}");
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        let name = path.display();
+        let summary = &done.summary;
+        assert_eq!(summary.status, FileStatus::Replayed, "{name}");
+        assert!(
+            summary
+                .airframe_check
+                .as_deref()
+                .unwrap()
+                .starts_with("match: MAV_TYPE = 2"),
+            "{name}: {:?}",
+            summary.airframe_check
+        );
+        let marker = summary.markers.first().expect("a fault marker").time_s;
+        let decided: Vec<(usize, f64)> = summary
+            .faults
+            .iter()
+            .map(|f| (f.motor, f.decision_time_s - marker))
+            .collect();
+        println!("{name}: decided {decided:?} (s after the marker)");
+        assert_eq!(decided.len(), 1, "{name}: {decided:?}");
+        let (motor, after) = decided[0];
+        assert_eq!(motor, 1, "{name}");
+        assert!(
+            after > 0.0 && after < 0.5,
+            "{name}: {after} s after the marker"
+        );
+    }
+}
+
+/// The quad-X weights on the fault-free real quadrotor logs: no flag (the PLUS-frame ArduPilot
+/// tlogs and the VTOLs are refused; the others replay, most of them on the ground).
+#[test]
+fn the_quad_weights_raise_no_flag_on_the_fault_free_real_quad_logs() {
+    let Some(dir) = real_data() else { return };
+    let weights = root().join("weights/quadx");
+    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
+        println!("skipping: no quad-X weights");
+        return;
+    }
+    let airframe =
+        rotorfdi_sim::Airframe::from_file(&root().join("sim/airframes/quadx.toml")).unwrap();
+    let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
+    let mut files = files_with(&dir.join("pyulog"), &["ulg"]);
+    files.push(dir.join("roboto_px4_actions/test.ulg"));
+    files.extend(files_with(&dir.join("tlog_misc"), &["tlog"]));
+    files.extend(files_with(&dir.join("uavlogviewer"), &["tlog"]));
+    let mut replayed = 0;
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        assert!(
+            done.summary.faults.is_empty(),
+            "{}: {:?}",
+            path.display(),
+            done.summary.faults
+        );
+        replayed += usize::from(done.summary.status == FileStatus::Replayed);
+    }
+    assert!(replayed >= 6, "{replayed} replayed");
+}
