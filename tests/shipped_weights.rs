@@ -162,3 +162,59 @@ fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_phys
         assert_eq!(r.controller, ControllerKind::ArduPilot);
     }
 }
+
+/// Every other airframe's shipped set (`weights/<name>/`): it loads for `sim/airframes/<name>`,
+/// its card names that airframe, and on a small fixed-seed evaluation it locates at the level
+/// it was shipped at (levels from the sets as shipped, 2026-12-22, one flight of room).
+#[test]
+fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    // (set, least right-motor share, most false alarms) on 2 failures per motor + 0.25 h.
+    let levels: &[(&str, f64, usize)] =
+        &[("quadx", 0.87, 1), ("hexax", 0.9, 1), ("octaquad", 0.8, 1)];
+    for &(name, min_accuracy, max_false_alarms) in levels {
+        let weights = root.join("weights").join(name);
+        if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
+            println!("skipping {name}: no set");
+            continue;
+        }
+        let airframe =
+            Airframe::from_file(&root.join(format!("sim/airframes/{name}.toml"))).unwrap();
+        let card: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(weights.join("model-card.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(card["airframe"], name, "{name}: the card's airframe");
+        let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
+        assert_eq!(monitor.airframe().map(|a| a.name.as_str()), Some(name));
+        let plan = EvalPlan {
+            failure_flights: 2 * airframe.rotor_count(),
+            fault_free_hours: 0.25,
+            seed: REGRESSION_SEED,
+            ..EvalPlan::default()
+        };
+        let results = evaluate(
+            &plan,
+            &airframe,
+            &scenarios(),
+            &monitor,
+            BaselineConfig::default(),
+            &|_, _| {},
+        )
+        .unwrap();
+        let cascade = summarize(&results, |r| r.cascade);
+        let false_alarms = results
+            .iter()
+            .filter(|r| r.cascade.kind == OutcomeKind::FalseAlarm)
+            .count();
+        println!("{name}: {cascade:?}, {false_alarms} false alarms");
+        assert!(
+            cascade.motor_accuracy >= min_accuracy,
+            "{name}: {cascade:?}"
+        );
+        assert!(
+            false_alarms <= max_false_alarms,
+            "{name}: {false_alarms} false alarms"
+        );
+    }
+}
