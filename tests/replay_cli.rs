@@ -179,6 +179,26 @@ fn a_log_of_another_airframe_is_refused_with_exit_2_unless_forced() {
 }
 
 #[test]
+fn an_airframe_without_a_shipped_set_names_the_sets_there_are() {
+    // No --weights: the set comes from weights/<airframe name>/, and there is none for this one.
+    let f = fixture("no-set");
+    let renamed = std::fs::read_to_string(root().join("sim/airframes/quadx.toml"))
+        .unwrap()
+        .replace("name = \"quadx\"", "name = \"custom_quad\"");
+    let airframe = f.dir.join("custom_quad.toml");
+    std::fs::write(&airframe, renamed).unwrap();
+    let out = rotorfdi(&["replay", "--airframe", s(&airframe), s(&f.sim)]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("no weights for airframe \"custom_quad\"")
+            && stderr.contains("sets shipped: hexadecarotor")
+            && stderr.contains("quadx"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn unusable_files_are_reported_but_do_not_fail_the_run() {
     let f = fixture("exit0");
     let mut args = base_args(&f);
