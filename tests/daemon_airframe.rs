@@ -247,3 +247,35 @@ fn an_ardupilot_octa_quad_is_recognised_from_its_frame_class_and_type() {
     assert_eq!(last.0, "mismatch", "{last:?}");
     assert_eq!(texts(&h).len(), 1);
 }
+
+#[test]
+fn an_unanswered_question_is_asked_again_every_5_s_three_times_in_all() {
+    let count_asks = |h: &Harness, name: &str| {
+        h.sent_of(
+            |m| matches!(m, MavMessage::PARAM_REQUEST_READ(r) if r.param_id.to_str() == Ok(name)),
+        )
+        .len()
+    };
+    let mut h = harness();
+    h.choose_vehicle(); // PX4: only CA_ROTOR_COUNT
+    assert_eq!(count_asks(&h, "CA_ROTOR_COUNT"), 1);
+    h.silence(5.1);
+    assert_eq!(
+        count_asks(&h, "CA_ROTOR_COUNT"),
+        2,
+        "lost on UDP, asked again"
+    );
+    h.silence(30.0);
+    assert_eq!(
+        count_asks(&h, "CA_ROTOR_COUNT"),
+        3,
+        "an old PX4 never answers: three asks"
+    );
+    // An answered question is not asked again; the new ones (each rotor's) get their retries.
+    let mut h = harness();
+    h.choose_vehicle();
+    h.vehicle_sends(&px4_int("CA_ROTOR_COUNT", 16));
+    h.silence(5.1);
+    assert_eq!(count_asks(&h, "CA_ROTOR_COUNT"), 1);
+    assert_eq!(count_asks(&h, "CA_ROTOR3_PX"), 2);
+}

@@ -26,6 +26,12 @@ use crate::link::protocol;
 const MAX_ROTORS_ASKED: usize = 32;
 /// The per-rotor PX4 parameters the check reads.
 const PX4_ROTOR_FIELDS: [&str; 5] = ["PX", "PY", "PZ", "KM", "CT"];
+/// Unanswered questions are asked again this often (a request or its answer may be lost on
+/// UDP) ...
+const REASK_EVERY_S: f64 = 5.0;
+/// ... this many times; an autopilot without the parameter (PX4 before control allocation
+/// has no `CA_ROTOR_COUNT`) never answers, and then the heartbeat's type is what is known.
+const MAX_ASKS: u32 = 3;
 
 /// What the daemon knows of the vehicle's airframe.
 #[derive(Debug, Default)]
@@ -35,6 +41,11 @@ pub(super) struct Identity {
     autopilot: Option<MavAutopilot>,
     /// The PX4 rotor count whose per-rotor parameters were asked for.
     geometry_asked_for: Option<usize>,
+    /// Every parameter asked for since the vehicle was chosen, in asking order.
+    asked: Vec<String>,
+    /// When the unanswered ones are asked again, and how many times they were asked.
+    reask_at: f64,
+    asks: u32,
     /// The last verdict reported; `None` before the first.
     reported: Option<Verdict>,
     /// Whether the mismatch warning went out (once per daemon run).
@@ -69,10 +80,32 @@ impl DaemonCore {
             names.extend(["FRAME_CLASS".into(), "FRAME_TYPE".into()]);
             names.extend((1..=rotors.min(32)).map(|n| format!("SERVO{n}_FUNCTION")));
         }
+        self.identity.asked.clear();
+        self.identity.asks = 1;
+        self.identity.reask_at = now + REASK_EVERY_S;
         for name in &names {
             self.request_parameter(name);
         }
         self.judge_airframe(now);
+    }
+
+    /// From `tick`: asks again for what is still unanswered, at most [`MAX_ASKS`] times.
+    pub(super) fn reask_unanswered(&mut self, now: f64) {
+        if now < self.identity.reask_at || self.identity.asks >= MAX_ASKS {
+            return;
+        }
+        self.identity.asks += 1;
+        self.identity.reask_at = now + REASK_EVERY_S;
+        let unanswered: Vec<String> = self
+            .identity
+            .asked
+            .iter()
+            .filter(|name| !self.identity.parameters.contains_key(*name))
+            .cloned()
+            .collect();
+        for name in &unanswered {
+            self.send_parameter_request(name);
+        }
     }
 
     /// After a reboot: the same questions again (the answers overwrite the old ones).
@@ -84,6 +117,13 @@ impl DaemonCore {
     }
 
     fn request_parameter(&mut self, name: &str) {
+        if !self.identity.asked.iter().any(|n| n == name) {
+            self.identity.asked.push(name.to_string());
+        }
+        self.send_parameter_request(name);
+    }
+
+    fn send_parameter_request(&mut self, name: &str) {
         let Some(vehicle) = self.vehicle else { return };
         self.counters.parameter_requests += 1;
         self.send(&protocol::param_request_read(
@@ -105,6 +145,9 @@ impl DaemonCore {
             let count = value as usize;
             if self.identity.geometry_asked_for != Some(count) {
                 self.identity.geometry_asked_for = Some(count);
+                // New questions: they get their own retries.
+                self.identity.asks = 1;
+                self.identity.reask_at = now + REASK_EVERY_S;
                 for n in 0..count {
                     for field in PX4_ROTOR_FIELDS {
                         self.request_parameter(&format!("CA_ROTOR{n}_{field}"));

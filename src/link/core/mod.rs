@@ -267,6 +267,7 @@ impl DaemonCore {
         }
         self.pending_acks
             .retain(|p| now - p.sent_at < ACK_TIMEOUT_S);
+        self.reask_unanswered(now);
         self.check_stale(now);
         if now >= self.judge_rates_at {
             self.judge_rates(now);
