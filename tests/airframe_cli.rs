@@ -2,50 +2,27 @@
 //! exact geometry out; an ArduPilot frame against the shipped files; real logs against the
 //! airframe they were flown with.
 
-use crate::replay_support::{real_data, root};
+use crate::replay_support::{real_data, root, rotorfdi, text};
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-use rotorfdi_sim::{Airframe, Spin};
+use rotorfdi_sim::Airframe;
+use rotorfdi_sim::import::px4::{self, Px4Value};
 
-fn rotorfdi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// The shipped `name` as PX4 would state it: a QGroundControl parameter file with
-/// CA_ROTOR_COUNT and each rotor's position, KM (sign = spin) and CT (full-command thrust).
+/// The shipped `name` as PX4 would state it: a QGroundControl parameter file of its
+/// control-allocation parameters (`CA_ROTOR_COUNT`, each rotor's position, KM, CT).
 fn px4_params_of(name: &str) -> String {
     let airframe = Airframe::from_file(&root().join(format!("sim/airframes/{name}.toml"))).unwrap();
     let mut text = String::from(
         "# Onboard parameters for Vehicle 1\n#\n# Vehicle-Id Component-Id Name Value Type\n",
     );
-    text.push_str(&format!(
-        "1\t1\tCA_ROTOR_COUNT\t{}\t6\n",
-        airframe.rotor_count()
-    ));
-    for (n, r) in airframe.rotor.iter().enumerate() {
-        let km = match r.spin {
-            Spin::Ccw => r.yaw_moment_ratio_m,
-            Spin::Cw => -r.yaw_moment_ratio_m,
+    for (name, value) in px4::parameters(&airframe) {
+        // QGroundControl's type column: 6 is INT32, 9 REAL32.
+        let line = match value {
+            Px4Value::Int(v) => format!("1\t1\t{name}\t{v}\t6\n"),
+            Px4Value::Float(v) => format!("1\t1\t{name}\t{v}\t9\n"),
         };
-        for (field, value) in [
-            ("PX", r.position_m[0]),
-            ("PY", r.position_m[1]),
-            ("PZ", r.position_m[2]),
-            ("KM", km),
-            ("CT", r.max_thrust_n()),
-        ] {
-            text.push_str(&format!("1\t1\tCA_ROTOR{n}_{field}\t{value}\t9\n"));
-        }
+        text.push_str(&line);
     }
     text
 }

@@ -10,6 +10,7 @@ use mavlink::dialects::common::{
 };
 use rotorfdi::link::{DaemonConfig, DaemonEvent};
 use rotorfdi_sim::Airframe;
+use rotorfdi_sim::import::px4::{self, Px4Value};
 
 fn reference() -> Airframe {
     Airframe::from_file(&rotorfdi_root().join("sim/airframes/hexadecarotor.toml")).unwrap()
@@ -87,27 +88,17 @@ fn the_daemon_asks_a_px4_vehicle_for_its_rotor_count_and_then_each_rotors_geomet
     assert_eq!(all.len(), 1 + 16 * 5);
     assert!(all.contains(&"CA_ROTOR15_KM".to_string()));
     // The geometry of the reference, answered rotor by rotor: a match on the geometry.
-    for (n, r) in reference().rotor.iter().enumerate() {
-        let km = if r.spin == rotorfdi_sim::Spin::Ccw {
-            1.0
-        } else {
-            -1.0
-        } * r.yaw_moment_ratio_m;
-        for (field, value) in [
-            ("PX", r.position_m[0]),
-            ("PY", r.position_m[1]),
-            ("PZ", r.position_m[2]),
-            ("KM", km),
-            ("CT", r.max_thrust_n()),
-        ] {
-            h.vehicle_sends(&MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
-                param_value: value as f32,
-                param_count: 1000,
-                param_index: 0,
-                param_id: format!("CA_ROTOR{n}_{field}").as_str().into(),
-                param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-            }));
-        }
+    for (name, value) in px4::parameters(&reference()) {
+        let Px4Value::Float(value) = value else {
+            continue; // CA_ROTOR_COUNT, answered above
+        };
+        h.vehicle_sends(&MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+            param_value: value,
+            param_count: 1000,
+            param_index: 0,
+            param_id: name.as_str().into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
     }
     let last = airframe_events(&h).pop().unwrap();
     assert_eq!(last.0, "match");

@@ -3,6 +3,7 @@
 //! MAV_CMD_INJECT_FAILURE from its own socket, as a ground station would.
 
 use crate::daemon_support as daemon;
+use crate::replay_support::shipped_monitor_of;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -27,7 +28,13 @@ fn root() -> PathBuf {
 }
 
 fn vehicle(seed: u64) -> SimVehicle {
-    let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
+    vehicle_of("hexadecarotor", seed)
+}
+
+/// The simulator flying `airframe` in a low hover as a MAVLink vehicle (system 1).
+fn vehicle_of(airframe: &str, seed: u64) -> SimVehicle {
+    let airframe =
+        Airframe::from_file(&root().join(format!("sim/airframes/{airframe}.toml"))).unwrap();
     let mut scenario = Scenario::from_file(&root().join("sim/scenarios/hover_low.toml")).unwrap();
     publish_at_internal_rate(&mut scenario);
     let sim = Simulation::new(&airframe, &scenario, vec![], seed, SimOptions::default()).unwrap();
@@ -230,13 +237,9 @@ fn the_sim_vehicle_and_the_daemon_negotiate_streams_and_take_an_injected_failure
 
 #[test]
 fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
-    let weights = root().join("weights/hexadecarotor");
-    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
-        println!("skipping: no shipped weights yet");
+    let Some(monitor) = shipped_monitor_of("hexadecarotor") else {
         return;
-    }
-    let airframe = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
-    let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
+    };
     let core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -312,21 +315,11 @@ fn shipped_weights_flag_the_injected_motor_and_the_vehicle_recovers() {
 #[test]
 fn a_simulated_octa_quad_on_the_16_rotor_weights_gets_no_flag_and_the_reason_once() {
     // Its heartbeat (octorotor) allows 16 rotors; its answer CA_ROTOR_COUNT = 8 does not.
-    let weights = root().join("weights/hexadecarotor");
-    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
-        println!("skipping: no shipped weights yet");
+    let Some(monitor) = shipped_monitor_of("hexadecarotor") else {
         return;
-    }
-    let reference = Airframe::from_file(&root().join("sim/airframes/hexadecarotor.toml")).unwrap();
-    let monitor = rotorfdi::detector::load_monitor(&weights, &reference).unwrap();
+    };
     let core = DaemonCore::new(monitor, DaemonConfig::default()).unwrap();
-    let octaquad = Airframe::from_file(&root().join("sim/airframes/octaquad.toml")).unwrap();
-    let mut scenario = Scenario::from_file(&root().join("sim/scenarios/hover_low.toml")).unwrap();
-    publish_at_internal_rate(&mut scenario);
-    let sim = Simulation::new(&octaquad, &scenario, vec![], 5, SimOptions::default()).unwrap();
-    let vehicle = SimVehicle::new(sim, 1)
-        .unwrap()
-        .with_airframe_parameters(&octaquad);
+    let vehicle = vehicle_of("octaquad", 5);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()

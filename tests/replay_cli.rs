@@ -6,25 +6,13 @@ use crate::replay_support;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use replay_support::*;
 use rotorfdi_flightlog::{LogWriter, WriterOptions};
 use rotorfdi_sim::{Airframe, Fault, Scenario, SimOptions, Simulation};
 
 const PNG_MAGIC: &[u8] = b"\x89PNG\r\n\x1a\n";
-
-fn rotorfdi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
 
 /// A weights folder with throwaway models for the reference airframe.
 fn weights(dir: &Path) -> PathBuf {

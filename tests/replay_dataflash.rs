@@ -22,10 +22,6 @@ fn replay(extra: &[&str], file: &Path) -> Output {
         .unwrap()
 }
 
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
 /// The `{"event":"summary",...}` line of a `--json` replay.
 fn json_summary(out: &Output) -> serde_json::Value {
     let stdout = text(&out.stdout);

@@ -34,10 +34,6 @@ fn replay(weights: &Path, extra: &[&str], files: &[PathBuf]) -> Output {
     command.output().unwrap()
 }
 
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
 /// Exit 0 or 2, never a panic (101) or a signal (no code).
 fn assert_clean_exit(out: &Output) -> i32 {
     let code = out.status.code();

@@ -324,14 +324,9 @@ fn no_real_log_of_another_vehicle_gets_a_flag_from_the_shipped_weights() {
 #[test]
 fn rflymad_motor_faults_are_flagged_as_motor_1_by_the_quad_weights_after_the_marker_only() {
     let Some(dir) = real_data() else { return };
-    let weights = root().join("weights/quadx");
-    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
-        println!("skipping: no quad-X weights");
+    let Some(monitor) = shipped_monitor_of("quadx") else {
         return;
-    }
-    let airframe =
-        rotorfdi_sim::Airframe::from_file(&root().join("sim/airframes/quadx.toml")).unwrap();
-    let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
+    };
     let files = files_with(&dir.join("rflymad_lerlis"), &["ulg"]);
     assert_eq!(files.len(), 6, "{files:?}");
     for path in files {
@@ -370,14 +365,9 @@ fn rflymad_motor_faults_are_flagged_as_motor_1_by_the_quad_weights_after_the_mar
 #[test]
 fn the_quad_weights_raise_no_flag_on_the_fault_free_real_quad_logs() {
     let Some(dir) = real_data() else { return };
-    let weights = root().join("weights/quadx");
-    if !weights.join(rotorfdi::detector::REGION_FILE).is_file() {
-        println!("skipping: no quad-X weights");
+    let Some(monitor) = shipped_monitor_of("quadx") else {
         return;
-    }
-    let airframe =
-        rotorfdi_sim::Airframe::from_file(&root().join("sim/airframes/quadx.toml")).unwrap();
-    let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
+    };
     let mut files = files_with(&dir.join("pyulog"), &["ulg"]);
     files.push(dir.join("roboto_px4_actions/test.ulg"));
     files.extend(files_with(&dir.join("tlog_misc"), &["tlog"]));

@@ -31,6 +31,20 @@ pub fn output_ok(command: &mut std::process::Command) -> std::process::Output {
     output
 }
 
+/// Runs the `rotorfdi` binary in the repository root with `args`, whatever its exit status.
+pub fn rotorfdi(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rotorfdi"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A command's stdout or stderr as text.
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
 /// The shared real third-party logs, or `None` (with the reason printed) when absent.
 pub fn real_data() -> Option<PathBuf> {
     let dir = root().join("../shared/data/real");
@@ -197,4 +211,16 @@ pub fn files_with(dir: &Path, extensions: &[&str]) -> Vec<PathBuf> {
 pub fn shipped_monitor(dir: &Path) -> Monitor {
     let airframe = rotorfdi_sim::Airframe::from_file(&reference_airframe()).unwrap();
     rotorfdi::detector::load_monitor(dir, &airframe).unwrap()
+}
+
+/// The monitor `sim/airframes/<name>.toml`'s shipped set (`weights/<name>/`) builds, as the
+/// binary loads it; `None`, with the reason printed, when there is no such set.
+pub fn shipped_monitor_of(name: &str) -> Option<Monitor> {
+    let weights = root().join("weights").join(name);
+    if !weights.join(REGION_FILE).is_file() {
+        println!("skipping: no {name} weights");
+        return None;
+    }
+    let airframe = rotorfdi_sim::Airframe::from_file(&airframe_path(name)).unwrap();
+    Some(rotorfdi::detector::load_monitor(&weights, &airframe).unwrap())
 }

@@ -29,13 +29,13 @@ fn scenarios() -> Vec<Scenario> {
         .collect()
 }
 
-#[test]
-fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
-    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/hexadecarotor");
-    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
-    let monitor = shipped_monitor(&weights);
+/// The regression set: two failures per motor, spread over the scenarios, and a quarter hour
+/// fault-free, on [`REGRESSION_SEED`].
+fn small_evaluation(
+    airframe: &Airframe,
+    monitor: &rotorfdi::Monitor,
+) -> (EvalPlan, Vec<rotorfdi::eval::FlightResult>) {
     let plan = EvalPlan {
-        // Two failures per motor, spread over the scenarios, and a quarter hour fault-free.
         failure_flights: 2 * airframe.rotor_count(),
         fault_free_hours: 0.25,
         seed: REGRESSION_SEED,
@@ -43,13 +43,22 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
     };
     let results = evaluate(
         &plan,
-        &airframe,
+        airframe,
         &scenarios(),
-        &monitor,
+        monitor,
         BaselineConfig::default(),
         &|_, _| {},
     )
     .unwrap();
+    (plan, results)
+}
+
+#[test]
+fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/hexadecarotor");
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let monitor = shipped_monitor(&weights);
+    let (plan, results) = small_evaluation(&airframe, &monitor);
     // The shipped weights carry a with-commands set, so `cascade` streamed the motor commands
     // and `attitude_only` is the same flights without them.
     let with_commands = summarize(&results, |r| r.cascade);
@@ -193,21 +202,7 @@ fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
         assert_eq!(card["airframe"], name, "{name}: the card's airframe");
         let monitor = rotorfdi::detector::load_monitor(&weights, &airframe).unwrap();
         assert_eq!(monitor.airframe().map(|a| a.name.as_str()), Some(name));
-        let plan = EvalPlan {
-            failure_flights: 2 * airframe.rotor_count(),
-            fault_free_hours: 0.25,
-            seed: REGRESSION_SEED,
-            ..EvalPlan::default()
-        };
-        let results = evaluate(
-            &plan,
-            &airframe,
-            &scenarios(),
-            &monitor,
-            BaselineConfig::default(),
-            &|_, _| {},
-        )
-        .unwrap();
+        let (_, results) = small_evaluation(&airframe, &monitor);
         let cascade = summarize(&results, |r| r.cascade);
         let false_alarms = results
             .iter()

@@ -334,18 +334,13 @@ fn print_summary(summary: &FileSummary, table: bool, json: bool) {
             println!("== {}\n  unreadable: {error}", summary.file);
             return;
         }
-        FileStatus::Unusable { reason } => {
+        FileStatus::Unusable { reason: why } | FileStatus::Refused { reason: why } => {
+            let what = match &summary.status {
+                FileStatus::Refused { .. } => "refused",
+                _ => "cannot be replayed",
+            };
             println!(
-                "== {}\n  {} file, {:.1} s, cannot be replayed: {reason}",
-                summary.file,
-                summary.format.as_deref().unwrap_or("?"),
-                summary.duration_s.unwrap_or(0.0)
-            );
-            return;
-        }
-        FileStatus::Refused { reason } => {
-            println!(
-                "== {}\n  {} file, {:.1} s, refused: {reason}",
+                "== {}\n  {} file, {:.1} s, {what}: {why}",
                 summary.file,
                 summary.format.as_deref().unwrap_or("?"),
                 summary.duration_s.unwrap_or(0.0)

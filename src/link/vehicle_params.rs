@@ -9,7 +9,8 @@ use std::collections::BTreeMap;
 use mavlink::dialects::common::{
     MavMessage, MavParamType, PARAM_REQUEST_READ_DATA, PARAM_VALUE_DATA,
 };
-use rotorfdi_sim::{Airframe, Spin};
+use rotorfdi_sim::Airframe;
+use rotorfdi_sim::import::px4::{self, Px4Value};
 
 /// A parameter as PX4 sends it: the raw float and its declared type.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,27 +33,17 @@ impl VehicleParameters {
             raw: f32::from_le_bytes(v.to_le_bytes()),
             kind: MavParamType::MAV_PARAM_TYPE_INT32,
         };
-        let real = |v: f64| Value {
-            raw: v as f32,
+        let real = |v: f32| Value {
+            raw: v,
             kind: MavParamType::MAV_PARAM_TYPE_REAL32,
         };
-        let count = i32::try_from(airframe.rotor_count()).unwrap_or(i32::MAX);
-        table.insert("CA_ROTOR_COUNT".to_string(), int(count));
         table.insert("MAV_TYPE".to_string(), int(i32::from(mav_type)));
-        for (n, rotor) in airframe.rotor.iter().enumerate() {
-            let km = match rotor.spin {
-                Spin::Ccw => rotor.yaw_moment_ratio_m,
-                Spin::Cw => -rotor.yaw_moment_ratio_m,
+        for (name, value) in px4::parameters(airframe) {
+            let value = match value {
+                Px4Value::Int(v) => int(v),
+                Px4Value::Float(v) => real(v),
             };
-            for (field, value) in [
-                ("PX", rotor.position_m[0]),
-                ("PY", rotor.position_m[1]),
-                ("PZ", rotor.position_m[2]),
-                ("KM", km),
-                ("CT", rotor.max_thrust_n()),
-            ] {
-                table.insert(format!("CA_ROTOR{n}_{field}"), real(value));
-            }
+            table.insert(name, value);
         }
         Self { table }
     }

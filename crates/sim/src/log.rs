@@ -19,6 +19,7 @@ use crate::SimError;
 use crate::airframe::Airframe;
 use crate::faults::Fault;
 use crate::flight::{AttitudeSample, Flight, MotorSample, SetpointSample};
+use crate::import::px4::Px4Value;
 
 /// Topic of the one-off ground-truth record.
 pub const GROUND_TRUTH_TOPIC: &str = "/rotorfdi/ground_truth";
@@ -223,24 +224,15 @@ fn write_ulog_with<W: Write>(
     let truth = &flight.truth;
     let mut writer = UlogWriter::new(w, truth.boot_offset_us).map_err(log)?;
     writer.info("sys_name", "rotorfdi-sim").map_err(log)?;
-    if let Some(airframe) = airframe {
-        let count = i32::try_from(airframe.rotor_count()).unwrap_or(i32::MAX);
-        writer.parameter_i32("CA_ROTOR_COUNT", count).map_err(log)?;
-        for (n, rotor) in airframe.rotor.iter().enumerate() {
-            let km = rotor.spin.yaw_sign() * rotor.yaw_moment_ratio_m;
-            let [x, y, z] = rotor.position_m;
-            for (field, value) in [
-                ("PX", x),
-                ("PY", y),
-                ("PZ", z),
-                ("KM", km),
-                ("CT", rotor.max_thrust_n()),
-            ] {
-                writer
-                    .parameter_f32(&format!("CA_ROTOR{n}_{field}"), value as f32)
-                    .map_err(log)?;
-            }
+    for (name, value) in airframe
+        .map(crate::import::px4::parameters)
+        .unwrap_or_default()
+    {
+        match value {
+            Px4Value::Int(v) => writer.parameter_i32(&name, v),
+            Px4Value::Float(v) => writer.parameter_f32(&name, v),
         }
+        .map_err(log)?;
     }
     let truth_json = serde_json::to_string(truth).map_err(|e| SimError::Log(e.to_string()))?;
     writer

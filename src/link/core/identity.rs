@@ -24,8 +24,6 @@ use crate::link::protocol;
 /// Most `PARAM_REQUEST_READ`s a PX4 geometry takes (32 rotors × 5 parameters); a larger
 /// `CA_ROTOR_COUNT` is not asked about rotor by rotor.
 const MAX_ROTORS_ASKED: usize = 32;
-/// The per-rotor PX4 parameters the check reads.
-const PX4_ROTOR_FIELDS: [&str; 5] = ["PX", "PY", "PZ", "KM", "CT"];
 /// Unanswered questions are asked again this often (a request or its answer may be lost on
 /// UDP) ...
 const REASK_EVERY_S: f64 = 5.0;
@@ -149,7 +147,7 @@ impl DaemonCore {
                 self.identity.asks = 1;
                 self.identity.reask_at = now + REASK_EVERY_S;
                 for n in 0..count {
-                    for field in PX4_ROTOR_FIELDS {
+                    for field in rotorfdi_sim::import::px4::ROTOR_FIELDS {
                         self.request_parameter(&format!("CA_ROTOR{n}_{field}"));
                     }
                 }

@@ -12,9 +12,8 @@
 //! lower-numbered one is taken as the upper rotor, as ArduPilot's frame diagrams draw them
 //! (octa-quad X: 1-4 top, 5-8 bottom; dodeca-hexa: odd top), and the import says so.
 
-use super::mass;
 use super::{Assumed, ImportError, Imported, Parameters, integer};
-use crate::{Airframe, OutputMap, Rotor, Spin};
+use crate::{OutputMap, Rotor, Spin};
 
 const CCW: Spin = Spin::Ccw;
 const CW: Spin = Spin::Cw;
@@ -440,10 +439,11 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
             (0.0, assumed.max_thrust_n)
         };
         let a = angle_deg.to_radians();
+        // To the millimetre: the arm is assumed, more digits would claim precision.
         rotors.push(Rotor {
             position_m: [
-                round_mm(assumed.arm_length_m * a.cos()),
-                round_mm(assumed.arm_length_m * a.sin()),
+                super::rounded(assumed.arm_length_m * a.cos(), 1000.0),
+                super::rounded(assumed.arm_length_m * a.sin(), 1000.0),
                 z,
             ],
             spin,
@@ -461,51 +461,22 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
             assumed.coaxial_spacing_m, assumed.coaxial_bottom_share
         ));
     }
-    // Three decimals: parameters logged as f32 carry digits nobody set.
-    let hover = match params.get("MOT_THST_HOVER") {
-        Some(&h) if h > 0.0 && h < 1.0 => (h * 1000.0).round() / 1000.0,
-        _ => {
-            assumptions.push(format!(
-                "hover thrust share {} (MOT_THST_HOVER not set)",
-                assumed.hover_share
-            ));
-            assumed.hover_share
-        }
-    };
-    let mass_kg = (mass::mass_kg(&rotors, hover) * 100.0).round() / 100.0;
-    assumptions.push(format!(
-        "mass {mass_kg} kg: the assumed thrust at hover share {hover} (no mass parameter)"
-    ));
-    let inertia_kg_m2 = mass::inertia_kg_m2(&rotors, mass_kg);
-    assumptions.push(format!(
-        "inertia {inertia_kg_m2:?} kg m^2 from the mass and rotor positions; body drag 0.4, 0.4, \
-         0.6 N per m/s"
-    ));
-    let outputs_known = output_map(params, rotors.len());
-    if outputs_known.is_none() {
-        assumptions.push(OUTPUTS_ASSUMED.into());
-    }
-    let airframe = super::validated(Airframe {
-        name: name.into(),
-        mass_kg,
-        inertia_kg_m2,
-        drag_n_per_m_s: [0.4, 0.4, 0.6],
-        rotor: rotors,
-        outputs: outputs_known.clone().unwrap_or_default(),
-    })?;
+    let (airframe, outputs_known) = super::assemble(
+        name,
+        rotors,
+        (params, "MOT_THST_HOVER"),
+        (output_map(params, motors.len()), OUTPUTS_ASSUMED),
+        assumed,
+        &mut assumptions,
+    )?;
     Ok(Imported {
         airframe,
         source: format!(
             "ArduPilot FRAME_CLASS {frame_class} ({class_name}), FRAME_TYPE {frame_type} ({type_name})"
         ),
         assumptions,
-        outputs_known: outputs_known.is_some(),
+        outputs_known,
     })
-}
-
-/// Positions to the millimetre: the arm is assumed, more digits would claim precision.
-fn round_mm(m: f64) -> f64 {
-    (m * 1000.0).round() / 1000.0
 }
 
 /// Channels from `SERVOn_FUNCTION`, when every motor has an output.
@@ -523,22 +494,15 @@ fn output_map(params: &Parameters, rotors: usize) -> Option<OutputMap> {
             channels[motor - 1] = n;
         }
     }
-    if channels.iter().all(|&c| c > 0) {
-        let identity = channels.iter().enumerate().all(|(i, &c)| c == i + 1);
-        let mut map = OutputMap {
-            channels: if identity { Vec::new() } else { channels },
-            ..OutputMap::default()
-        };
-        // MOT_PWM_MIN/MAX = 0 means "the throttle channel's range": left at the default.
-        if let (Some(&lo), Some(&hi)) = (params.get("MOT_PWM_MIN"), params.get("MOT_PWM_MAX"))
-            && lo > 0.0
-            && hi > lo + 100.0
-        {
-            (map.pwm_min_us, map.pwm_max_us) = (lo, hi);
-        }
-        return Some(map);
+    let mut map = super::outputs_from(channels)?;
+    // MOT_PWM_MIN/MAX = 0 means "the throttle channel's range": left at the default.
+    if let (Some(&lo), Some(&hi)) = (params.get("MOT_PWM_MIN"), params.get("MOT_PWM_MAX"))
+        && lo > 0.0
+        && hi > lo + 100.0
+    {
+        (map.pwm_min_us, map.pwm_max_us) = (lo, hi);
     }
-    None
+    Some(map)
 }
 
 /// Said when the outputs are not all placed.

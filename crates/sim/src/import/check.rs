@@ -62,28 +62,24 @@ pub fn claim(params: &Parameters, mav_type: Option<u8>) -> Claim {
     let assumed = Assumed::default();
     // PX4 keeps CA_ROTOR_COUNT = 0 on frames that do not use control allocation.
     let px4_rotors = params.get("CA_ROTOR_COUNT").copied().filter(|&n| n >= 1.0);
-    if let Some(count) = px4_rotors {
-        return match import(params, "log", &assumed) {
-            Ok(imported) => Claim::Geometry {
-                airframe: Box::new(imported.airframe),
-                outputs_known: imported.outputs_known,
-                source: imported.source,
-            },
-            Err(_) => Claim::RotorCount {
-                counts: vec![count as usize],
-                source: format!("PX4 CA_ROTOR_COUNT = {count}"),
-            },
+    let frame_class = params.get("FRAME_CLASS").copied();
+    if (px4_rotors.is_some() || frame_class.is_some())
+        && let Ok(imported) = import(params, "log", &assumed)
+    {
+        return Claim::Geometry {
+            airframe: Box::new(imported.airframe),
+            outputs_known: imported.outputs_known,
+            source: imported.source,
         };
     }
-    if let Some(&frame_class) = params.get("FRAME_CLASS") {
+    if let Some(count) = px4_rotors {
+        return Claim::RotorCount {
+            counts: vec![count as usize],
+            source: format!("PX4 CA_ROTOR_COUNT = {count}"),
+        };
+    }
+    if let Some(frame_class) = frame_class {
         let class = frame_class as i64;
-        if let Ok(imported) = import(params, "log", &assumed) {
-            return Claim::Geometry {
-                airframe: Box::new(imported.airframe),
-                outputs_known: imported.outputs_known,
-                source: imported.source,
-            };
-        }
         let source = format!("ArduPilot FRAME_CLASS = {class}");
         return match ardupilot::rotor_count(class) {
             Some(count) => Claim::RotorCount {

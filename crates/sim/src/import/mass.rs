@@ -36,14 +36,6 @@ pub(super) fn inertia_kg_m2(rotors: &[Rotor], mass_kg: f64) -> [f64; 3] {
         / rotors.len() as f64;
     let radius = (BODY_RADIUS_PER_ARM * arm).max(0.05);
     let body = 0.4 * (1.0 - ROTOR_MASS_SHARE) * mass_kg * radius * radius;
-    inertia.map(|j| round(j + body))
-}
-
-/// Four significant digits: the inertia is an estimate, the file should not pretend otherwise.
-fn round(x: f64) -> f64 {
-    if x == 0.0 {
-        return 0.0;
-    }
-    let scale = 10f64.powi(3 - x.abs().log10().floor() as i32);
-    (x * scale).round() / scale
+    // Four significant digits: the inertia is an estimate, the file should not pretend otherwise.
+    inertia.map(|j| super::significant(j + body, 4))
 }

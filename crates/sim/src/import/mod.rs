@@ -181,6 +181,82 @@ pub fn to_toml(imported: &Imported) -> String {
     text
 }
 
+/// The rest of an imported airframe once its rotors are known: the mass from the hover thrust
+/// share (`hover_parameter`, else the assumed one), the inertia, the drag, the outputs
+/// `channels` placed (see [`outputs_from`]), every guess added to `assumptions`. Returns the
+/// validated airframe and whether the outputs were known.
+fn assemble(
+    name: &str,
+    rotors: Vec<crate::Rotor>,
+    (params, hover_parameter): (&Parameters, &str),
+    outputs: (Option<crate::OutputMap>, &str),
+    assumed: &Assumed,
+    assumptions: &mut Vec<String>,
+) -> Result<(Airframe, bool), ImportError> {
+    // Three decimals: parameters logged as f32 carry digits nobody set.
+    let hover = match params.get(hover_parameter) {
+        Some(&h) if h > 0.0 && h < 1.0 => rounded(h, 1000.0),
+        _ => {
+            assumptions.push(format!(
+                "hover thrust share {} ({hover_parameter} not set)",
+                assumed.hover_share
+            ));
+            assumed.hover_share
+        }
+    };
+    let mass_kg = rounded(mass::mass_kg(&rotors, hover), 100.0);
+    assumptions.push(format!(
+        "mass {mass_kg} kg: the rotors' thrust at hover share {hover} (no mass parameter)"
+    ));
+    let inertia_kg_m2 = mass::inertia_kg_m2(&rotors, mass_kg);
+    assumptions.push(format!(
+        "inertia {inertia_kg_m2:?} kg m^2 from the mass and rotor positions (no parameter)"
+    ));
+    assumptions.push("body drag 0.4, 0.4, 0.6 N per m/s".into());
+    let (map, unplaced_note) = outputs;
+    if map.is_none() {
+        assumptions.push(unplaced_note.into());
+    }
+    let known = map.is_some();
+    let airframe = validated(Airframe {
+        name: name.into(),
+        mass_kg,
+        inertia_kg_m2,
+        drag_n_per_m_s: [0.4, 0.4, 0.6],
+        rotor: rotors,
+        outputs: map.unwrap_or_default(),
+    })?;
+    Ok((airframe, known))
+}
+
+/// The output table of `channels` (the 1-based output of each motor, 0 where none was found):
+/// `None` unless every motor has one; empty channels when motor i is on output i.
+fn outputs_from(channels: Vec<usize>) -> Option<crate::OutputMap> {
+    if !channels.iter().all(|&c| c > 0) {
+        return None;
+    }
+    let identity = channels.iter().enumerate().all(|(i, &c)| c == i + 1);
+    Some(crate::OutputMap {
+        channels: if identity { Vec::new() } else { channels },
+        ..crate::OutputMap::default()
+    })
+}
+
+/// `x` to the nearest 1 / `steps_per_unit` (100: hundredths): estimates and f32-borne values
+/// without digits nobody set.
+fn rounded(x: f64, steps_per_unit: f64) -> f64 {
+    (x * steps_per_unit).round() / steps_per_unit
+}
+
+/// `x` to `digits` significant digits.
+fn significant(x: f64, digits: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
 /// `airframe` if it passes the airframe file's own checks.
 fn validated(airframe: Airframe) -> Result<Airframe, ImportError> {
     airframe

@@ -7,9 +7,52 @@
 //! mapping, which the replay does not need for PX4: its `actuator_motors` topic is in motor
 //! order.
 
-use super::mass;
 use super::{Assumed, ImportError, Imported, Parameters, integer};
 use crate::{Airframe, OutputMap, Rotor, Spin};
+
+/// The per-rotor parameters PX4 states and [`import`] reads: `CA_ROTORn_<field>`.
+pub const ROTOR_FIELDS: [&str; 5] = ["PX", "PY", "PZ", "KM", "CT"];
+
+/// A PX4 parameter's value as the autopilot holds it (they travel as 32 bits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Px4Value {
+    /// `int32_t`.
+    Int(i32),
+    /// `float`.
+    Float(f32),
+}
+
+impl Px4Value {
+    /// The value as a number.
+    pub fn as_f64(self) -> f64 {
+        match self {
+            Px4Value::Int(v) => f64::from(v),
+            Px4Value::Float(v) => f64::from(v),
+        }
+    }
+}
+
+/// `airframe` as the control-allocation parameters a PX4 vehicle of it holds: `CA_ROTOR_COUNT`,
+/// then each rotor's [`ROTOR_FIELDS`] (`KM` positive for CCW). What [`import`] reads back;
+/// the simulator's ULogs and its MAVLink vehicle state them so.
+pub fn parameters(airframe: &Airframe) -> Vec<(String, Px4Value)> {
+    let count = i32::try_from(airframe.rotor_count()).unwrap_or(i32::MAX);
+    let mut out = vec![("CA_ROTOR_COUNT".to_string(), Px4Value::Int(count))];
+    for (n, rotor) in airframe.rotor.iter().enumerate() {
+        let [x, y, z] = rotor.position_m;
+        let km = rotor.spin.yaw_sign() * rotor.yaw_moment_ratio_m;
+        for (field, value) in ROTOR_FIELDS
+            .into_iter()
+            .zip([x, y, z, km, rotor.max_thrust_n()])
+        {
+            out.push((
+                format!("CA_ROTOR{n}_{field}"),
+                Px4Value::Float(value as f32),
+            ));
+        }
+    }
+    out
+}
 
 /// PX4's output function of motor 1; motor `i` is `MOTOR1_FUNCTION + i - 1`.
 const MOTOR1_FUNCTION: i64 = 101;
@@ -68,9 +111,10 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
         }
         // Parameters travel as f32: 0.1515 arrives as 0.15150000154972076. Micrometres and
         // six significant digits keep every digit anyone set.
-        let (km, ct) = (significant(km), significant(ct));
+        let (km, ct) = (super::significant(km, 6), super::significant(ct, 6));
         rotors.push(Rotor {
-            position_m: [get(n, "PX")?, get(n, "PY")?, get(n, "PZ")?].map(micrometres),
+            position_m: [get(n, "PX")?, get(n, "PY")?, get(n, "PZ")?]
+                .map(|m| super::rounded(m, 1e6)),
             spin: if km >= 0.0 { Spin::Ccw } else { Spin::Cw },
             thrust_coefficient: ct / (assumed.max_speed_rad_s * assumed.max_speed_rad_s),
             yaw_moment_ratio_m: km.abs(),
@@ -79,39 +123,14 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
             spin_inertia_kg_m2: 3.0e-5 * ct / 8.0,
         });
     }
-    // Three decimals: parameters logged as f32 carry digits nobody set.
-    let hover = match params.get("MPC_THR_HOVER") {
-        Some(&h) if h > 0.0 && h < 1.0 => (h * 1000.0).round() / 1000.0,
-        _ => {
-            assumptions.push(format!(
-                "hover thrust share {} (MPC_THR_HOVER not set)",
-                assumed.hover_share
-            ));
-            assumed.hover_share
-        }
-    };
-    let mass_kg = round_mass(mass::mass_kg(&rotors, hover));
-    assumptions.push(format!(
-        "mass {mass_kg} kg: the rotors' thrust at hover share {hover} (no mass parameter)"
-    ));
-    let inertia_kg_m2 = mass::inertia_kg_m2(&rotors, mass_kg);
-    assumptions.push(format!(
-        "inertia {inertia_kg_m2:?} kg m^2 from the mass and rotor positions (no parameter)"
-    ));
-    assumptions.push("body drag 0.4, 0.4, 0.6 N per m/s".into());
-    let outputs_known = output_map(params, count);
-    if outputs_known.is_none() {
-        assumptions.push(OUTPUTS_ASSUMED.into());
-    }
-    let airframe = Airframe {
-        name: name.into(),
-        mass_kg,
-        inertia_kg_m2,
-        drag_n_per_m_s: [0.4, 0.4, 0.6],
-        rotor: rotors,
-        outputs: outputs_known.clone().unwrap_or_default(),
-    };
-    let airframe = super::validated(airframe)?;
+    let (airframe, outputs_known) = super::assemble(
+        name,
+        rotors,
+        (params, "MPC_THR_HOVER"),
+        (output_map(params, count), OUTPUTS_ASSUMED),
+        assumed,
+        &mut assumptions,
+    )?;
     Ok(Imported {
         airframe,
         source: format!(
@@ -119,26 +138,8 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
             count - 1
         ),
         assumptions,
-        outputs_known: outputs_known.is_some(),
+        outputs_known,
     })
-}
-
-fn micrometres(m: f64) -> f64 {
-    (m * 1e6).round() / 1e6
-}
-
-/// Six significant digits.
-fn significant(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let scale = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * scale).round() / scale
-}
-
-/// Two decimals: a mass estimate.
-fn round_mass(kg: f64) -> f64 {
-    (kg * 100.0).round() / 100.0
 }
 
 /// Channels from `PWM_MAIN_FUNCk`, when every motor is on one of them.
@@ -156,14 +157,7 @@ fn output_map(params: &Parameters, rotors: usize) -> Option<OutputMap> {
             channels[motor as usize] = k;
         }
     }
-    if channels.iter().all(|&c| c > 0) {
-        let identity = channels.iter().enumerate().all(|(i, &c)| c == i + 1);
-        return Some(OutputMap {
-            channels: if identity { Vec::new() } else { channels },
-            ..OutputMap::default()
-        });
-    }
-    None
+    super::outputs_from(channels)
 }
 
 /// Said when the outputs are not all placed.
