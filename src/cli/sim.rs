@@ -26,7 +26,8 @@ pub struct SimArgs {
     pub scenario: Vec<PathBuf>,
     /// Motor failure MOTOR@SECONDS (a stop, spun down through the motor lag),
     /// MOTOR@SECONDS:MODE (MODE: coast, propeller_loss, brake, spin_down) or
-    /// MOTOR@SECONDS:REMAINING (partial loss); repeatable.
+    /// MOTOR@SECONDS:REMAINING[:ramp=S][:vibration=V] (partial loss, as a step or a ramp over S
+    /// seconds, V the cut propeller's once-per-rev thrust fluctuation); repeatable.
     #[arg(long = "fault", value_parser = parse_fault)]
     pub faults: Vec<Fault>,
     /// Random seed: the same seed gives a byte-identical log.

@@ -9,10 +9,12 @@
 //! torque scaled), an intermittent fault (periodic cut-outs), and any number of faults in one
 //! flight.
 
+use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::RotorDrive;
 use crate::physics::StopMode;
+use crate::scenario::Range;
 
 /// How a rotor fails.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -31,10 +33,19 @@ pub enum FaultKind {
         /// Brake time constant, seconds.
         time_constant_s: f64,
     },
-    /// Thrust and torque scaled to `remaining` (0..1) of healthy.
+    /// Thrust and torque scaled to `remaining` (0..1) of healthy: a chipped or cut propeller,
+    /// a derated ESC, a hot motor. The loss comes as a step (`ramp_s` 0) or linearly over
+    /// `ramp_s`; a cut propeller also shakes: thrust fluctuates by ±`vibration` of its
+    /// value once per revolution.
     LossOfEffectiveness {
-        /// Remaining effectiveness.
+        /// Remaining effectiveness once the loss is complete.
         remaining: f64,
+        /// Seconds from healthy to `remaining` (0: a step).
+        #[serde(default)]
+        ramp_s: f64,
+        /// Amplitude of the once-per-revolution thrust fluctuation, a fraction of thrust.
+        #[serde(default)]
+        vibration: f64,
     },
     /// Motor cuts out for `off_fraction` of every `period_s`.
     Intermittent {
@@ -69,6 +80,16 @@ impl FaultKind {
         }
     }
 
+    /// The effectiveness the rotor is left with once the fault is complete: 0 for a stop, 1 for
+    /// an intermittent fault (between its cut-outs).
+    pub fn remaining(&self) -> f64 {
+        match *self {
+            FaultKind::LossOfEffectiveness { remaining, .. } => remaining,
+            FaultKind::Intermittent { .. } => 1.0,
+            _ => 0.0,
+        }
+    }
+
     /// True for the kinds that end with the rotor making no thrust at all.
     pub fn is_stop(&self) -> bool {
         matches!(
@@ -76,6 +97,113 @@ impl FaultKind {
             FaultKind::Stop | FaultKind::Coast | FaultKind::PropellerLoss | FaultKind::Brake { .. }
         )
     }
+}
+
+/// The partial failures an evaluation or a training run draws: how much thrust is left, and
+/// how the loss comes. Defaults span what a chipped or cut propeller, a derated ESC and a hot
+/// motor leave (0–80 % of thrust), half of them as a ramp of up to 2 s, a third of them
+/// shaking as a cut propeller does.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PartialFailureFamily {
+    /// Remaining effectiveness once the loss is complete.
+    pub remaining: Range,
+    /// Share of losses that ramp in rather than step.
+    pub ramp_probability: f64,
+    /// Length of a ramp, seconds.
+    pub ramp_s: Range,
+    /// Share of losses with a cut propeller's once-per-rev thrust fluctuation.
+    pub vibration_probability: f64,
+    /// That fluctuation's amplitude, a fraction of thrust.
+    pub vibration: Range,
+}
+
+impl Default for PartialFailureFamily {
+    fn default() -> Self {
+        Self {
+            remaining: Range::Between([0.0, 0.8]),
+            ramp_probability: 0.5,
+            ramp_s: Range::Between([0.1, 2.0]),
+            vibration_probability: 0.3,
+            vibration: Range::Between([0.05, 0.3]),
+        }
+    }
+}
+
+impl PartialFailureFamily {
+    /// Checks every range and share.
+    pub fn validate(&self) -> Result<(), String> {
+        let ranges = [
+            ("remaining", self.remaining, 0.0, 0.999),
+            ("ramp_s", self.ramp_s, 0.0, 60.0),
+            ("vibration", self.vibration, 0.0, 1.0),
+        ];
+        for (name, range, lo, hi) in ranges {
+            let (a, b) = range.bounds();
+            if !range.is_valid() || a < lo || b > hi {
+                return Err(format!(
+                    "partial failures: {name} {range:?} must lie in [{lo}, {hi}]"
+                ));
+            }
+        }
+        for (name, p) in [
+            ("ramp_probability", self.ramp_probability),
+            ("vibration_probability", self.vibration_probability),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(format!("partial failures: {name} {p} must lie in [0, 1]"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Draws one loss of effectiveness.
+    pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> FaultKind {
+        let remaining = self.remaining.sample(rng);
+        let ramp_s = if rng.random_bool(self.ramp_probability) {
+            self.ramp_s.sample(rng)
+        } else {
+            0.0
+        };
+        let vibration = if rng.random_bool(self.vibration_probability) {
+            self.vibration.sample(rng)
+        } else {
+            0.0
+        };
+        FaultKind::LossOfEffectiveness {
+            remaining,
+            ramp_s,
+            vibration,
+        }
+    }
+}
+
+/// Reads a loss of effectiveness's `ramp=S` and `vibration=V` options.
+fn partial_options(text: &str, options: &[&str]) -> Result<(f64, f64), String> {
+    let (mut ramp_s, mut vibration) = (0.0, 0.0);
+    for option in options {
+        let (key, value) = option.split_once('=').unwrap_or((option, ""));
+        let number: f64 = value.trim().parse().map_err(|_| {
+            format!("fault {text:?}: {option:?} is not KEY=NUMBER (ramp=S or vibration=V)")
+        })?;
+        match key.trim() {
+            "ramp" if number.is_finite() && (0.0..=60.0).contains(&number) => ramp_s = number,
+            "vibration" if number.is_finite() && (0.0..=1.0).contains(&number) => {
+                vibration = number
+            }
+            "ramp" | "vibration" => {
+                return Err(format!(
+                    "fault {text:?}: {option:?} is out of range (ramp 0-60 s, vibration 0-1)"
+                ));
+            }
+            other => {
+                return Err(format!(
+                    "fault {text:?}: unknown option {other:?} (ramp=S or vibration=V)"
+                ));
+            }
+        }
+    }
+    Ok((ramp_s, vibration))
 }
 
 /// What a fault does to its rotor at one instant.
@@ -107,9 +235,10 @@ impl Fault {
         }
     }
 
-    /// Parses `MOTOR@SECONDS` (a stop), `MOTOR@SECONDS:REMAINING` (loss of effectiveness) or
-    /// `MOTOR@SECONDS:MODE` with MODE one of `coast`, `propeller_loss`, `brake` (brake time
-    /// constant 0.015 s) or `spin_down` (the same as no mode).
+    /// Parses `MOTOR@SECONDS` (a stop), `MOTOR@SECONDS:REMAINING[:ramp=S][:vibration=V]` (loss
+    /// of effectiveness, as a step or a ramp over S seconds, with an optional once-per-rev
+    /// thrust fluctuation) or `MOTOR@SECONDS:MODE` with MODE one of `coast`, `propeller_loss`,
+    /// `brake` (brake time constant 0.015 s) or `spin_down` (the same as no mode).
     pub fn parse(text: &str) -> Result<Self, String> {
         let (motor, rest) = text
             .split_once('@')
@@ -118,10 +247,10 @@ impl Fault {
             .trim()
             .parse()
             .map_err(|_| format!("fault {text:?}: motor {motor:?} is not a motor number"))?;
-        let (time, remaining) = match rest.split_once(':') {
-            Some((t, r)) => (t, Some(r)),
-            None => (rest, None),
-        };
+        let mut parts = rest.split(':');
+        let time = parts.next().unwrap_or_default();
+        let remaining = parts.next();
+        let options: Vec<&str> = parts.collect();
         let time_s: f64 = time
             .trim()
             .parse()
@@ -150,9 +279,20 @@ impl Fault {
                         "fault {text:?}: remaining effectiveness must be in [0, 1)"
                     ));
                 }
-                FaultKind::LossOfEffectiveness { remaining }
+                let (ramp_s, vibration) = partial_options(text, &options)?;
+                FaultKind::LossOfEffectiveness {
+                    remaining,
+                    ramp_s,
+                    vibration,
+                }
             }
         };
+        if !options.is_empty() && !matches!(kind, FaultKind::LossOfEffectiveness { .. }) {
+            return Err(format!(
+                "fault {text:?}: ramp= and vibration= belong to a loss of effectiveness \
+                 (MOTOR@SECONDS:REMAINING:ramp=S)"
+            ));
+        }
         Ok(Self {
             motor,
             time_s,
@@ -160,8 +300,9 @@ impl Fault {
         })
     }
 
-    /// What this fault does to its rotor at time `t`.
-    pub fn effect(&self, t: f64) -> FaultEffect {
+    /// What this fault does to its rotor at time `t`, the rotor at angle `rotor_phase_rad`
+    /// of its revolution (for a cut propeller's once-per-rev fluctuation).
+    pub fn effect(&self, t: f64, rotor_phase_rad: f64) -> FaultEffect {
         if t < self.time_s {
             return FaultEffect::HEALTHY;
         }
@@ -177,8 +318,19 @@ impl Fault {
             FaultKind::Brake { time_constant_s } => {
                 with(0.0, 1.0, RotorDrive::Braking { time_constant_s })
             }
-            FaultKind::LossOfEffectiveness { remaining } => {
-                with(1.0, remaining, RotorDrive::Driven)
+            FaultKind::LossOfEffectiveness {
+                remaining,
+                ramp_s,
+                vibration,
+            } => {
+                let progress = if ramp_s > 0.0 {
+                    ((t - self.time_s) / ramp_s).min(1.0)
+                } else {
+                    1.0
+                };
+                let left = 1.0 - progress * (1.0 - remaining);
+                let shake = 1.0 + progress * vibration * rotor_phase_rad.sin();
+                with(1.0, (left * shake).max(0.0), RotorDrive::Driven)
             }
             FaultKind::Intermittent {
                 period_s,

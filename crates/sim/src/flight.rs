@@ -23,7 +23,7 @@ use crate::control::{AttitudeController, AttitudeTarget, PositionController, Rat
 use crate::control_ardupilot::ArduPilotAttitude;
 use crate::dynamics::{BodyState, Dynamics, RotorDrive};
 use crate::effectiveness::Effectiveness;
-use crate::faults::{Fault, FaultKind};
+use crate::faults::{Fault, FaultKind, PartialFailureFamily};
 use crate::mission::MissionPlan;
 use crate::physics::PhysicsFamily;
 use crate::randomize::{DrawnWorld, draw_physics, draw_world, draw_yaw_setpoint_steps};
@@ -178,6 +178,8 @@ pub struct Simulation {
     /// Drives the rotors' thrust fluctuation.
     thrust_noise_rng: ChaCha8Rng,
     thrust_noise: Vec<f64>,
+    /// Each rotor's angle in its revolution, radians (a cut propeller's fluctuation).
+    rotor_phase: Vec<f64>,
     /// Mean motor command of the trimmed hover (the battery's load reference).
     hover_command: f64,
     drives: Vec<RotorDrive>,
@@ -329,6 +331,7 @@ impl Simulation {
             stop_rng: stream(seed, 8),
             thrust_noise_rng: stream(seed, 9),
             thrust_noise: vec![0.0; n],
+            rotor_phase: vec![0.0; n],
             hover_command,
             drives: vec![RotorDrive::Driven; n],
             attitude_schedule: Schedule::new(
@@ -418,6 +421,24 @@ impl Simulation {
         Ok(*self.truth.faults.last().unwrap_or(&fault))
     }
 
+    /// Degrades `motor` from `time_s` (clamped to now or later) by a loss of effectiveness
+    /// drawn from `family`, with this flight's failure stream: the same seed, the same loss.
+    pub fn inject_drawn_partial(
+        &mut self,
+        motor: usize,
+        time_s: f64,
+        family: &PartialFailureFamily,
+    ) -> Result<Fault, SimError> {
+        family.validate().map_err(SimError::Invalid)?;
+        let fault = Fault {
+            motor,
+            time_s,
+            kind: family.draw(&mut self.stop_rng),
+        };
+        self.inject_fault(fault)?;
+        Ok(*self.truth.faults.last().unwrap_or(&fault))
+    }
+
     /// Clears every fault of `motor` from now on (FAILURE_TYPE_OK).
     pub fn clear_faults(&mut self, motor: usize) {
         let now = self.time_s();
@@ -486,6 +507,9 @@ impl Simulation {
             supply,
             self.dt,
         );
+        for (phase, speed) in self.rotor_phase.iter_mut().zip(&self.dynamics.rotor_speed) {
+            *phase = (*phase + speed * self.dt).rem_euclid(std::f64::consts::TAU);
+        }
         let airspeed = self.dynamics.body.velocity.norm();
         let wind = self.wind.update(t, airspeed, self.dt);
         let wrench = self.dynamics.rotor_wrench(&self.effectiveness, &wind);
@@ -579,7 +603,7 @@ impl Simulation {
         let mut newly_failed = false;
         for fault in &self.truth.faults {
             let i = fault.motor - 1;
-            let effect = fault.effect(t);
+            let effect = fault.effect(t, self.rotor_phase[i]);
             self.applied[i] *= effect.command_scale;
             self.effectiveness[i] *= effect.effectiveness;
             if effect.drive != RotorDrive::Driven {

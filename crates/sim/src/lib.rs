@@ -84,7 +84,7 @@ use std::path::{Path, PathBuf};
 
 pub use airframe::{Airframe, Rotor, Spin};
 pub use effectiveness::{Effectiveness, Partition, Region};
-pub use faults::{Fault, FaultKind};
+pub use faults::{Fault, FaultKind, PartialFailureFamily};
 pub use flight::{Flight, GroundTruth, Published, SimOptions, Simulation};
 pub use outputs::OutputMap;
 pub use physics::{ControllerKind, PhysicsFamily, PhysicsMember, StopMode};

@@ -9,6 +9,7 @@ mod flight;
 mod fuzz_regressions;
 mod import;
 mod log;
+mod partial;
 mod physics;
 mod trajectory;
 mod yaw_steps;
