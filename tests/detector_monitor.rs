@@ -200,6 +200,9 @@ fn step_events_come_first_and_see_the_state_after_their_step() {
                     assert_eq!(Some(time_s), last_step_time);
                 }
                 MonitorEvent::SegmentReset { .. } => panic!("no gaps in this flight"),
+                MonitorEvent::SeverityEstimated(_) => {
+                    panic!("no commands and no airframe: no severity estimate")
+                }
             }
         }
     }

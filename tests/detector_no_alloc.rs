@@ -110,6 +110,7 @@ struct Seen {
     confirmations: usize,
     releases: usize,
     decisions: usize,
+    severities: usize,
     input_changes: usize,
 }
 
@@ -126,9 +127,17 @@ fn drive(monitor: &mut Monitor, samples: &[(MeasuredSample, SetpointSample)], se
                 MonitorEvent::RegionConfirmed { .. } => seen.confirmations += 1,
                 MonitorEvent::RegionReleased { .. } => seen.releases += 1,
                 MonitorEvent::FaultDetected(_) => seen.decisions += 1,
+                MonitorEvent::SeverityEstimated(_) => seen.severities += 1,
             }
         }
     }
+}
+
+/// The reference airframe, for the monitor's severity estimate.
+fn hexadecarotor() -> rotorfdi_sim::Airframe {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sim/airframes/hexadecarotor.toml");
+    rotorfdi_sim::Airframe::from_file(&path).unwrap()
 }
 
 #[test]
@@ -205,6 +214,53 @@ fn hot_path_never_allocates_with(detector: Detector, quiet: f32, (roll, pitch): 
 }
 
 #[test]
+fn the_severity_estimate_after_a_decision_allocates_nothing() {
+    let rig = Rig::hexadecarotor();
+    let motor = 4;
+    let (roll, pitch) = rig.failure_of(motor);
+    let mut monitor = Monitor::new(
+        rig.detector(DetectorConfig::default()),
+        PipelineConfig::default(),
+    )
+    .unwrap()
+    .with_airframe(hexadecarotor());
+    // Commands on every step: the estimator fills its history (two quiet seconds give the
+    // healthy baseline) and, half a second after the decision, estimates.
+    let commands = commands_with_spreads(16, 0.1, -0.1);
+    let quiet = rig.roll_for(None);
+    let samples = flight(&[
+        (100, quiet, 0.0, 0.0),
+        (80, roll, pitch, 0.0),
+        (60, roll, pitch, 0.0),
+    ]);
+    let mut seen = Seen::default();
+    let mut run = |range: std::ops::Range<usize>, seen: &mut Seen| {
+        for (measured, setpoint) in &samples[range] {
+            monitor.push_measured(measured);
+            monitor.push_setpoint(setpoint);
+            monitor.push_commands(&CommandSample::new(measured.time_s, &commands).unwrap());
+            while let Some(event) = monitor.poll() {
+                match event {
+                    MonitorEvent::FaultDetected(_) => seen.decisions += 1,
+                    MonitorEvent::SeverityEstimated(_) => seen.severities += 1,
+                    _ => seen.steps += 1,
+                }
+            }
+        }
+    };
+    let decided_at = (0..samples.len())
+        .find(|&i| {
+            run(i..i + 1, &mut seen);
+            seen.decisions == 1
+        })
+        .expect("the failure is decided");
+    assert_eq!(seen.severities, 0, "{seen:?}");
+    let latched = allocations_during(|| run(decided_at + 1..samples.len(), &mut seen));
+    assert_eq!(latched, 0);
+    assert_eq!(seen.severities, 1, "{seen:?}");
+}
+
+#[test]
 fn only_the_decision_allocates_and_latched_steps_do_not() {
     let rig = Rig::hexadecarotor();
     let motor = 4;
@@ -239,7 +295,8 @@ fn the_with_commands_path_never_allocates_either() {
     let mut monitor = Monitor::new(attitude.detector(never_decide), PipelineConfig::default())
         .unwrap()
         .with_commands(commands.detector(never_decide))
-        .unwrap();
+        .unwrap()
+        .with_airframe(hexadecarotor());
     monitor.set_step_events(true);
     let motor = 9;
     // Rotor 1's spread votes for motor 9's region, rotor 2's for motor 9 itself.

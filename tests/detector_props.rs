@@ -274,6 +274,9 @@ fn check_event(
         MonitorEvent::Step(step) => {
             prop_assert!(step.time_s.is_finite());
         }
+        MonitorEvent::SeverityEstimated(_) => {
+            prop_assert!(false, "no commands are pushed, so nothing is estimated");
+        }
     }
     Ok(())
 }

@@ -41,4 +41,5 @@ mod replay_real;
 mod replay_sim;
 mod replay_sim_tlog;
 mod replay_sim_ulog;
+mod severity;
 mod shipped_weights;

@@ -220,6 +220,11 @@ pub fn run(args: DemoArgs) -> Result<ExitCode> {
                     since(*decision_time_s),
                 ));
             }
+            ReplayEvent::SeverityEstimated {
+                text,
+                vehicle_time_s,
+                ..
+            } => timeline.push((*vehicle_time_s, text.clone(), since(*vehicle_time_s))),
             ReplayEvent::Reset {
                 reason,
                 vehicle_time_s,

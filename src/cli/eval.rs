@@ -8,8 +8,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
 use rotorfdi::eval::{
-    EvalPlan, WindowLabelling, check_targets, detector_rows, evaluate, markdown, stage_latencies,
-    summarize, targets_markdown, window_markdown, window_tables,
+    EvalPlan, SEVERITY_BINS, WindowLabelling, check_targets, detector_rows, evaluate, is_partial,
+    markdown, partial_markdown, severity_accuracy, severity_bin, stage_latencies, summarize,
+    targets_markdown, window_markdown, window_tables,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, PhysicsMember, Scenario};
 use rotorfdi_train::DatasetConfig;
@@ -36,6 +37,12 @@ pub struct EvalArgs {
     /// Fault-free flight-hours.
     #[arg(long, default_value_t = 10.0)]
     pub fault_free_hours: f64,
+    /// Flights with one partial failure: a rotor left with 0–80 % of its thrust, as a step or
+    /// a ramp of up to 2 s, a third shaking like a cut propeller (motors and scenarios cycle).
+    /// Scored in a section of their own, by remaining effectiveness; the headline figures and
+    /// the targets stay on the stops and fault-free flights.
+    #[arg(long, default_value_t = 0)]
+    pub partial_failure_flights: usize,
     /// Offset in the evaluation seed space.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -144,8 +151,13 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         failure_flights: args.failure_flights,
         fault_free_hours: args.fault_free_hours,
         seed: args.seed,
+        partial_failure_flights: args.partial_failure_flights,
         ..EvalPlan::default()
     };
+    let coaxial: Vec<(usize, usize)> = rotorfdi_sim::physics::coaxial_pairs(&airframe)
+        .iter()
+        .map(|&(top, bottom)| (top + 1, bottom + 1))
+        .collect();
     let started = std::time::Instant::now();
     let tables = if args.window_flights > 0 {
         eprintln!("scoring every model on fresh labelled windows ...");
@@ -182,6 +194,12 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     )
     .context("evaluation")?;
     bar.finish_and_clear();
+    let (partials, results): (Vec<_>, Vec<_>) = results.into_iter().partition(is_partial);
+    let partial_section = partial_markdown(&[results.as_slice(), &partials].concat(), &coaxial);
+    let severity = serde_json::json!({
+        "stops": severity_accuracy(&results),
+        "partial_failures": severity_accuracy(&partials),
+    });
     let cascade = summarize(&results, |r| r.cascade);
     let baseline = summarize(&results, |r| r.baseline);
     let cascade_stages = stage_latencies(&results);
@@ -200,6 +218,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "detectors": detector_rows(&results).into_iter().collect::<Vec<_>>(),
             "inputs": if monitor.commands_detector().is_some() { "attitude + motor commands" } else { "attitude only" },
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
+            "partial_failures": partial_failures_json(&partials), "severity": severity,
         });
         value[extra.0] = extra.1;
         value
@@ -209,7 +228,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         write_card(&weights, figures(("command", command.into())))?;
     }
     if args.json {
-        let report = figures(("flights", serde_json::to_value(&results)?));
+        let flights = [results.as_slice(), &partials].concat();
+        let report = figures(("flights", serde_json::to_value(&flights)?));
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
@@ -252,17 +272,34 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             markdown(
                 &results,
                 Effectiveness::from_airframe(&airframe).rotor_count(),
-                &rotorfdi_sim::physics::coaxial_pairs(&airframe)
-                    .iter()
-                    .map(|&(top, bottom)| (top + 1, bottom + 1))
-                    .collect::<Vec<_>>()
+                &coaxial
             )
         );
+        print!("{partial_section}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// The same detector with other thresholds for its attitude-only set (validated by the
+/// The partial-failure flights' figures by bin of remaining effectiveness.
+fn partial_failures_json(partials: &[rotorfdi::eval::FlightResult]) -> serde_json::Value {
+    let bins: Vec<serde_json::Value> = SEVERITY_BINS
+        .iter()
+        .map(|(_, label)| {
+            let mine: Vec<_> = partials
+                .iter()
+                .filter(|r| {
+                    r.fault
+                        .is_some_and(|f| severity_bin(f.kind.remaining()) == *label)
+                })
+                .cloned()
+                .collect();
+            serde_json::json!({"bin": label, "cascade": summarize(&mine, |r| r.cascade)})
+        })
+        .collect();
+    serde_json::json!({"flights": partials.len(), "by_remaining": bins})
+}
+
 /// Detector thresholds from a JSON file (as `detector.json`).
 fn read_config(path: &std::path::Path) -> Result<DetectorConfig> {
     let text =

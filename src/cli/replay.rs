@@ -295,6 +295,7 @@ fn print_events(name: &str, done: &FileReplay, json: bool) {
                 basis,
                 ..
             } => format!("FAULT: motor {motor} (region {region} {region_name}, {basis:?})"),
+            ReplayEvent::SeverityEstimated { text, .. } => text.clone(),
         };
         lines.push((t, text));
     }
@@ -391,7 +392,15 @@ fn print_summary(summary: &FileSummary, table: bool, json: bool) {
         summary
             .faults
             .iter()
-            .map(|f| format!("motor {} ({})", f.motor, f.region_name))
+            .map(|f| match f.remaining_estimate {
+                Some(left) => format!(
+                    "motor {} ({}, {:.0} % left)",
+                    f.motor,
+                    f.region_name,
+                    100.0 * left
+                ),
+                None => format!("motor {} ({})", f.motor, f.region_name),
+            })
             .collect::<Vec<_>>()
             .join(", ")
     };

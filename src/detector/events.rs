@@ -64,6 +64,46 @@ pub struct FaultDecision {
     pub locator_runs: u32,
 }
 
+/// How much thrust the flagged rotor has left ([`super::SeverityEstimator`]), estimated
+/// [`super::SEVERITY_SETTLE_S`] after the decision, once the controller has caught the lost
+/// torque.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SeverityEstimate {
+    /// The flagged motor, 1-based.
+    pub motor: usize,
+    /// Its estimated remaining effectiveness: 0 = no thrust (a stop), 0.4 = 40 % of its
+    /// thrust left.
+    pub remaining: f32,
+    /// Time of the decision it qualifies.
+    pub decision_time_s: f64,
+    /// Time of the step the estimate was made on.
+    pub time_s: f64,
+}
+
+impl SeverityEstimate {
+    /// Below this share left a rotor counts as stopped ("failed"), above as "degraded".
+    pub const STOPPED_BELOW: f32 = 0.15;
+
+    /// Whether the rotor still makes a useful share of its thrust.
+    pub fn is_degraded(&self) -> bool {
+        self.remaining >= Self::STOPPED_BELOW
+    }
+
+    /// `motor 5 degraded, 40 % left` / `motor 5 stopped, 0 % left`: the words of the events.
+    pub fn describe(&self) -> String {
+        format!(
+            "motor {} {}, {:.0} % left",
+            self.motor,
+            if self.is_degraded() {
+                "degraded"
+            } else {
+                "stopped"
+            },
+            100.0 * self.remaining
+        )
+    }
+}
+
 /// Something that happened on one [`super::Detector::update`]. All times are step times, on the
 /// samples' own clock.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

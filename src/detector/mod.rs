@@ -148,6 +148,7 @@ mod events;
 mod files;
 mod flags;
 mod monitor;
+mod severity;
 mod shipped;
 mod stages;
 mod votes;
@@ -157,13 +158,14 @@ pub use config::{DetectorConfig, LocatorUndecided};
 pub use error::DetectorError;
 pub use events::{
     DecisionBasis, DetectorCounters, DetectorEvent, DetectorEvents, DetectorStatus, FaultDecision,
-    MAX_EVENTS_PER_UPDATE,
+    MAX_EVENTS_PER_UPDATE, SeverityEstimate,
 };
 pub use files::{
     REGION_FILE, locator_file_name, locator_member_file_name, region_member_file_name,
 };
 pub use flags::{FaultFlags, MAX_ROTORS};
 pub use monitor::{InputSet, Monitor, MonitorCounters, MonitorEvent};
+pub use severity::{BASELINE_S, SEVERITY_SETTLE_S, SEVERITY_STEPS, SeverityEstimator};
 pub use shipped::{
     COMMANDS_DIR, THRESHOLDS_FILE, load_attitude_monitor, load_monitor, shipped_config,
 };

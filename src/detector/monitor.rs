@@ -13,8 +13,10 @@ use super::cascade::Detector;
 use super::error::DetectorError;
 use super::events::{
     DetectorCounters, DetectorEvent, DetectorStatus, FaultDecision, MAX_EVENTS_PER_UPDATE,
+    SeverityEstimate,
 };
 use super::flags::FaultFlags;
+use super::severity::{SEVERITY_SETTLE_S, SeverityEstimator};
 
 /// What [`Monitor::poll`] hands out. Every time is on the samples' own clock.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -55,6 +57,10 @@ pub enum MonitorEvent {
     },
     /// A fault was decided; the detector is latched.
     FaultDetected(FaultDecision),
+    /// How much thrust the flagged rotor has left, [`super::SEVERITY_SETTLE_S`] after the
+    /// decision (only with motor commands for every rotor and an airframe, see
+    /// [`Monitor::with_airframe`]).
+    SeverityEstimated(SeverityEstimate),
     /// The model set that decides changed: to the with-commands set once its windows are
     /// full of steps carrying motor commands, back to attitude only when the commands stop
     /// (or stop covering every rotor). Evidence of one set never carries over to the other.
@@ -145,6 +151,10 @@ pub struct Monitor {
     /// holds more than one pipeline event's worth and never grows past its initial capacity.
     pending: VecDeque<MonitorEvent>,
     step_events: bool,
+    /// How much thrust a flagged rotor has left, from the commands (with the airframe).
+    severity: Option<SeverityEstimator>,
+    /// The decision awaiting its severity estimate: (motor, first evidence, decision time).
+    severity_due: Option<(usize, f64, f64)>,
 }
 
 impl Monitor {
@@ -167,9 +177,12 @@ impl Monitor {
             active: InputSet::Attitude,
             output_map: rotorfdi_sim::OutputMap::default(),
             airframe: None,
-            // A step event, an inputs change and whatever the deciding set made of that step.
-            pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 2),
+            // A step event, a severity estimate, an inputs change and whatever the deciding
+            // set made of that step.
+            pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 3),
             step_events: false,
+            severity: None,
+            severity_due: None,
         })
     }
 
@@ -207,8 +220,18 @@ impl Monitor {
     }
 
     /// Sets the airframe the models were trained for (and its output wiring).
+    /// The airframe's `B` also gives decisions their severity estimate when commands arrive
+    /// ([`SeverityEstimator`]).
     pub fn with_airframe(mut self, airframe: rotorfdi_sim::Airframe) -> Monitor {
         self.output_map = airframe.outputs.clone();
+        let b = rotorfdi_sim::Effectiveness::from_airframe(&airframe);
+        if b.rotor_count() == self.detector.partition().rotor_count {
+            self.severity = Some(SeverityEstimator::new(
+                &b,
+                self.pipeline.config().rate_hz,
+                self.output_map.thrust_expo,
+            ));
+        }
         self.airframe = Some(std::sync::Arc::new(airframe));
         self
     }
@@ -300,7 +323,49 @@ impl Monitor {
                 }
                 PipelineEvent::Step(_) => {}
             }
+            self.estimate_severity(&event);
+            let before = self.pending.len();
             self.dispatch(&event);
+            if self.severity.is_some() {
+                for queued in self.pending.iter().skip(before) {
+                    if let MonitorEvent::FaultDetected(d) = queued {
+                        self.severity_due =
+                            Some((d.motor, d.first_evidence_time_s, d.decision_time_s));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Feeds the severity estimator, and once a decision's settling time has passed queues its
+    /// estimate (none if the commands stopped meanwhile).
+    fn estimate_severity(&mut self, event: &PipelineEvent) {
+        let Some(severity) = self.severity.as_mut() else {
+            return;
+        };
+        let step = match event {
+            PipelineEvent::Step(step) => step,
+            PipelineEvent::SegmentReset { .. } => {
+                severity.reset();
+                return;
+            }
+        };
+        severity.observe(step);
+        let Some((motor, evidence_s, decided_s)) = self.severity_due else {
+            return;
+        };
+        if step.time_s < decided_s + SEVERITY_SETTLE_S {
+            return;
+        }
+        self.severity_due = None;
+        if let Some(remaining) = severity.estimate(motor, evidence_s) {
+            self.pending
+                .push_back(MonitorEvent::SeverityEstimated(SeverityEstimate {
+                    motor,
+                    remaining,
+                    decision_time_s: decided_s,
+                    time_s: step.time_s,
+                }));
         }
     }
 
@@ -387,6 +452,19 @@ impl Monitor {
         self.commands_fed = false;
         self.active = InputSet::Attitude;
         self.pending.clear();
+        if let Some(severity) = self.severity.as_mut() {
+            severity.reset();
+        }
+        self.severity_due = None;
+    }
+
+    /// Sets the thrust curve of the vehicle's motor commands (`u = (1 − e)·c + e·c²`, see
+    /// [`rotorfdi_sim::OutputMap::thrust_expo`]) that the severity estimate reads them through.
+    pub fn set_thrust_expo(&mut self, thrust_expo: f64) {
+        self.output_map.thrust_expo = thrust_expo;
+        if let Some(severity) = self.severity.as_mut() {
+            severity.set_thrust_expo(thrust_expo);
+        }
     }
 
     /// The fault flags (of the set that decided, once one has).

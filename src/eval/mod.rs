@@ -16,6 +16,7 @@
 //! only: the majority labelling drops the first half-window after each failure, the hardest
 //! windows, and would flatter the models.
 
+mod partial;
 mod report;
 mod stats;
 mod targets;
@@ -25,7 +26,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rotorfdi_residual::PipelineEvent;
 use rotorfdi_sim::{
-    Airframe, ControllerKind, Effectiveness, Fault, Scenario, SimOptions, Simulation,
+    Airframe, ControllerKind, Effectiveness, Fault, PartialFailureFamily, Scenario, SimOptions,
+    Simulation,
 };
 use serde::Serialize;
 
@@ -36,6 +38,9 @@ use crate::baseline::{Baseline, BaselineConfig};
 use crate::feed::{Sample, drive, merge, seconds, sim_command_samples, sim_samples};
 use crate::{Monitor, MonitorEvent};
 
+pub use partial::{
+    SEVERITY_BINS, SeverityAccuracy, is_partial, partial_markdown, severity_accuracy, severity_bin,
+};
 pub use report::{detector_rows, markdown, stop_mode_name};
 pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
@@ -58,6 +63,12 @@ pub struct EvalPlan {
     pub earliest_fault_s: f64,
     /// Failures happen no later than this before the end of the flight, seconds.
     pub latest_fault_margin_s: f64,
+    /// Flights with one partial failure (a loss of effectiveness drawn from `partial`),
+    /// flown after the others from seeds of their own, so asking for them changes no other
+    /// flight.
+    pub partial_failure_flights: usize,
+    /// What those partial failures are drawn from.
+    pub partial: PartialFailureFamily,
 }
 
 impl Default for EvalPlan {
@@ -68,6 +79,8 @@ impl Default for EvalPlan {
             seed: 0,
             earliest_fault_s: 5.0,
             latest_fault_margin_s: 5.0,
+            partial_failure_flights: 0,
+            partial: PartialFailureFamily::default(),
         }
     }
 }
@@ -131,6 +144,12 @@ pub struct FlightResult {
     /// When the cascade's decision stages came after the failure (failure flights flagged
     /// after the failure).
     pub cascade_stages: Option<StageTimes>,
+    /// The cascade's estimate of the flagged rotor's remaining effectiveness (needs the
+    /// motor commands, which every evaluated flight streams to the monitor).
+    pub remaining_estimate: Option<f64>,
+    /// The failed rotor's true effectiveness when the estimate was made (of a ramp, how far
+    /// it had come; a cut propeller's shake left out).
+    pub remaining_truth: Option<f64>,
 }
 
 /// The three times a cascade decision reports, relative to the failure, seconds.
@@ -151,7 +170,12 @@ struct Planned {
     scenario: usize,
     motor: Option<usize>,
     fault_fraction: f64,
+    /// The failure is a drawn loss of effectiveness, not a stop.
+    partial: bool,
 }
+
+/// Seeds of the partial-failure flights: a range of their own in the plan's seed space.
+const PARTIAL_SEED_OFFSET: u64 = 1 << 31;
 
 fn plan_flights(
     plan: &EvalPlan,
@@ -168,9 +192,19 @@ fn plan_flights(
             scenario: (i / n) % scenarios.len(),
             motor: Some(i % n + 1),
             fault_fraction: rng.random_range(0.0..1.0),
+            partial: false,
         });
         next_seed += 1;
     }
+    let partial_seed = EVAL_SEED_BASE | (plan.seed << 32) | PARTIAL_SEED_OFFSET;
+    let mut partial_rng = ChaCha8Rng::seed_from_u64(partial_seed);
+    let partial = (0..plan.partial_failure_flights).map(|i| Planned {
+        seed: partial_seed + i as u64,
+        scenario: (i / n) % scenarios.len(),
+        motor: Some(i % n + 1),
+        fault_fraction: partial_rng.random_range(0.0..1.0),
+        partial: true,
+    });
     // Fault-free flights until the requested hours: the drawn durations decide how many.
     let mut hours = 0.0;
     let mut i = 0;
@@ -189,10 +223,12 @@ fn plan_flights(
             scenario,
             motor: None,
             fault_fraction: 0.0,
+            partial: false,
         });
         next_seed += 1;
         i += 1;
     }
+    flights.extend(partial);
     Ok(flights)
 }
 
@@ -284,32 +320,37 @@ fn fly_one(
             let latest = (duration_s - plan.latest_fault_margin_s).max(plan.earliest_fault_s);
             let time_s =
                 plan.earliest_fault_s + p.fault_fraction * (latest - plan.earliest_fault_s);
-            Some(sim.inject_drawn_stop(motor, time_s)?)
+            if p.partial {
+                Some(sim.inject_drawn_partial(motor, time_s, &plan.partial)?)
+            } else {
+                Some(sim.inject_drawn_stop(motor, time_s)?)
+            }
         }
         None => None,
     };
     let controller = sim.truth().world.controller;
+    // The vehicle's thrust curve is one of its parameters: the severity estimate is told it,
+    // as the daemon is told the airframe file's.
+    let thrust_expo = sim.truth().world.sensors.command_thrust_expo;
     let flight = sim.run();
     let fault_time = fault.map(|f| seconds(flight.truth.timestamp_us(f.time_s)));
     let with_commands = prototype.commands_detector().is_some();
     let attitude_samples = sim_samples(&flight);
     let command_samples = sim_command_samples(&flight);
-    let merged;
-    let samples: &[Sample] = if with_commands {
-        merged = merge(attitude_samples.clone(), command_samples.clone());
-        &merged
-    } else {
-        &attitude_samples
-    };
+    // The commands go to every monitor: an attitude-only set does not read them, but the
+    // severity estimate does.
+    let samples = merge(attitude_samples.clone(), command_samples.clone());
     let mut monitor = prototype.clone();
     monitor.reset();
+    monitor.set_thrust_expo(thrust_expo);
     monitor.set_step_events(true);
     let mut baseline = Baseline::new(b, baseline_config);
     let mut px4 = Px4AttitudeCheck::new(Px4CheckConfig::default());
     let mut cascade_decision = None;
+    let mut severity = None;
     let mut baseline_decision = None;
     let mut px4_decision = None;
-    drive(&mut monitor, samples, |event| match event {
+    drive(&mut monitor, &samples, |event| match event {
         MonitorEvent::Step(step) => {
             if let Some(d) = baseline.update(&PipelineEvent::Step(step)) {
                 baseline_decision.get_or_insert((d.motor, d.decision_time_s));
@@ -324,6 +365,9 @@ fn fly_one(
         }
         MonitorEvent::FaultDetected(d) => {
             cascade_decision.get_or_insert(d);
+        }
+        MonitorEvent::SeverityEstimated(s) => {
+            severity.get_or_insert(s);
         }
         MonitorEvent::Ready { .. }
         | MonitorEvent::InputsChanged { .. }
@@ -375,6 +419,11 @@ fn fly_one(
             outcome
         },
         decision_time_s: cascade_decision.as_ref().map(|d| d.decision_time_s),
+        remaining_estimate: severity.map(|s| f64::from(s.remaining)),
+        remaining_truth: fault.zip(severity).map(|(f, s)| {
+            let flight_time_s = s.time_s - (fault_time.unwrap_or(0.0) - f.time_s);
+            f.effect(flight_time_s, 0.0).effectiveness
+        }),
         cascade_stages: fault_time
             .zip(cascade_decision)
             .filter(|(fault, d)| d.decision_time_s >= *fault)

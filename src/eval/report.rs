@@ -42,7 +42,7 @@ pub fn stop_mode_name(kind: &FaultKind) -> &'static str {
 /// The cascade's figures on the flights of each group `key` puts them in (failure flights by
 /// stop mode, all flights by controller), with how many wrong motors were the failed rotor's
 /// coaxial partner.
-fn breakdown(
+pub(super) fn breakdown(
     out: &mut String,
     title: &str,
     results: &[FlightResult],

@@ -173,6 +173,8 @@ mod tests {
                 region_confirmed_s: confirmed,
                 decided_s: decided,
             }),
+            remaining_estimate: None,
+            remaining_truth: None,
         }
     }
 

@@ -210,6 +210,25 @@ pub enum DaemonEvent {
         /// Vehicle time of the decision.
         decision_time_s: f64,
     },
+    /// How much thrust the flagged motor has left, half a second after the decision (only
+    /// when the vehicle streams its motor outputs). Also sent as a `STATUSTEXT` and, with
+    /// every `FDI_MASK`, as `NAMED_VALUE_FLOAT "FDI_LEFTn"` (see docs/daemon.md).
+    SeverityEstimated {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// The flagged motor, 1-based.
+        motor: usize,
+        /// Estimated remaining effectiveness, 0 (stopped) to 1 (healthy).
+        remaining: f32,
+        /// Whether it still makes a useful share of its thrust (≥ 15 %).
+        degraded: bool,
+        /// `motor 5 degraded, 40 % left`.
+        text: String,
+        /// Vehicle time of the decision.
+        decision_time_s: f64,
+        /// Vehicle time of the estimate.
+        vehicle_time_s: f64,
+    },
     /// The residual windows were restarted.
     Reset {
         /// Wall clock.

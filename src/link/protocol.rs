@@ -4,9 +4,11 @@ use mavlink::MessageData;
 use mavlink::dialects::common::{
     ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA, COMMAND_ACK_DATA,
     COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavResult,
-    MavSeverity, MavState, MavType, NAMED_VALUE_INT_DATA, PARAM_REQUEST_READ_DATA,
-    SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA,
+    MavSeverity, MavState, MavType, NAMED_VALUE_FLOAT_DATA, NAMED_VALUE_INT_DATA,
+    PARAM_REQUEST_READ_DATA, SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA,
 };
+
+use crate::detector::SeverityEstimate;
 
 /// `ATTITUDE` message id.
 pub const ATTITUDE_ID: u32 = ATTITUDE_DATA::ID;
@@ -113,6 +115,46 @@ pub fn statustext_fault(motor: usize, region: usize) -> MavMessage {
         // One message, not a chunk of a longer text.
         ..STATUSTEXT_DATA::DEFAULT
     })
+}
+
+/// The STATUSTEXT that qualifies a decision half a second later: `FDI: motor 5 degraded,
+/// 40 % left` (warning) or `FDI: motor 5 stopped, 0 % left` (critical).
+pub fn statustext_severity(estimate: &SeverityEstimate) -> MavMessage {
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity: if estimate.is_degraded() {
+            MavSeverity::MAV_SEVERITY_WARNING
+        } else {
+            MavSeverity::MAV_SEVERITY_CRITICAL
+        },
+        text: format!("FDI: {}", estimate.describe()).as_str().into(),
+        ..STATUSTEXT_DATA::DEFAULT
+    })
+}
+
+/// Prefix of the `NAMED_VALUE_FLOAT` that carries a flagged motor's remaining effectiveness:
+/// `FDI_LEFT5` = 0.4 says motor 5 makes 40 % of its thrust (10 characters for motor 16).
+pub const FDI_LEFT_PREFIX: &str = "FDI_LEFT";
+
+/// `NAMED_VALUE_FLOAT "FDI_LEFTn"`: the estimated remaining effectiveness of flagged motor n
+/// (0 stopped, 1 healthy), sent with every `FDI_MASK` once estimated.
+pub fn fdi_left(time_boot_ms: u32, motor: usize, remaining: f32) -> MavMessage {
+    MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+        time_boot_ms,
+        value: remaining,
+        name: format!("{FDI_LEFT_PREFIX}{motor}").as_str().into(),
+    })
+}
+
+/// `(motor, remaining)` of an `FDI_LEFTn` message, if `message` is one.
+pub fn fdi_left_of(message: &MavMessage) -> Option<(usize, f32)> {
+    match message {
+        MavMessage::NAMED_VALUE_FLOAT(value) => {
+            let name = value.name.to_str().ok()?;
+            let motor = name.strip_prefix(FDI_LEFT_PREFIX)?.parse().ok()?;
+            Some((motor, value.value))
+        }
+        _ => None,
+    }
 }
 
 /// `PARAM_REQUEST_READ` of `name` (by name: index −1).

@@ -63,6 +63,22 @@ pub enum ReplayEvent {
         /// Vehicle time of the decision.
         decision_time_s: f64,
     },
+    /// How much thrust the flagged motor has left, half a second after the decision (only
+    /// with motor commands in the log).
+    SeverityEstimated {
+        /// The flagged motor, 1-based.
+        motor: usize,
+        /// Estimated remaining effectiveness, 0 (stopped) to 1 (healthy).
+        remaining: f32,
+        /// Whether it still makes a useful share of its thrust (≥ 15 %).
+        degraded: bool,
+        /// `motor 5 degraded, 40 % left`.
+        text: String,
+        /// Vehicle time of the decision.
+        decision_time_s: f64,
+        /// Vehicle time of the estimate.
+        vehicle_time_s: f64,
+    },
     /// The residual windows were restarted (a gap, clock jump or bad sample in the log).
     Reset {
         /// Vehicle time at which the pipeline ended the segment (the daemon's event has no
@@ -117,6 +133,14 @@ impl ReplayEvent {
                 region_confirmed_time_s: d.region_confirmed_time_s,
                 decision_time_s: d.decision_time_s,
             },
+            MonitorEvent::SeverityEstimated(e) => ReplayEvent::SeverityEstimated {
+                motor: e.motor,
+                remaining: e.remaining,
+                degraded: e.is_degraded(),
+                text: e.describe(),
+                decision_time_s: e.decision_time_s,
+                vehicle_time_s: e.time_s,
+            },
         })
     }
 
@@ -127,6 +151,7 @@ impl ReplayEvent {
             | ReplayEvent::InputsChanged { vehicle_time_s, .. }
             | ReplayEvent::RegionConfirmed { vehicle_time_s, .. }
             | ReplayEvent::RegionReleased { vehicle_time_s, .. }
+            | ReplayEvent::SeverityEstimated { vehicle_time_s, .. }
             | ReplayEvent::Reset { vehicle_time_s, .. } => *vehicle_time_s,
             ReplayEvent::FaultDetected {
                 decision_time_s, ..
@@ -142,6 +167,7 @@ impl ReplayEvent {
             ReplayEvent::RegionConfirmed { .. } => "region_confirmed",
             ReplayEvent::RegionReleased { .. } => "region_released",
             ReplayEvent::FaultDetected { .. } => "fault_detected",
+            ReplayEvent::SeverityEstimated { .. } => "severity_estimated",
             ReplayEvent::Reset { .. } => "reset",
         }
     }

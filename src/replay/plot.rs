@@ -96,6 +96,11 @@ fn vertical_lines(replay: &Replay, markers: &[MarkerSummary], origin_s: f64) -> 
                 DECISION,
                 format!("decision: motor {motor}"),
             ),
+            ReplayEvent::SeverityEstimated {
+                text,
+                vehicle_time_s,
+                ..
+            } => (vehicle_time_s, DECISION, text.clone()),
             ReplayEvent::Ready { .. }
             | ReplayEvent::Reset { .. }
             | ReplayEvent::InputsChanged { .. } => continue,

@@ -84,6 +84,10 @@ pub struct DetectedFault {
     pub region_confirmed_time_s: f64,
     /// Vehicle time of the decision, seconds.
     pub decision_time_s: f64,
+    /// Its estimated remaining effectiveness (0 stopped, 1 healthy), when the log carries
+    /// motor commands.
+    #[serde(default)]
+    pub remaining_estimate: Option<f32>,
 }
 
 /// A segment reset: when and why.
@@ -214,7 +218,16 @@ impl FileSummary {
                         first_evidence_time_s: *first_evidence_time_s,
                         region_confirmed_time_s: *region_confirmed_time_s,
                         decision_time_s: *decision_time_s,
+                        remaining_estimate: None,
                     }),
+                    ReplayEvent::SeverityEstimated {
+                        motor, remaining, ..
+                    } => {
+                        if let Some(fault) = summary.faults.iter_mut().rfind(|f| f.motor == *motor)
+                        {
+                            fault.remaining_estimate = Some(*remaining);
+                        }
+                    }
                     ReplayEvent::Ready { .. }
                     | ReplayEvent::InputsChanged { .. }
                     | ReplayEvent::RegionConfirmed { .. }

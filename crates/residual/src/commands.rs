@@ -106,6 +106,10 @@ pub struct CommandColumns {
     pub spread: [f32; MAX_COMMANDS],
     /// `command_change_N`: the spread minus its average over [`COMMAND_CHANGE_TAU_S`].
     pub change: [f32; MAX_COMMANDS],
+    /// The mean command `c̄` the spreads are relative to (0 without commands): not a model
+    /// input, but what turns the spreads back into commands, e.g. for a severity estimate.
+    #[serde(default)]
+    pub mean: f32,
 }
 
 impl CommandColumns {
@@ -114,6 +118,7 @@ impl CommandColumns {
         count: 0,
         spread: [0.0; MAX_COMMANDS],
         change: [0.0; MAX_COMMANDS],
+        mean: 0.0,
     };
 
     /// Whether the step carries commands for exactly `rotors` rotors.
@@ -178,6 +183,7 @@ impl CommandTracker {
         }
         let mut columns = CommandColumns {
             count: n as u8,
+            mean: mean as f32,
             ..CommandColumns::NONE
         };
         let mut spread = [0.0f64; MAX_COMMANDS];

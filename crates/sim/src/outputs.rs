@@ -8,7 +8,12 @@
 //! channels = [1, 2, 3, 4]   # output channel (1-based) of motor 1, 2, …; default: motor i on i
 //! pwm_min_us = 1000         # PWM at zero command (default 1000)
 //! pwm_max_us = 2000         # PWM at full command (default 2000)
+//! thrust_expo = 0.65        # thrust curve of the commands: u = (1 − e)·c + e·c² (default 0)
 //! ```
+//!
+//! `thrust_expo` is ArduPilot's `MOT_THST_EXPO` (0.65 by default there); PX4's
+//! `actuator_motors` are thrust already (0). Only the severity estimate of a degraded rotor
+//! reads it.
 
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +27,9 @@ pub struct OutputMap {
     pub pwm_min_us: f64,
     /// PWM pulse at full command, µs.
     pub pwm_max_us: f64,
+    /// The commands' thrust curve `e`: a command `c` asks for thrust share
+    /// `(1 − e)·c + e·c²`.
+    pub thrust_expo: f64,
 }
 
 impl Default for OutputMap {
@@ -30,6 +38,7 @@ impl Default for OutputMap {
             channels: Vec::new(),
             pwm_min_us: 1000.0,
             pwm_max_us: 2000.0,
+            thrust_expo: 0.0,
         }
     }
 }
@@ -62,6 +71,12 @@ impl OutputMap {
         if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo + 100.0) {
             return Err(format!(
                 "outputs.pwm_min_us {lo} / pwm_max_us {hi}: need 0 ≤ min and max ≥ min + 100"
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.thrust_expo) {
+            return Err(format!(
+                "outputs.thrust_expo {}: must lie in [0, 1]",
+                self.thrust_expo
             ));
         }
         Ok(())
@@ -138,5 +153,10 @@ mod tests {
             ..OutputMap::default()
         };
         assert!(range.validate(2).is_err());
+        let curve = OutputMap {
+            thrust_expo: 1.5,
+            ..OutputMap::default()
+        };
+        assert!(curve.validate(2).unwrap_err().contains("thrust_expo"));
     }
 }

@@ -124,5 +124,8 @@ fn a_half_thrust_rotor_is_compensated_by_its_own_command_rising() {
     };
     let before = mean_command(4.0, 6.0, 2);
     let after = mean_command(11.0, 14.0, 2);
-    assert!(after > before * 1.15, "motor 2 command {before:.3} -> {after:.3}");
+    assert!(
+        after > before * 1.15,
+        "motor 2 command {before:.3} -> {after:.3}"
+    );
 }

@@ -93,6 +93,9 @@ pub struct DaemonCore {
     next_ack_at: f64,
     /// What the vehicle said about its airframe, and the verdict.
     identity: identity::Identity,
+    /// Each flagged motor's estimated remaining effectiveness, sent as `FDI_LEFTn` with
+    /// every `FDI_MASK`; forgotten when its flag clears.
+    remaining: Vec<Option<f32>>,
 }
 
 impl DaemonCore {
@@ -146,6 +149,7 @@ impl DaemonCore {
             clock_s: f64::NEG_INFINITY,
             next_ack_at: f64::NEG_INFINITY,
             identity: identity::Identity::default(),
+            remaining: vec![None; rotor_count],
         })
     }
 

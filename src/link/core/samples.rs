@@ -274,6 +274,20 @@ impl DaemonCore {
                     decision_time_s: decision.decision_time_s,
                 }
             }
+            MonitorEvent::SeverityEstimated(estimate) => {
+                self.send(&protocol::statustext_severity(&estimate));
+                self.remaining[estimate.motor - 1] = Some(estimate.remaining);
+                self.publish_mask(wall_time_s);
+                DaemonEvent::SeverityEstimated {
+                    wall_time_s,
+                    motor: estimate.motor,
+                    remaining: estimate.remaining,
+                    degraded: estimate.is_degraded(),
+                    text: estimate.describe(),
+                    decision_time_s: estimate.decision_time_s,
+                    vehicle_time_s: estimate.time_s,
+                }
+            }
         };
         self.outbox.events.push(event);
     }

@@ -97,6 +97,13 @@ impl DaemonCore {
         let mask = self.mask_bits();
         let time_boot_ms = self.latest_vehicle_ms.unwrap_or(0);
         self.send(&protocol::fdi_mask(time_boot_ms, mask));
+        for motor in 1..=self.remaining.len() {
+            if mask & (1 << (motor - 1)) == 0 {
+                self.remaining[motor - 1] = None;
+            } else if let Some(left) = self.remaining[motor - 1] {
+                self.send(&protocol::fdi_left(time_boot_ms, motor, left));
+            }
+        }
         self.published_mask = Some(mask);
         // A change goes out at once and restarts the period; otherwise keep the 1 Hz phase.
         self.next_mask_at = if now < self.next_mask_at {

@@ -1,0 +1,194 @@
+//! How much thrust a flagged rotor has left, from the motor commands and the airframe's `B`.
+//!
+//! The flight controller does not know a rotor is weak: it keeps asking every rotor for the
+//! torque it needs, and whatever torque the weak rotor fails to make shows up as an attitude
+//! error that the rate loop answers by asking the other rotors (and the weak one) for more.
+//! Once the body's angular acceleration is small again, the torque the commands *ask for*
+//! equals the torque the weak rotor *does not make*:
+//!
+//! ```text
+//! Σ_j b_j u_j  =  (1 − e_i) · b_i u_i        (roll and pitch rows of B, u the thrust shares)
+//! ```
+//!
+//! so the lost share `1 − e_i` is the commanded torque projected on the rotor's own column,
+//! over `|b_i|² u_i`: a least-squares fit over the last [`SEVERITY_STEPS`] steps, made
+//! [`SEVERITY_SETTLE_S`] after the decision. A healthy vehicle asks for some torque too (its centre of gravity is never
+//! exactly on the rotors' centre: 3 cm on a 16-rotor asks for as much roll torque as losing a
+//! rotor), so the commanded torque of the second before the first evidence of the fault
+//! ([`BASELINE_S`]) is subtracted first. Only the geometry enters, not the rotor's absolute thrust or the vehicle's inertia,
+//! and no controller gain: what holds for any multirotor and any autopilot. The yaw row is left
+//! out: its reaction-torque coefficient is the least known number of an airframe, and a
+//! stopping rotor hands its spin to the body in yaw.
+//!
+//! Commands are thrust shares only through the autopilot's thrust curve: the command `c` of a
+//! share `u` solves `u = (1 − e)·c + e·c²` (ArduPilot's `MOT_THST_EXPO`, PX4's
+//! `actuator_motors` e = 0), so the estimate needs the vehicle's `e` ([`OutputMap::thrust_expo`]
+//! of the airframe file). Without commands there is no estimate.
+//!
+//! [`OutputMap::thrust_expo`]: rotorfdi_sim::OutputMap::thrust_expo
+
+use rotorfdi_residual::{CommandColumns, ResidualStep};
+use rotorfdi_sim::Effectiveness;
+use rotorfdi_sim::effectiveness::{PITCH, ROLL};
+
+/// Seconds after the decision the estimate is made: by then the rate loop has caught the lost
+/// torque (at the decision itself, 0.1–0.3 s after a stop, it has not: on `rotorfdi eval`'s
+/// quad flights 17 % of stops were estimated within ±15 points at the decision, 88 % half a
+/// second later).
+pub const SEVERITY_SETTLE_S: f64 = 0.5;
+
+/// Steps of commands the estimate reads, the newest first: 0.2 s at 50 Hz.
+pub const SEVERITY_STEPS: usize = 10;
+
+/// Fewest steps with commands an estimate needs.
+const MIN_STEPS: usize = 5;
+
+/// The healthy baseline: the commanded torque from `BASELINE_S.0` to `BASELINE_S.1` seconds
+/// before the first evidence of the fault (the first confident region vote comes 0.05–0.1 s
+/// after a stop, so half a second back is before it).
+pub const BASELINE_S: (f64, f64) = (1.5, 0.5);
+
+/// Seconds of commanded torque kept for the baseline.
+const HISTORY_S: f64 = 4.0;
+
+/// The last [`SEVERITY_STEPS`] steps' commands and what turns them into a remaining
+/// effectiveness. Sized once from the airframe; [`SeverityEstimator::observe`] and
+/// [`SeverityEstimator::estimate`] never allocate.
+#[derive(Debug, Clone)]
+pub struct SeverityEstimator {
+    /// Roll and pitch torque of each rotor per unit thrust share, rotor 1 first.
+    arms: Vec<[f64; 2]>,
+    thrust_expo: f64,
+    ring: [CommandColumns; SEVERITY_STEPS],
+    /// Next slot to write.
+    head: usize,
+    /// Valid entries, newest back from `head`.
+    len: usize,
+    /// (step time, commanded roll and pitch torque per unit thrust share) of the last
+    /// [`HISTORY_S`], a ring like `ring`.
+    history: Vec<(f64, [f64; 2])>,
+    history_head: usize,
+    history_len: usize,
+}
+
+impl SeverityEstimator {
+    /// An estimator for the rotors of `b` at `rate_hz` steps per second, whose commands
+    /// follow the thrust curve `thrust_expo`.
+    pub fn new(b: &Effectiveness, rate_hz: f64, thrust_expo: f64) -> SeverityEstimator {
+        let arms = (0..b.rotor_count())
+            .map(|i| {
+                let column = b.column(i);
+                [column[ROLL], column[PITCH]]
+            })
+            .collect();
+        SeverityEstimator {
+            arms,
+            thrust_expo: thrust_expo.clamp(0.0, 1.0),
+            ring: [CommandColumns::NONE; SEVERITY_STEPS],
+            head: 0,
+            len: 0,
+            history: vec![(f64::NAN, [0.0; 2]); (HISTORY_S * rate_hz).ceil().max(1.0) as usize],
+            history_head: 0,
+            history_len: 0,
+        }
+    }
+
+    /// The thrust curve of the vehicle's commands.
+    pub fn set_thrust_expo(&mut self, thrust_expo: f64) {
+        self.thrust_expo = thrust_expo.clamp(0.0, 1.0);
+    }
+
+    /// Takes one step; a step without commands for every rotor empties the history, so no
+    /// estimate mixes a gap into its fit.
+    pub fn observe(&mut self, step: &ResidualStep) {
+        if !step.commands.covers(self.arms.len()) {
+            self.reset();
+            return;
+        }
+        self.ring[self.head] = step.commands;
+        self.head = (self.head + 1) % SEVERITY_STEPS;
+        self.len = (self.len + 1).min(SEVERITY_STEPS);
+        let (torque, _) = self.torque(&step.commands, None);
+        let capacity = self.history.len();
+        self.history[self.history_head] = (step.time_s, torque);
+        self.history_head = (self.history_head + 1) % capacity;
+        self.history_len = (self.history_len + 1).min(capacity);
+    }
+
+    /// Forgets the history.
+    pub fn reset(&mut self) {
+        self.head = 0;
+        self.len = 0;
+        self.history_head = 0;
+        self.history_len = 0;
+    }
+
+    /// The commanded roll and pitch torque of one step per unit thrust share, and the thrust
+    /// share of rotor `own` (0-based).
+    fn torque(&self, columns: &CommandColumns, own: Option<usize>) -> ([f64; 2], f64) {
+        let mean = f64::from(columns.mean);
+        let mut torque = [0.0f64; 2];
+        let mut own_share = 0.0;
+        for (j, arm) in self.arms.iter().enumerate() {
+            let u = self.thrust_share(mean * (1.0 + f64::from(columns.spread[j])));
+            torque[0] += arm[0] * u;
+            torque[1] += arm[1] * u;
+            if Some(j) == own {
+                own_share = u;
+            }
+        }
+        (torque, own_share)
+    }
+
+    /// The mean commanded torque of the steps from `from_s` to `to_s`, if any.
+    fn baseline(&self, from_s: f64, to_s: f64) -> Option<[f64; 2]> {
+        let capacity = self.history.len();
+        let (mut sum, mut count) = ([0.0f64; 2], 0usize);
+        for k in 0..self.history_len {
+            let (time_s, torque) = self.history[(self.history_head + capacity - 1 - k) % capacity];
+            if (from_s..=to_s).contains(&time_s) {
+                sum[0] += torque[0];
+                sum[1] += torque[1];
+                count += 1;
+            }
+        }
+        // At least half the span's steps: a baseline from a few steps after a gap is noise.
+        let expected = (to_s - from_s) * capacity as f64 / HISTORY_S;
+        (count > 0 && count as f64 >= 0.5 * expected)
+            .then(|| [sum[0] / count as f64, sum[1] / count as f64])
+    }
+
+    fn thrust_share(&self, command: f64) -> f64 {
+        let c = command.max(0.0);
+        (1.0 - self.thrust_expo) * c + self.thrust_expo * c * c
+    }
+
+    /// The remaining effectiveness (0 = no thrust, 1 = healthy) of `motor` (1-based) from the
+    /// history, clamped to [0, 1], for a fault whose first evidence came at
+    /// `first_evidence_s`; `None` without enough steps with commands (now, and over the
+    /// healthy baseline before the evidence) or for a rotor with no roll or pitch arm.
+    pub fn estimate(&self, motor: usize, first_evidence_s: f64) -> Option<f32> {
+        let i = motor.checked_sub(1)?;
+        let arm = *self.arms.get(i)?;
+        let arm_sq = arm[0] * arm[0] + arm[1] * arm[1];
+        if self.len < MIN_STEPS || arm_sq < 1e-9 {
+            return None;
+        }
+        let base = self.baseline(
+            first_evidence_s - BASELINE_S.0,
+            first_evidence_s - BASELINE_S.1,
+        )?;
+        let (mut projected, mut norm) = (0.0, 0.0);
+        for k in 0..self.len {
+            let slot = (self.head + SEVERITY_STEPS - 1 - k) % SEVERITY_STEPS;
+            let (torque, own) = self.torque(&self.ring[slot], Some(i));
+            projected += (arm[0] * (torque[0] - base[0]) + arm[1] * (torque[1] - base[1])) * own;
+            norm += arm_sq * own * own;
+        }
+        if norm <= 0.0 || !projected.is_finite() {
+            return None;
+        }
+        let lost = projected / norm;
+        Some((1.0 - lost).clamp(0.0, 1.0) as f32)
+    }
+}

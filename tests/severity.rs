@@ -1,0 +1,181 @@
+//! The severity estimate: how much thrust a flagged rotor has left, read from the motor
+//! commands against the airframe's `B` (`rotorfdi::detector::SeverityEstimator`), checked on
+//! closed-loop simulated flights whose truth is known.
+
+use rotorfdi::detector::SeverityEstimator;
+use rotorfdi::feed::{Sample, sim_samples_with_commands};
+use rotorfdi_residual::{PipelineConfig, PipelineEvent, ResidualPipeline, ResidualStep};
+use rotorfdi_sim::{
+    Airframe, Effectiveness, Fault, Randomization, Scenario, SimOptions, Simulation,
+};
+
+fn airframe(name: &str) -> Airframe {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sim/airframes/{name}.toml"));
+    Airframe::from_file(&path).expect("shipped airframe")
+}
+
+/// A windless, noise-free hover whose autopilot publishes commands on the thrust curve `expo`.
+fn hover(duration_s: f64, expo: f64) -> Scenario {
+    let mut s = Scenario::from_toml(&format!(
+        "name = \"hover\"\nduration_s = {duration_s}\naltitude_m = 10.0\n[trajectory]\nkind = \"hold\"\n"
+    ))
+    .expect("inline scenario parses");
+    s.randomization = Randomization::none();
+    s.randomization.command_thrust_expo = rotorfdi_sim::Range::Fixed(expo);
+    s
+}
+
+/// The residual steps of a windless hover of `airframe` with `fault`, and its thrust curve.
+fn steps_of(airframe: &Airframe, fault: &str, scenario: &Scenario) -> (Vec<ResidualStep>, f64) {
+    let sim = Simulation::new(
+        airframe,
+        scenario,
+        vec![Fault::parse(fault).expect("fault parses")],
+        3,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
+    let expo = sim.truth().world.sensors.command_thrust_expo;
+    let flight = sim.run();
+    let mut pipeline = ResidualPipeline::new(PipelineConfig::default()).expect("pipeline");
+    let mut steps = Vec::new();
+    for sample in sim_samples_with_commands(&flight) {
+        match &sample {
+            Sample::Measured(m) => pipeline.push_measured(m),
+            Sample::Setpoint(s) => pipeline.push_setpoint(s),
+            Sample::Commands(c) => pipeline.push_commands(c),
+        }
+        while let Some(event) = pipeline.poll() {
+            if let PipelineEvent::Step(step) = event {
+                steps.push(step);
+            }
+        }
+    }
+    (steps, expo)
+}
+
+/// The estimate for `motor` from the steps up to `at_s`, the fault's evidence at `evidence_s`.
+fn estimate_at(
+    airframe: &Airframe,
+    steps: &[ResidualStep],
+    expo: f64,
+    motor: usize,
+    evidence_s: f64,
+    at_s: f64,
+) -> Option<f32> {
+    let mut estimator = SeverityEstimator::new(&Effectiveness::from_airframe(airframe), 50.0, expo);
+    let t0 = steps[0].time_s;
+    for step in steps.iter().filter(|s| s.time_s - t0 <= at_s) {
+        estimator.observe(step);
+    }
+    estimator.estimate(motor, t0 + evidence_s)
+}
+
+#[test]
+fn a_rotor_left_with_40_percent_is_estimated_within_10_points_on_every_airframe() {
+    for (name, curve) in [
+        ("quadx", 0.0),
+        ("hexax", 0.65),
+        ("octax", 1.0),
+        ("octaquad", 0.3),
+        ("hexadecarotor", 0.65),
+    ] {
+        let frame = airframe(name);
+        let (steps, expo) = steps_of(&frame, "2@6:0.4", &hover(10.0, curve));
+        assert_eq!(expo, curve);
+        let estimate = estimate_at(&frame, &steps, expo, 2, 6.05, 6.6).expect("commands flowed");
+        assert!(
+            (estimate - 0.4).abs() <= 0.10,
+            "{name}: 40 % left estimated as {:.0} %",
+            100.0 * estimate
+        );
+        let healthy = estimate_at(&frame, &steps, expo, 2, 4.0, 5.5).expect("commands flowed");
+        assert!(
+            healthy >= 0.9,
+            "{name}: a healthy rotor 2 estimated {healthy}"
+        );
+    }
+}
+
+#[test]
+fn a_stopped_rotor_is_estimated_near_zero_left() {
+    let frame = airframe("octax");
+    let (steps, expo) = steps_of(&frame, "5@6", &hover(10.0, 0.65));
+    let estimate = estimate_at(&frame, &steps, expo, 5, 6.05, 6.5).expect("commands flowed");
+    assert!(
+        estimate <= 0.15,
+        "a stop estimated at {:.0} % left",
+        100.0 * estimate
+    );
+}
+
+#[test]
+fn no_commands_or_no_healthy_baseline_gives_no_estimate() {
+    let frame = airframe("octax");
+    let (steps, expo) = steps_of(&frame, "2@6:0.4", &hover(10.0, 0.65));
+    let bare: Vec<ResidualStep> = steps
+        .iter()
+        .map(|s| ResidualStep::new(s.time_s, s.features))
+        .collect();
+    assert_eq!(estimate_at(&frame, &bare, expo, 2, 6.05, 6.6), None);
+    // Evidence right at the start: nothing before it to take the healthy torque from.
+    assert_eq!(estimate_at(&frame, &steps, expo, 2, 0.2, 6.6), None);
+    // A motor the airframe does not have.
+    assert_eq!(estimate_at(&frame, &steps, expo, 9, 6.05, 6.6), None);
+}
+
+#[test]
+fn the_shipped_octos_decision_is_followed_half_a_second_later_by_its_severity() {
+    use rotorfdi::MonitorEvent;
+    // An octo-X: a quad left with 30 % of one rotor is not controllable (yaw saturates and it
+    // comes down), so there is no steady state to read.
+    let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octax") else {
+        return;
+    };
+    let frame = airframe("octax");
+    for (fault, truth) in [("3@8:0.3", 0.3), ("3@8", 0.0)] {
+        let sim = Simulation::new(
+            &frame,
+            &hover(14.0, 0.65),
+            vec![Fault::parse(fault).expect("fault parses")],
+            4,
+            SimOptions::default(),
+        )
+        .expect("valid flight");
+        let flight = sim.run();
+        monitor.reset();
+        monitor.set_thrust_expo(0.65);
+        let (mut decision, mut severity) = (None, None);
+        rotorfdi::feed::drive(
+            &mut monitor,
+            &sim_samples_with_commands(&flight),
+            |event| match event {
+                MonitorEvent::FaultDetected(d) => decision = Some(d),
+                MonitorEvent::SeverityEstimated(s) => severity = Some(s),
+                _ => {}
+            },
+        );
+        let decision = decision.expect("the octo flags its failure");
+        assert_eq!(decision.motor, 3, "{fault}");
+        let severity = severity.expect("commands flowed, so the severity follows");
+        assert_eq!(severity.motor, 3);
+        assert_eq!(severity.decision_time_s, decision.decision_time_s);
+        let after = severity.time_s - decision.decision_time_s;
+        assert!(
+            (0.5..0.55).contains(&after),
+            "{fault}: estimate {after:.3} s after"
+        );
+        assert!(
+            (f64::from(severity.remaining) - truth).abs() <= 0.15,
+            "{fault}: {} (truth {truth})",
+            severity.describe()
+        );
+        assert_eq!(
+            severity.is_degraded(),
+            truth > 0.0,
+            "{}",
+            severity.describe()
+        );
+    }
+}
