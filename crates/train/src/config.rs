@@ -2,7 +2,7 @@
 //! balanced and the training split augmented. Defaults reproduce the paper's dataset sizes.
 
 use rotorfdi_residual::{Feature, PipelineConfig};
-use rotorfdi_sim::{PhysicsMember, Randomization, Range};
+use rotorfdi_sim::{PartialFailureFamily, PhysicsMember, Randomization, Range};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -270,10 +270,25 @@ pub struct DatasetConfig {
     /// `--hold-out-physics`); empty: none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub physics_held_out: Vec<PhysicsMember>,
+    /// Share of faulty flights whose failure is a partial loss of effectiveness drawn from
+    /// `partial` instead of a stop (the rotor keeps some thrust); 0: stops only, as before.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub partial_failure_share: f64,
+    /// What those partial failures are drawn from.
+    #[serde(default, skip_serializing_if = "is_default_partial")]
+    pub partial: PartialFailureFamily,
     /// The residual pipeline's grid, exactly as the detector runs it.
     pub pipeline: PipelineConfig,
     /// Threads simulating flights. The result does not depend on it.
     pub threads: usize,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+fn is_default_partial(family: &PartialFailureFamily) -> bool {
+    *family == PartialFailureFamily::default()
 }
 
 impl Default for DatasetConfig {
@@ -303,6 +318,8 @@ impl Default for DatasetConfig {
             scenario_weights: BTreeMap::new(),
             physics_only: Vec::new(),
             physics_held_out: Vec::new(),
+            partial_failure_share: 0.0,
+            partial: PartialFailureFamily::default(),
             pipeline: PipelineConfig::default(),
             threads: 2,
         }
@@ -428,6 +445,13 @@ impl DatasetConfig {
         if self.fault_free_flights + self.faulty_flights_per_motor == 0 {
             return fail("no flights requested".into());
         }
+        if !(0.0..=1.0).contains(&self.partial_failure_share) {
+            return fail(format!(
+                "partial_failure_share {} must lie in [0, 1]",
+                self.partial_failure_share
+            ));
+        }
+        self.partial.validate().map_err(TrainError::Config)?;
         if !(self.warmup_s.is_finite() && self.warmup_s >= 0.0) {
             return fail(format!("warmup_s {} must be >= 0", self.warmup_s));
         }

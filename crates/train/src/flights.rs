@@ -48,6 +48,8 @@ pub struct FaultTiming {
     pub flight_time_s: f64,
     /// The same instant on the vehicle clock the residual grid uses, seconds.
     pub clock_time_s: f64,
+    /// What failed: a stop (of its drawn mode) or a partial loss of effectiveness.
+    pub kind: rotorfdi_sim::FaultKind,
 }
 
 /// Contiguous residual steps between two segment resets.
@@ -286,17 +288,23 @@ pub fn simulate_flight(
     let fault = match spec.fault_motor {
         Some(motor) => {
             let time_s = fault_time(config, duration_s, spec.seed);
-            simulation
-                .inject_drawn_stop(motor, time_s)
-                .map_err(sim_error)?;
-            Some((motor, time_s))
+            // Drawn only when asked for, so a stops-only dataset is the one it always was.
+            let partial = config.partial_failure_share > 0.0
+                && seeds::rng(spec.seed, &[tag::PARTIAL]).random_bool(config.partial_failure_share);
+            let drawn = if partial {
+                simulation.inject_drawn_partial(motor, time_s, &config.partial)
+            } else {
+                simulation.inject_drawn_stop(motor, time_s)
+            };
+            Some((motor, time_s, drawn.map_err(sim_error)?.kind))
         }
         None => None,
     };
     let flight = simulation.run();
-    let fault = fault.map(|(motor, flight_time_s)| FaultTiming {
+    let fault = fault.map(|(motor, flight_time_s, kind)| FaultTiming {
         motor,
         flight_time_s,
+        kind,
         clock_time_s: clock_seconds(flight.truth.timestamp_us(flight_time_s)),
     });
     Ok(FlightFeatures {

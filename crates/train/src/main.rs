@@ -106,6 +106,13 @@ struct Args {
     /// `rotorfdi eval --physics NAME`.
     #[arg(long, value_name = "MEMBER", value_parser = PhysicsMember::parse)]
     hold_out_physics: Vec<PhysicsMember>,
+    /// Share of faulty flights whose rotor keeps part of its thrust (a loss of effectiveness,
+    /// step or ramp of up to 2 s, some shaking like a cut propeller) instead of stopping.
+    #[arg(long, default_value_t = 0.0)]
+    partial_failure_share: f64,
+    /// Remaining effectiveness of those partial failures, drawn between the two values.
+    #[arg(long, value_names = ["LO", "HI"], num_args = 2, default_values_t = [0.0, 0.7])]
+    partial_remaining: Vec<f64>,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -332,6 +339,13 @@ fn main() -> Result<()> {
         .dataset
         .physics_held_out
         .extend(args.hold_out_physics.iter().copied());
+    config.dataset.partial_failure_share = args.partial_failure_share;
+    if let (&[lo, hi], true) = (
+        &args.partial_remaining[..],
+        args.partial_failure_share > 0.0,
+    ) {
+        config.dataset.partial.remaining = rotorfdi_sim::Range::Between([lo, hi]);
+    }
 
     eprintln!(
         "airframe {} ({} rotors), {} scenarios, {} fault-free + {} faulty flights, seed {}",

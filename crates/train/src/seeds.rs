@@ -13,6 +13,7 @@ pub(crate) mod tag {
     pub const SPLIT: u64 = 3;
     pub const BALANCE: u64 = 4;
     pub const AUGMENT: u64 = 5;
+    pub const PARTIAL: u64 = 8;
     #[cfg(feature = "training")]
     pub const INIT: u64 = 6;
     #[cfg(feature = "training")]

@@ -103,6 +103,7 @@ mod tests {
             motor: 7,
             flight_time_s: 0.0,
             clock_time_s,
+            kind: rotorfdi_sim::FaultKind::Stop,
         }
     }
 

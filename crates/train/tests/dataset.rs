@@ -659,3 +659,60 @@ fn a_held_out_physics_member_is_left_out_of_every_flight_and_a_contradiction_is_
         .expect_err("an empty family accepted");
     assert!(error.to_string().contains("stop_modes"), "{error}");
 }
+
+#[test]
+fn a_partial_failure_share_degrades_that_share_of_rotors_and_leaves_stops_only_runs_as_they_were() {
+    use rotorfdi_sim::FaultKind;
+    let stops = common::tiny_config(12);
+    let partial = DatasetConfig {
+        partial_failure_share: 0.5,
+        ..common::tiny_config(12)
+    };
+    partial.validate().expect("a valid share");
+    let (a, b) = (flights(&partial), flights(&partial));
+    assert_eq!(
+        a.flights, b.flights,
+        "a partial run reproduces from its seed"
+    );
+    let kinds: Vec<FaultKind> = a
+        .flights
+        .iter()
+        .filter_map(|f| f.fault)
+        .map(|f| f.kind)
+        .collect();
+    let degraded = kinds
+        .iter()
+        .filter(|k| matches!(k, FaultKind::LossOfEffectiveness { .. }))
+        .count();
+    assert!(
+        degraded > 0 && degraded < kinds.len(),
+        "{degraded} of {} faults partial",
+        kinds.len()
+    );
+    assert!(kinds.iter().all(|k| k.is_stop() || k.remaining() <= 0.8));
+    let plain = flights(&stops);
+    assert!(
+        plain
+            .flights
+            .iter()
+            .filter_map(|f| f.fault)
+            .all(|f| f.kind.is_stop()),
+        "a stops-only run drew a partial failure"
+    );
+    // The flights without a partial failure are the stops-only run's own.
+    for (p, s) in a.flights.iter().zip(&plain.flights) {
+        if p.fault.is_none_or(|f| f.kind.is_stop()) {
+            assert_eq!(p, s);
+        }
+    }
+    let bad = DatasetConfig {
+        partial_failure_share: 1.5,
+        ..common::tiny_config(12)
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("partial_failure_share")
+    );
+}
