@@ -12,13 +12,14 @@
 //!
 //! so the lost share `1 − e_i` is the commanded torque projected on the rotor's own column,
 //! over `|b_i|² u_i`: a least-squares fit over the last [`SEVERITY_STEPS`] steps, made
-//! [`SEVERITY_SETTLE_S`] after the decision. A healthy vehicle asks for some torque too (its centre of gravity is never
-//! exactly on the rotors' centre: 3 cm on a 16-rotor asks for as much roll torque as losing a
-//! rotor), so the commanded torque of the second before the first evidence of the fault
-//! ([`BASELINE_S`]) is subtracted first. Only the geometry enters, not the rotor's absolute thrust or the vehicle's inertia,
-//! and no controller gain: what holds for any multirotor and any autopilot. The yaw row is left
-//! out: its reaction-torque coefficient is the least known number of an airframe, and a
-//! stopping rotor hands its spin to the body in yaw.
+//! [`SEVERITY_SETTLE_S`] after the decision. A healthy vehicle asks for some torque too (its
+//! centre of gravity is never exactly on the rotors' centre: 3 cm on a 16-rotor asks for as
+//! much roll torque as losing a rotor), so the commanded torque of a healthy stretch before
+//! the fault ([`BASELINE_S`]) is subtracted first. Only the geometry enters, not the rotor's
+//! absolute thrust or the vehicle's inertia, and no controller gain: what holds for any
+//! multirotor and any autopilot. The yaw row is left out: its reaction-torque coefficient is
+//! the least known number of an airframe, and a stopping rotor hands its spin to the body in
+//! yaw.
 //!
 //! Commands are thrust shares only through the autopilot's thrust curve: the command `c` of a
 //! share `u` solves `u = (1 − e)·c + e·c²` (ArduPilot's `MOT_THST_EXPO`, PX4's
@@ -44,12 +45,14 @@ pub const SEVERITY_STEPS: usize = 10;
 const MIN_STEPS: usize = 5;
 
 /// The healthy baseline: the commanded torque from `BASELINE_S.0` to `BASELINE_S.1` seconds
-/// before the first evidence of the fault (the first confident region vote comes 0.05–0.1 s
-/// after a stop, so half a second back is before it).
-pub const BASELINE_S: (f64, f64) = (1.5, 0.5);
+/// before the first evidence of the fault. The first confident region vote comes 0.05–0.1 s
+/// after a stop but up to 2 s into a ramp, so the baseline reaches back past that (on
+/// `rotorfdi eval`'s octo-X partial failures, seed 0: 82.5 % within ±15 points with the
+/// second before the evidence, 95.5 % with this).
+pub const BASELINE_S: (f64, f64) = (4.0, 2.5);
 
 /// Seconds of commanded torque kept for the baseline.
-const HISTORY_S: f64 = 4.0;
+const HISTORY_S: f64 = 6.0;
 
 /// The last [`SEVERITY_STEPS`] steps' commands and what turns them into a remaining
 /// effectiveness. Sized once from the airframe; [`SeverityEstimator::observe`] and

@@ -421,6 +421,10 @@ fn fly_one(
         decision_time_s: cascade_decision.as_ref().map(|d| d.decision_time_s),
         remaining_estimate: severity.map(|s| f64::from(s.remaining)),
         remaining_truth: fault.zip(severity).map(|(f, s)| {
+            if f.kind.is_stop() {
+                // Every stop mode has stopped the rotor half a second after the decision.
+                return 0.0;
+            }
             let flight_time_s = s.time_s - (fault_time.unwrap_or(0.0) - f.time_s);
             f.effect(flight_time_s, 0.0).effectiveness
         }),
