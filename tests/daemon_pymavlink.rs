@@ -37,17 +37,22 @@ fn free_udp_port() -> u16 {
         .port()
 }
 
-#[test]
-fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
-    if let Err(reason) = pymavlink_available() {
-        println!("skipping: {reason}");
-        return;
-    }
-    let rig = Rig::hexadecarotor();
+/// What one run of the daemon against the pymavlink vehicle left: the driver's account, the
+/// daemon's JSON events and its recording's bytes.
+struct Run {
+    seen: Value,
+    events: Vec<Value>,
+    record: Vec<u8>,
+}
+
+/// Runs `rotorfdi run` on `rig`'s weights for the reference airframe against
+/// tests/pymavlink_driver.py with `driver_args` (the residual flags are added here).
+fn run_against_pymavlink(rig: &Rig, motor: usize, driver_args: &[&str]) -> Run {
+    let region = rig.region_of(motor);
     let dir = temp_dir("pymavlink");
     let dir = dir.path();
     let weights = dir.join("weights");
-    write_weights(&rig, &weights);
+    write_weights(rig, &weights);
     let record = dir.join("live.mcap");
     let port = free_udp_port();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -75,14 +80,13 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
     let started = lines.recv_timeout(Duration::from_secs(20)).unwrap();
     assert!(started.contains("\"event\":\"started\""), "{started}");
 
-    let motor = 13;
-    let region = rig.region_of(motor);
     let driver = Command::new("python3")
         .arg(root.join("tests/pymavlink_driver.py"))
         .args(["--connect", &format!("udpout:127.0.0.1:{port}")])
         .args(["--healthy-roll", &rig.roll_for(None).to_string()])
         .args(["--fault-roll", &rig.roll_for(Some(region)).to_string()])
         .args(["--fault-pitch", &rig.pitch_for(motor).to_string()])
+        .args(driver_args)
         .output()
         .unwrap();
     Command::new("kill")
@@ -101,7 +105,27 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
         String::from_utf8_lossy(&driver.stderr)
     );
     assert!(status.success(), "daemon exit {status:?}");
-    let seen: Value = serde_json::from_slice(&driver.stdout).unwrap();
+    Run {
+        seen: serde_json::from_slice(&driver.stdout).unwrap(),
+        events,
+        record: std::fs::read(&record).unwrap(),
+    }
+}
+
+#[test]
+fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
+    if let Err(reason) = pymavlink_available() {
+        println!("skipping: {reason}");
+        return;
+    }
+    let rig = Rig::hexadecarotor();
+    let motor = 13;
+    let region = rig.region_of(motor);
+    let Run {
+        seen,
+        events,
+        record,
+    } = run_against_pymavlink(&rig, motor, &[]);
 
     // The daemon asked pymavlink's "vehicle" for 50 Hz and got its acks.
     let requests = seen["interval_requests"].as_array().unwrap();
@@ -150,8 +174,7 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
     assert!(stopped["counters"]["attitude_samples"].as_u64().unwrap() >= 50);
 
     // The recording replays: the inputs on the vehicle clock and the decision.
-    let bytes = std::fs::read(&record).unwrap();
-    let log = rotorfdi_flightlog::read_mcap(&bytes).unwrap();
+    let log = rotorfdi_flightlog::read_mcap(&record).unwrap();
     assert!(log.attitude.len() >= 50);
     assert_eq!(log.attitude.len(), log.angular_velocity.len());
     assert!(log.attitude_setpoint.len() >= 50);
@@ -162,4 +185,57 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
         .collect();
     assert_eq!(decisions.len(), 1);
     assert_eq!(decisions[0].2["motor"], motor);
+}
+
+#[test]
+fn a_vehicle_streaming_its_outputs_hears_how_much_thrust_the_flagged_motor_has_left() {
+    if let Err(reason) = pymavlink_available() {
+        println!("skipping: {reason}");
+        return;
+    }
+    let rig = Rig::hexadecarotor();
+    let motor = 13;
+    // All sixteen outputs at 1500 us; from the fault on the controller asks motor 13 for
+    // 0.5 / 0.6 of that (its torque balance says 60 % of its thrust is left). Five healthy
+    // seconds give the estimate its baseline from before the fault.
+    let Run { seen, events, .. } = run_against_pymavlink(
+        &rig,
+        motor,
+        &[
+            "--outputs",
+            "16",
+            "--fault-motor",
+            "13",
+            "--fault-command",
+            "0.8333",
+            "--healthy-s",
+            "5",
+            "--fault-s",
+            "4",
+            "--statustexts",
+            "2",
+        ],
+    );
+    let texts: Vec<&str> = seen["statustext"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|t| t["text"].as_str())
+        .collect();
+    assert_eq!(texts.len(), 2, "{seen} {events:?}");
+    assert!(texts[0].starts_with("FDI: motor 13 failed"), "{texts:?}");
+    assert_eq!(texts[1], "FDI: motor 13 degraded, 60 % left");
+    assert_eq!(seen["statustext"][1]["severity"], 4, "a warning");
+    let left = seen["fdi_left"].as_array().unwrap();
+    assert!(!left.is_empty(), "no FDI_LEFT13: {seen}");
+    assert!(left.iter().all(|l| l["name"] == "FDI_LEFT13"), "{left:?}");
+    let value = left[0]["value"].as_f64().unwrap();
+    assert!((value - 0.6).abs() < 0.01, "FDI_LEFT13 = {value}");
+    let estimated: Vec<&Value> = events
+        .iter()
+        .filter(|e| e["event"] == "severity_estimated")
+        .collect();
+    assert_eq!(estimated.len(), 1, "{events:#?}");
+    assert_eq!(estimated[0]["motor"], motor);
+    assert_eq!(estimated[0]["degraded"], true);
 }

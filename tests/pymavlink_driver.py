@@ -3,8 +3,11 @@
 
 It streams ATTITUDE and ATTITUDE_TARGET at 50 Hz (level attitude, setpoint tilted by the given
 residuals), answers SET_MESSAGE_INTERVAL like PX4, and collects what the daemon sends back.
-First `--healthy-s` seconds of the healthy residual, then the fault residual until a STATUSTEXT
-arrives (plus a short tail) or `--fault-s` runs out. Prints one JSON object with what it saw.
+First `--healthy-s` seconds of the healthy residual, then the fault residual until
+`--statustexts` STATUSTEXTs arrived (plus a short tail) or `--fault-s` runs out. With
+`--outputs N` it also streams SERVO_OUTPUT_RAW for N motors (all at 1500 us; from the fault on
+`--fault-motor` at `--fault-command`, a weak rotor the controller asks more of). Prints one
+JSON object with what it saw.
 """
 import argparse
 import json
@@ -41,6 +44,10 @@ def main():
     parser.add_argument("--fault-pitch", type=float, required=True)
     parser.add_argument("--healthy-s", type=float, default=1.5)
     parser.add_argument("--fault-s", type=float, default=4.0)
+    parser.add_argument("--statustexts", type=int, default=1)
+    parser.add_argument("--outputs", type=int, default=0)
+    parser.add_argument("--fault-motor", type=int, default=0)
+    parser.add_argument("--fault-command", type=float, default=0.5)
     args = parser.parse_args()
 
     mav = mavutil.mavlink_connection(
@@ -53,6 +60,7 @@ def main():
     seen = {
         "statustext": [],
         "fdi_mask": [],
+        "fdi_left": [],
         "interval_requests": [],
         "heartbeats": 0,
         "sent_steps": 0,
@@ -87,6 +95,12 @@ def main():
         mav.mav.attitude_target_send(
             boot_ms, 0, euler_to_quaternion(roll, pitch, yaw), 0.0, 0.0, 0.0, 0.5
         )
+        if args.outputs:
+            commands = [0.5] * args.outputs
+            if faulty and args.fault_motor:
+                commands[args.fault_motor - 1] = args.fault_command
+            pwm = [int(round(1000 + 1000 * c)) for c in commands] + [0] * (16 - args.outputs)
+            mav.mav.servo_output_raw_send(boot_ms * 1000, 0, *pwm)
         seen["sent_steps"] += 1
         boot_ms += int(period * 1000)
         step += 1
@@ -104,8 +118,10 @@ def main():
                 seen["heartbeats"] += 1
             elif kind == "STATUSTEXT":
                 seen["statustext"].append({"severity": msg.severity, "text": msg.text})
-                if decided_at is None:
+                if decided_at is None and len(seen["statustext"]) >= args.statustexts:
                     decided_at = time.monotonic()
+            elif kind == "NAMED_VALUE_FLOAT" and msg.name.startswith("FDI_LEFT"):
+                seen["fdi_left"].append({"name": msg.name, "value": msg.value})
             elif kind == "NAMED_VALUE_INT" and msg.name == "FDI_MASK":
                 seen["fdi_mask"].append({"time_boot_ms": msg.time_boot_ms, "value": msg.value})
             elif (

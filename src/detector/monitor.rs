@@ -247,6 +247,13 @@ impl Monitor {
         &self.output_map
     }
 
+    /// Whether motor commands are of any use to this monitor: a with-commands set decides
+    /// from them, or the severity estimate reads them (an airframe was given). Front ends
+    /// request and convert the vehicle's outputs only then.
+    pub fn reads_commands(&self) -> bool {
+        self.commands.is_some() || self.severity.is_some()
+    }
+
     /// The with-commands set, if the monitor has one.
     pub fn commands_detector(&self) -> Option<&Detector> {
         self.commands.as_ref()

@@ -164,8 +164,9 @@ pub fn replay_flight(
         summary.airframe_check = Some(check.note);
         return unreplayed(flight, summary);
     }
-    // Commands only where a set reads them: an attitude-only replay stays what it was.
-    let converted = if monitor.commands_detector().is_some() {
+    // Commands only where a set or the severity estimate reads them (an attitude-only set
+    // decides exactly as without them).
+    let converted = if monitor.reads_commands() {
         flight_samples_with_commands(
             &flight,
             monitor.output_map(),

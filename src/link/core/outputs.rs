@@ -1,7 +1,7 @@
 //! The motor outputs on the live link: `ACTUATOR_OUTPUT_STATUS` (PX4, up to 32) or
 //! `SERVO_OUTPUT_RAW` (eight or sixteen per port), mapped through the airframe's `[outputs]` table into
-//! per-rotor commands for the monitor's with-commands set. Only requested, and only read,
-//! when the monitor has such a set.
+//! per-rotor commands for the monitor's with-commands set and its severity estimate. Only
+//! requested, and only read, when the monitor reads commands ([`crate::Monitor::reads_commands`]).
 //!
 //! `SERVO_OUTPUT_RAW` carries eight outputs per message, or sixteen with its MAVLink 2
 //! extension; the stream counts as sixteen wide from the first message that fills the
@@ -59,7 +59,7 @@ impl OutputAssembly {
 
 impl DaemonCore {
     pub(super) fn on_actuator_status(&mut self, now: f64, m: &ACTUATOR_OUTPUT_STATUS_DATA) {
-        if self.monitor.commands_detector().is_none() {
+        if !self.monitor.reads_commands() {
             return;
         }
         self.output_source = Some(OutputSource::ActuatorStatus);
@@ -76,7 +76,7 @@ impl DaemonCore {
     }
 
     pub(super) fn on_servo_output(&mut self, now: f64, m: &SERVO_OUTPUT_RAW_DATA) {
-        if self.monitor.commands_detector().is_none()
+        if !self.monitor.reads_commands()
             || self.output_source == Some(OutputSource::ActuatorStatus)
         {
             return;

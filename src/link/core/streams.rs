@@ -38,8 +38,8 @@ impl DaemonCore {
             .attitude_source
             .unwrap_or(AttitudeSource::Euler)
             .message_id();
-        // The motor outputs too, when a model set reads them.
-        let outputs: &[u32] = if self.monitor.commands_detector().is_some() {
+        // The motor outputs too, when a model set or the severity estimate reads them.
+        let outputs: &[u32] = if self.monitor.reads_commands() {
             &[
                 protocol::ACTUATOR_OUTPUT_STATUS_ID,
                 protocol::SERVO_OUTPUT_RAW_ID,
@@ -171,8 +171,8 @@ impl DaemonCore {
                         .to_string(),
                     commands_hz: self
                         .monitor
-                        .commands_detector()
-                        .map(|_| self.commands_rate.rate_hz(now, window)),
+                        .reads_commands()
+                        .then(|| self.commands_rate.rate_hz(now, window)),
                     commands_message: self.output_source.map(|s| s.name().to_string()),
                 });
             }
