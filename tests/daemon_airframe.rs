@@ -76,7 +76,8 @@ fn the_daemon_asks_a_px4_vehicle_for_its_rotor_count_and_then_each_rotors_geomet
             })
             .collect()
     };
-    assert_eq!(asked(&h), vec!["CA_ROTOR_COUNT".to_string()]);
+    // The rotor count, and the outputs' thrust curve for the severity estimate.
+    assert_eq!(asked(&h), vec!["CA_ROTOR_COUNT", "THR_MDL_FAC"]);
     assert_eq!(
         airframe_events(&h)[0].0,
         "match",
@@ -85,7 +86,7 @@ fn the_daemon_asks_a_px4_vehicle_for_its_rotor_count_and_then_each_rotors_geomet
     );
     h.vehicle_sends(&px4_int("CA_ROTOR_COUNT", 16));
     let all = asked(&h);
-    assert_eq!(all.len(), 1 + 16 * 5);
+    assert_eq!(all.len(), 2 + 16 * 5);
     assert!(all.contains(&"CA_ROTOR15_KM".to_string()));
     // The geometry of the reference, answered rotor by rotor: a match on the geometry.
     for (name, value) in px4::parameters(&reference()) {
@@ -107,6 +108,16 @@ fn the_daemon_asks_a_px4_vehicle_for_its_rotor_count_and_then_each_rotors_geomet
         "{last:?}"
     );
     assert!(texts(&h).is_empty());
+    // The vehicle's thrust curve replaces the airframe file's.
+    assert_eq!(h.core.monitor().output_map().thrust_expo, 0.0);
+    h.vehicle_sends(&MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+        param_value: 0.3,
+        param_count: 1000,
+        param_index: 0,
+        param_id: "THR_MDL_FAC".into(),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    }));
+    assert!((h.core.monitor().output_map().thrust_expo - 0.3).abs() < 1e-6);
 }
 
 #[test]

@@ -385,3 +385,36 @@ fn the_quad_weights_raise_no_flag_on_the_fault_free_real_quad_logs() {
     }
     assert!(replayed >= 6, "{replayed} replayed");
 }
+
+/// Issue 25's real-data check of the severity estimate: the RflyMAD logs carry PX4's
+/// `actuator_outputs` and `THR_MDL_FAC`, so each decision is followed by how much thrust
+/// motor 1 has left. The stops (efficiency 0) must read as stopped (≤ 15 % left); the 0.3 and
+/// 0.6 cases are printed (this quad loses control within a second of them, and an estimate
+/// from a saturated controller's commands reads low: see docs/partial-failures.md).
+#[test]
+fn rflymad_stops_are_estimated_stopped_from_the_logged_outputs() {
+    let Some(dir) = real_data() else { return };
+    let Some(monitor) = shipped_monitor_of("quadx") else {
+        return;
+    };
+    let files = files_with(&dir.join("rflymad_lerlis"), &["ulg"]);
+    for path in files {
+        let done = replay_path(&path, &monitor);
+        let name = path.display();
+        let fault = done.summary.faults.first().expect("flagged");
+        let left = fault
+            .remaining_estimate
+            .expect("the outputs give a severity estimate");
+        println!(
+            "{name}: motor {} estimated {:.0} % left",
+            fault.motor,
+            100.0 * left
+        );
+        let stop = ["TestCase_1_"]
+            .iter()
+            .any(|p| path.file_name().unwrap().to_string_lossy().starts_with(p));
+        if stop {
+            assert!(left <= 0.15, "{name}: a stop estimated at {left}");
+        }
+    }
+}

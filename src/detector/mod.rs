@@ -165,7 +165,10 @@ pub use files::{
 };
 pub use flags::{FaultFlags, MAX_ROTORS};
 pub use monitor::{InputSet, Monitor, MonitorCounters, MonitorEvent};
-pub use severity::{BASELINE_S, SEVERITY_SETTLE_S, SEVERITY_STEPS, SeverityEstimator};
+pub use severity::{
+    BASELINE_S, SEVERITY_SETTLE_S, SEVERITY_STEPS, SeverityEstimator, THRUST_CURVE_PARAMETERS,
+    thrust_curve_of,
+};
 pub use shipped::{
     COMMANDS_DIR, THRESHOLDS_FILE, load_attitude_monitor, load_monitor, shipped_config,
 };

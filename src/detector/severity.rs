@@ -38,6 +38,25 @@ use rotorfdi_sim::effectiveness::{PITCH, ROLL};
 /// second later).
 pub const SEVERITY_SETTLE_S: f64 = 0.5;
 
+/// The autopilot parameters that give the outputs' thrust curve `e`: PX4's `THR_MDL_FAC`,
+/// ArduPilot's `MOT_THST_EXPO`. Front ends read them from the vehicle or the log and hand the
+/// value to [`crate::Monitor::set_thrust_expo`]; the vehicle's own value beats the airframe
+/// file's.
+pub const THRUST_CURVE_PARAMETERS: [&str; 2] = ["THR_MDL_FAC", "MOT_THST_EXPO"];
+
+/// The thrust curve among `parameters` (name, value), if one of
+/// [`THRUST_CURVE_PARAMETERS`] is there with a value in [0, 1].
+pub fn thrust_curve_of<'a>(
+    parameters: impl IntoIterator<Item = (&'a String, &'a f64)>,
+) -> Option<f64> {
+    parameters
+        .into_iter()
+        .find(|(name, value)| {
+            THRUST_CURVE_PARAMETERS.contains(&name.as_str()) && (0.0..=1.0).contains(*value)
+        })
+        .map(|(_, value)| *value)
+}
+
 /// Steps of commands the estimate reads, the newest first: 0.2 s at 50 Hz.
 pub const SEVERITY_STEPS: usize = 10;
 

@@ -175,7 +175,16 @@ pub fn replay_flight(
     } else {
         flight_samples(&flight)
     };
-    let result = replay(monitor, &converted.samples);
+    // The log's own thrust curve, where it has one, as the daemon asks the vehicle for it.
+    let logged_curve = crate::detector::thrust_curve_of(&flight.parameters);
+    let result = match logged_curve {
+        Some(expo) => {
+            let mut monitor = monitor.clone();
+            monitor.set_thrust_expo(expo);
+            replay(&monitor, &converted.samples)
+        }
+        None => replay(monitor, &converted.samples),
+    };
     let mut summary = FileSummary::of_flight(name, &flight, Some(&converted.stats), Some(&result));
     if let Some(warning) = check.warning {
         summary.warnings.push(warning);

@@ -259,3 +259,23 @@ fn an_imported_airframe_is_a_file_that_loads_back_and_names_its_guesses() {
         Err(ImportError::NoGeometry(1))
     );
 }
+
+#[test]
+fn the_commands_thrust_curve_comes_from_mot_thst_expo_or_thr_mdl_fac() {
+    let mut ardupilot = frame(3, 1);
+    ardupilot.insert("MOT_THST_EXPO".into(), 0.65);
+    let imported = import(&ardupilot, "octax", &Assumed::default()).unwrap();
+    assert_eq!(imported.airframe.outputs.thrust_expo, 0.65);
+    assert!(
+        !imported
+            .assumptions
+            .iter()
+            .any(|a| a.contains("thrust curve"))
+    );
+    // Silent parameters: commands taken as thrust, and the file says so.
+    let silent = import(&frame(3, 1), "octax", &Assumed::default()).unwrap();
+    assert_eq!(silent.airframe.outputs.thrust_expo, 0.0);
+    assert!(to_toml(&silent).contains("# - thrust curve 0 (MOT_THST_EXPO not set)"));
+    let loaded = Airframe::from_toml(&to_toml(&imported)).unwrap();
+    assert_eq!(loaded.outputs.thrust_expo, 0.65);
+}

@@ -6,7 +6,9 @@
 //! each rotor's `CA_ROTORn_PX/PY/PZ/KM/CT`; ArduPilot's `FRAME_CLASS`, `FRAME_TYPE` and the
 //! `SERVOn_FUNCTION` of as many outputs as the airframe has rotors. Every answer re-judges
 //! the vehicle with the same [`rotorfdi_sim::import::check`] replay uses, strongest evidence
-//! first, so a heartbeat's "octorotor" is overruled by the geometry when it arrives.
+//! first, so a heartbeat's "octorotor" is overruled by the geometry when it arrives. The
+//! thrust curve of the outputs (`THR_MDL_FAC`, `MOT_THST_EXPO`) is asked for too: the severity
+//! estimate reads the outputs through it.
 //!
 //! While the verdict is a mismatch the monitor is fed nothing: no flag can come from it, the
 //! mask stays empty (flags raised before the evidence arrived are cleared), and the operator
@@ -57,6 +59,10 @@ impl Identity {
     }
 }
 
+/// PX4's and ArduPilot's thrust curve of their outputs (`u = (1 − e)·c + e·c²`).
+const PX4_THRUST_CURVE: &str = crate::detector::THRUST_CURVE_PARAMETERS[0];
+const ARDUPILOT_THRUST_CURVE: &str = crate::detector::THRUST_CURVE_PARAMETERS[1];
+
 impl DaemonCore {
     /// The vehicle was chosen (or rebooted): note its heartbeat, ask for its frame parameters
     /// and judge on what is known.
@@ -72,10 +78,14 @@ impl DaemonCore {
         let px4 = autopilot == MavAutopilot::MAV_AUTOPILOT_PX4;
         let ardupilot = autopilot == MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA;
         if !ardupilot {
-            names.push("CA_ROTOR_COUNT".into());
+            names.extend(["CA_ROTOR_COUNT".into(), PX4_THRUST_CURVE.into()]);
         }
         if !px4 {
-            names.extend(["FRAME_CLASS".into(), "FRAME_TYPE".into()]);
+            names.extend([
+                "FRAME_CLASS".into(),
+                "FRAME_TYPE".into(),
+                ARDUPILOT_THRUST_CURVE.into(),
+            ]);
             names.extend((1..=rotors.min(32)).map(|n| format!("SERVO{n}_FUNCTION")));
         }
         self.identity.asked.clear();
@@ -139,6 +149,11 @@ impl DaemonCore {
             return;
         };
         self.identity.parameters.insert(name.clone(), value);
+        // The vehicle's own thrust curve wins over the airframe file's: the severity estimate
+        // reads the outputs through it.
+        if let Some(expo) = crate::detector::thrust_curve_of([(&name, &value)]) {
+            self.monitor.set_thrust_expo(expo);
+        }
         if name == "CA_ROTOR_COUNT" && value >= 1.0 && value <= MAX_ROTORS_ASKED as f64 {
             let count = value as usize;
             if self.identity.geometry_asked_for != Some(count) {

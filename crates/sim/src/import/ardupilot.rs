@@ -464,7 +464,7 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
     let (airframe, outputs_known) = super::assemble(
         name,
         rotors,
-        (params, "MOT_THST_HOVER"),
+        (params, "MOT_THST_HOVER", "MOT_THST_EXPO"),
         (output_map(params, motors.len()), OUTPUTS_ASSUMED),
         assumed,
         &mut assumptions,

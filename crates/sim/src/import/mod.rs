@@ -183,12 +183,13 @@ pub fn to_toml(imported: &Imported) -> String {
 
 /// The rest of an imported airframe once its rotors are known: the mass from the hover thrust
 /// share (`hover_parameter`, else the assumed one), the inertia, the drag, the outputs
-/// `channels` placed (see [`outputs_from`]), every guess added to `assumptions`. Returns the
+/// `channels` placed (see [`outputs_from`]) with the thrust curve `expo_parameter` (PX4's
+/// `THR_MDL_FAC`, ArduPilot's `MOT_THST_EXPO`), every guess added to `assumptions`. Returns the
 /// validated airframe and whether the outputs were known.
 fn assemble(
     name: &str,
     rotors: Vec<crate::Rotor>,
-    (params, hover_parameter): (&Parameters, &str),
+    (params, hover_parameter, expo_parameter): (&Parameters, &str, &str),
     outputs: (Option<crate::OutputMap>, &str),
     assumed: &Assumed,
     assumptions: &mut Vec<String>,
@@ -218,13 +219,20 @@ fn assemble(
         assumptions.push(unplaced_note.into());
     }
     let known = map.is_some();
+    let mut map = map.unwrap_or_default();
+    match params.get(expo_parameter) {
+        Some(&e) if (0.0..=1.0).contains(&e) => map.thrust_expo = rounded(e, 1000.0),
+        _ => assumptions.push(format!(
+            "thrust curve 0 ({expo_parameter} not set): commands taken as thrust"
+        )),
+    }
     let airframe = validated(Airframe {
         name: name.into(),
         mass_kg,
         inertia_kg_m2,
         drag_n_per_m_s: [0.4, 0.4, 0.6],
         rotor: rotors,
-        outputs: map.unwrap_or_default(),
+        outputs: map,
     })?;
     Ok((airframe, known))
 }

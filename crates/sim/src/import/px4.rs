@@ -126,7 +126,7 @@ pub fn import(params: &Parameters, name: &str, assumed: &Assumed) -> Result<Impo
     let (airframe, outputs_known) = super::assemble(
         name,
         rotors,
-        (params, "MPC_THR_HOVER"),
+        (params, "MPC_THR_HOVER", "THR_MDL_FAC"),
         (output_map(params, count), OUTPUTS_ASSUMED),
         assumed,
         &mut assumptions,
