@@ -24,6 +24,7 @@ mod detector_lead;
 mod detector_logic;
 mod detector_monitor;
 mod detector_props;
+mod detector_rearm;
 mod detector_release;
 mod detector_single_rotor;
 mod detector_steady;

@@ -144,6 +144,17 @@ impl Detector {
         };
     }
 
+    /// Watches for another failure after a decision: the latch is released and the windows
+    /// restart (so no window holds the first failure's transient), the flags stay, and a
+    /// locator naming a flagged motor again is let go ([`DetectorEvent::RegionReleased`]), not
+    /// decided. For the vehicle once its autopilot has reallocated on the flags. Nothing
+    /// happens unless latched.
+    pub fn rearm(&mut self) {
+        if self.phase == Phase::Latched {
+            self.restart();
+        }
+    }
+
     /// Back to the freshly built state: flags cleared, latch released, windows emptied, votes
     /// forgotten. Counters are kept.
     pub fn reset(&mut self) {
@@ -384,6 +395,9 @@ impl Detector {
             .is_some_and(LocatorStage::is_single);
         if single {
             // One rotor in the region: confirming it named the rotor; there is no model.
+            if self.names_flagged_motor(&locating, 0) {
+                return self.release(locating.evidence.region, time_s, events);
+            }
             return match self.decide(&locating, 0, DecisionBasis::OnlyRotorInRegion, time_s) {
                 Some(decision) => {
                     events.push(DetectorEvent::FaultDetected(decision));
@@ -415,6 +429,11 @@ impl Detector {
             _ => None,
         };
         match decided {
+            // After a rearm: the evidence is the failure already flagged (and reallocated),
+            // not a new one.
+            Some((class, _)) if self.names_flagged_motor(&locating, class) => {
+                self.release(evidence.region, time_s, events)
+            }
             Some((class, basis)) => match self.decide(&locating, class, basis, time_s) {
                 Some(decision) => {
                     events.push(DetectorEvent::FaultDetected(decision));
@@ -456,6 +475,14 @@ impl Detector {
         let sums = self.locator_sums.get(..classes)?;
         top_class_among(sums, |c| class_motors.get(c).is_some_and(Option::is_some))
             .map(|(class, _)| class)
+    }
+
+    /// Whether locator `class` of the located region is a motor flagged already.
+    fn names_flagged_motor(&self, locating: &Locating, class: usize) -> bool {
+        self.locators
+            .get(locating.evidence.region)
+            .and_then(|l| l.class_motors.get(class).copied().flatten())
+            .is_some_and(|motor| self.flags.is_failed(motor))
     }
 
     /// Sets the flag and builds the decision (the only allocation of the hot path).

@@ -43,7 +43,8 @@ pub struct FaultDecision {
     pub region_name: String,
     /// The failed motor, 1-based.
     pub motor: usize,
-    /// The flags after the decision (exactly `motor` set).
+    /// The flags after the decision: `motor`, and any motor flagged before a rearm
+    /// ([`super::Detector::rearm`]).
     pub mask: FaultFlags,
     /// Which rule decided the motor.
     pub basis: DecisionBasis,

@@ -465,6 +465,20 @@ impl Monitor {
         self.severity_due = None;
     }
 
+    /// Watches for a second failure after a decision (both sets; see [`Detector::rearm`]): the
+    /// flags stay, the latch is released, the windows refill. Call it once the autopilot has
+    /// reallocated on the flags.
+    pub fn rearm(&mut self) {
+        // Both sets carry every flag, whichever decided: the next decision may be the other's.
+        let flags = self.detector().flags.clone();
+        self.detector.flags = flags.clone();
+        self.detector.rearm();
+        if let Some(commands) = self.commands.as_mut() {
+            commands.flags = flags;
+            commands.rearm();
+        }
+    }
+
     /// Sets the thrust curve of the vehicle's motor commands (`u = (1 − e)·c + e·c²`, see
     /// [`rotorfdi_sim::OutputMap::thrust_expo`]) that the severity estimate reads them through.
     pub fn set_thrust_expo(&mut self, thrust_expo: f64) {
