@@ -5,7 +5,8 @@ use crate::daemon_support as daemon;
 use daemon::*;
 use mavlink::MavlinkVersion;
 use mavlink::dialects::common::{
-    COMMAND_ACK_DATA, MavAutopilot, MavCmd, MavMessage, MavResult, MavSeverity, MavType,
+    COMMAND_ACK_DATA, COMMAND_LONG_DATA, MavAutopilot, MavCmd, MavMessage, MavResult, MavSeverity,
+    MavType,
 };
 use rotorfdi::link::{DaemonConfig, DaemonEvent, VehicleId, protocol};
 
@@ -534,4 +535,63 @@ fn the_first_attitude_message_kind_is_kept() {
     let requests = interval_requests(&h);
     assert_eq!(requests.last().unwrap().2, 83.0);
     assert_eq!(requests[requests.len() - 2].2, 31.0);
+}
+
+#[test]
+fn the_operators_reset_command_clears_the_flags_and_the_detector_decides_again() {
+    let mut h = Harness::new(DaemonConfig::default());
+    h.choose_vehicle();
+    h.steps(20, h.rig.roll_for(None), 0.0);
+    let motor = 8;
+    let (roll, pitch) = (
+        h.rig.roll_for(Some(h.rig.region_of(motor))),
+        h.rig.pitch_for(motor),
+    );
+    steps_to_decision(&mut h, roll, pitch, 100).unwrap();
+    assert_eq!(h.core.mask_bits(), 1 << (motor - 1));
+    // A ground station (system 255) sends MAV_CMD_USER_1 with param1 = 1 to the daemon.
+    let reset = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 1.0,
+        command: MavCmd::MAV_CMD_USER_1,
+        target_system: 1,
+        target_component: 191,
+        ..COMMAND_LONG_DATA::DEFAULT
+    });
+    h.datagram(&frame_from(MavlinkVersion::V2, 255, 190, &reset));
+    assert_eq!(h.core.mask_bits(), 0, "flags cleared");
+    assert_eq!(
+        masks(&h).last().unwrap().1,
+        0,
+        "the cleared mask goes out at once"
+    );
+    let acks = h.sent_of(|m| {
+        matches!(m, MavMessage::COMMAND_ACK(a)
+            if a.command == MavCmd::MAV_CMD_USER_1 && a.result == MavResult::MAV_RESULT_ACCEPTED
+                && a.target_system == 255)
+    });
+    assert_eq!(acks.len(), 1);
+    assert_eq!(h.core.counters().operator_resets, 1);
+    assert_eq!(
+        h.count_events(|e| matches!(e, DaemonEvent::Reset { reason, flags_cleared: true, .. } if reason == "operator")),
+        1
+    );
+    // Any other parameter, or another command, resets nothing.
+    let not_reset = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 0.0,
+        ..match reset {
+            MavMessage::COMMAND_LONG(c) => c,
+            _ => unreachable!(),
+        }
+    });
+    h.datagram(&frame_from(MavlinkVersion::V2, 255, 190, &not_reset));
+    assert_eq!(h.core.counters().operator_resets, 1);
+    // Watching again: the same failure is decided afresh.
+    for _ in 0..300 {
+        h.step(roll, pitch);
+        if h.faults().len() == 2 {
+            break;
+        }
+    }
+    assert_eq!(h.faults().len(), 2);
+    assert_eq!(h.core.mask_bits(), 1 << (motor - 1));
 }

@@ -8,9 +8,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
 use rotorfdi::eval::{
-    EvalPlan, SEVERITY_BINS, WindowLabelling, check_targets, detector_rows, evaluate, is_partial,
-    markdown, partial_markdown, severity_accuracy, severity_bin, stage_latencies, summarize,
-    targets_markdown, window_markdown, window_tables,
+    EvalPlan, SEVERITY_BINS, WindowLabelling, check_targets, detector_rows, evaluate,
+    evaluate_second, is_partial, markdown, partial_markdown, second_markdown, severity_accuracy,
+    severity_bin, stage_latencies, summarize, targets_markdown, window_markdown, window_tables,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, PhysicsMember, Scenario};
 use rotorfdi_train::DatasetConfig;
@@ -43,6 +43,12 @@ pub struct EvalArgs {
     /// the targets stay on the stops and fault-free flights.
     #[arg(long, default_value_t = 0)]
     pub partial_failure_flights: usize,
+    /// Flights with a second failure: a rotor stops, the simulator reallocates, the monitor
+    /// is rearmed 2 s after its decision, and on every other flight a second rotor stops 2-30
+    /// s later. Scored in a section of their own (second-motor accuracy and latency, false
+    /// second flags on the reallocated flights without one).
+    #[arg(long, default_value_t = 0)]
+    pub second_failure_flights: usize,
     /// Offset in the evaluation seed space.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -194,6 +200,22 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     )
     .context("evaluation")?;
     bar.finish_and_clear();
+    let seconds = if args.second_failure_flights > 0 {
+        eprintln!(
+            "flying {} second-failure flights ...",
+            args.second_failure_flights
+        );
+        evaluate_second(
+            args.second_failure_flights,
+            args.seed,
+            &airframe,
+            &scenarios,
+            &monitor,
+        )
+        .context("second-failure evaluation")?
+    } else {
+        Vec::new()
+    };
     let (partials, results): (Vec<_>, Vec<_>) = results.into_iter().partition(is_partial);
     let partial_section = partial_markdown(&[results.as_slice(), &partials].concat(), &coaxial);
     let severity = serde_json::json!({
@@ -219,6 +241,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "inputs": if monitor.commands_detector().is_some() { "attitude + motor commands" } else { "attitude only" },
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
             "partial_failures": partial_failures_json(&partials), "severity": severity,
+            "second_failures": seconds,
         });
         value[extra.0] = extra.1;
         value
@@ -276,6 +299,9 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             )
         );
         print!("{partial_section}");
+        if !seconds.is_empty() {
+            print!("{}", second_markdown(&seconds));
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -18,6 +18,7 @@
 
 mod partial;
 mod report;
+mod second;
 mod stats;
 mod targets;
 mod windows;
@@ -42,6 +43,7 @@ pub use partial::{
     SEVERITY_BINS, SeverityAccuracy, is_partial, partial_markdown, severity_accuracy, severity_bin,
 };
 pub use report::{detector_rows, markdown, stop_mode_name};
+pub use second::{REARM_AFTER_S, SecondResult, evaluate_second, second_markdown};
 pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
 pub use windows::{WindowLabelling, WindowTable, window_markdown, window_tables};
@@ -439,7 +441,7 @@ fn fly_one(
     })
 }
 
-fn judge(
+pub(super) fn judge(
     motor: Option<usize>,
     fault_time_s: Option<f64>,
     decision: Option<(usize, f64)>,

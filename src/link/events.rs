@@ -233,9 +233,10 @@ pub enum DaemonEvent {
     Reset {
         /// Wall clock.
         wall_time_s: f64,
-        /// `stale`, `reboot` or the pipeline's reason for ending a segment.
+        /// `stale`, `reboot`, `operator` (the reset command) or the pipeline's reason for
+        /// ending a segment.
         reason: String,
-        /// Whether the fault flags were cleared too (only a reboot does that).
+        /// Whether the fault flags were cleared too (a reboot and the operator's reset).
         flags_cleared: bool,
     },
     /// The daemon stopped.
@@ -260,6 +261,9 @@ pub struct DaemonCounters {
     /// Of those from the vehicle, the ones not answered because an answer had just gone out.
     #[serde(default)]
     pub unanswered_commands: u64,
+    /// Operator resets obeyed ([`super::protocol::FDI_RESET_COMMAND`]).
+    #[serde(default)]
+    pub operator_resets: u64,
     /// Attitude samples from the vehicle (fed to the detector unless withheld, see
     /// `withheld_samples`).
     pub attitude_samples: u64,

@@ -157,6 +157,21 @@ pub fn fdi_left_of(message: &MavMessage) -> Option<(usize, f32)> {
     }
 }
 
+/// The operator's reset of the detector: `COMMAND_LONG` (or `COMMAND_INT`) `MAV_CMD_USER_1`
+/// (31010) with `param1 = 1`, addressed to the daemon's system and component. It clears every
+/// flag and releases the latch (a repaired or re-seated rotor, or a false flag the operator
+/// has ruled out); answered `MAV_RESULT_ACCEPTED`.
+pub const FDI_RESET_COMMAND: MavCmd = MavCmd::MAV_CMD_USER_1;
+
+/// Whether `message` is the operator's reset ([`FDI_RESET_COMMAND`] with `param1 = 1`).
+pub fn is_fdi_reset(message: &MavMessage) -> bool {
+    match message {
+        MavMessage::COMMAND_LONG(c) => c.command == FDI_RESET_COMMAND && c.param1 == 1.0,
+        MavMessage::COMMAND_INT(c) => c.command == FDI_RESET_COMMAND && c.param1 == 1.0,
+        _ => false,
+    }
+}
+
 /// `PARAM_REQUEST_READ` of `name` (by name: index −1).
 pub fn param_request_read(target: (u8, u8), name: &str) -> MavMessage {
     MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {

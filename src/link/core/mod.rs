@@ -377,6 +377,10 @@ impl DaemonCore {
             return;
         };
         let component_id = frame.header.component_id;
+        if self.is_operator_reset(&frame.message) {
+            self.operator_reset(now, (system_id, component_id));
+            return;
+        }
         if self.vehicle.is_none()
             && let MavMessage::HEARTBEAT(heartbeat) = &frame.message
             && self.eligible(system_id, heartbeat)
@@ -426,6 +430,36 @@ impl DaemonCore {
             MavMessage::COMMAND_ACK(ack) => self.on_ack(now, &ack),
             MavMessage::PARAM_VALUE(p) => self.on_param_value(now, &p),
             _ => {}
+        }
+    }
+
+    /// Whether `message` is the operator's reset addressed to this daemon (see
+    /// [`protocol::is_fdi_reset`]).
+    fn is_operator_reset(&self, message: &MavMessage) -> bool {
+        protocol::command_target(message)
+            == Some((self.encoder.system_id, self.encoder.component_id))
+            && protocol::is_fdi_reset(message)
+    }
+
+    /// The operator's reset: every flag cleared, the latch released, the windows refilled,
+    /// acknowledged to whoever sent it (a ground station is another system than the vehicle;
+    /// on a signed link only a signed command gets here). Answers are spaced as every answer.
+    fn operator_reset(&mut self, now: f64, requester: (u8, u8)) {
+        self.counters.operator_resets += 1;
+        self.monitor.reset();
+        self.outbox.events.push(DaemonEvent::Reset {
+            wall_time_s: now,
+            reason: "operator".to_string(),
+            flags_cleared: true,
+        });
+        self.publish_mask(now);
+        if now >= self.next_ack_at {
+            self.next_ack_at = now + MIN_ACK_SPACING_S;
+            self.send(&protocol::command_ack(
+                protocol::FDI_RESET_COMMAND,
+                MavResult::MAV_RESULT_ACCEPTED,
+                requester,
+            ));
         }
     }
 

@@ -1,0 +1,242 @@
+//! Second failures: a rotor stops, the autopilot reallocates on `B_f`, and a second rotor
+//! stops 2–30 s later (or, on half the flights, nothing more happens). The monitor is rearmed
+//! [`REARM_AFTER_S`] after its first decision ([`crate::Monitor::rearm`]) and judged on what
+//! it decides next: the second motor, another one, nothing, or a flag on a reallocated
+//! vehicle with no second failure (a false second flag).
+//!
+//! The reallocation is the simulator's fault manager acting on the truth
+//! ([`SimOptions::oracle_reallocation_delay_s`], 0.3 s after the first stop), so a first
+//! decision that is wrong or late does not change the vehicle the second one is judged on.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rotorfdi_sim::{Airframe, Fault, Scenario, SimOptions, Simulation};
+use serde::Serialize;
+
+use super::{EVAL_SEED_BASE, Outcome, OutcomeKind, judge};
+use crate::feed::{Sample, merge, push, seconds, sim_command_samples, sim_samples};
+use crate::{Monitor, MonitorEvent};
+
+/// Seconds after the first decision the monitor is rearmed: the reallocated vehicle has
+/// settled by then (the simulator's reallocation settles within 2 s).
+pub const REARM_AFTER_S: f64 = 2.0;
+
+/// The fault manager reallocates this long after the first stop.
+const REALLOCATION_DELAY_S: f64 = 0.3;
+
+/// Seeds of the second-failure flights: a range of their own in the plan's seed space.
+const SECOND_SEED_OFFSET: u64 = 3 << 30;
+
+/// One second-failure flight.
+#[derive(Debug, Clone, Serialize)]
+pub struct SecondResult {
+    /// Simulation seed.
+    pub seed: u64,
+    /// Scenario name.
+    pub scenario: String,
+    /// The first stop.
+    pub first: Fault,
+    /// The second stop, if this flight has one.
+    pub second: Option<Fault>,
+    /// The cascade's first decision, judged against the first stop.
+    pub first_outcome: Outcome,
+    /// What it decided after the rearm, judged against the second stop (a flag on a flight
+    /// without one is a false alarm).
+    pub second_outcome: Outcome,
+    /// Seconds flown rearmed (from the rearm to the end, or to the second stop).
+    pub rearmed_s: f64,
+}
+
+/// Flies `flights` second-failure flights (motors and scenarios cycle; every other flight has
+/// no second failure) from `seed`'s own seed range.
+pub fn evaluate_second(
+    flights: usize,
+    seed: u64,
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    monitor: &Monitor,
+) -> Result<Vec<SecondResult>, rotorfdi_sim::SimError> {
+    let n = airframe.rotor_count();
+    let base = EVAL_SEED_BASE | (seed << 32) | SECOND_SEED_OFFSET;
+    let mut rng = ChaCha8Rng::seed_from_u64(base);
+    let plan: Vec<(u64, usize, usize, usize, f64, f64)> = (0..flights)
+        .map(|i| {
+            let first = i % n + 1;
+            // The second rotor: any other one, drawn.
+            let second = (first + rng.random_range(1..n)) % n;
+            (
+                base + i as u64,
+                (i / n) % scenarios.len().max(1),
+                first,
+                if second == 0 { n } else { second },
+                rng.random_range(0.0..1.0),
+                rng.random_range(0.0..1.0),
+            )
+        })
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |w| w.get())
+        .min(plan.len().max(1));
+    let mut done: Vec<(usize, Result<SecondResult, rotorfdi_sim::SimError>)> =
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..workers)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut mine = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(&(seed, scenario, first, second, at, gap)) = plan.get(i)
+                            else {
+                                return mine;
+                            };
+                            let second = i.is_multiple_of(2).then_some((second, gap));
+                            let r = fly(
+                                seed,
+                                airframe,
+                                &scenarios[scenario],
+                                monitor,
+                                (first, at),
+                                second,
+                            );
+                            mine.push((i, r));
+                        }
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        });
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
+}
+
+fn fly(
+    seed: u64,
+    airframe: &Airframe,
+    scenario: &Scenario,
+    prototype: &Monitor,
+    (first_motor, at): (usize, f64),
+    second: Option<(usize, f64)>,
+) -> Result<SecondResult, rotorfdi_sim::SimError> {
+    let options = SimOptions {
+        oracle_reallocation_delay_s: Some(REALLOCATION_DELAY_S),
+        ..SimOptions::default()
+    };
+    let mut sim = Simulation::new(airframe, scenario, vec![], seed, options)?;
+    let duration_s = sim.truth().plan.duration_s;
+    let first_s = 5.0 + at * (0.3 * duration_s).max(1.0);
+    let first = sim.inject_drawn_stop(first_motor, first_s)?;
+    let second = match second {
+        Some((motor, gap)) => {
+            let room = (duration_s - first_s - 5.0).clamp(2.0, 30.0);
+            Some(sim.inject_drawn_stop(motor, first_s + 2.0 + gap * (room - 2.0))?)
+        }
+        None => None,
+    };
+    let thrust_expo = sim.truth().world.sensors.command_thrust_expo;
+    let flight = sim.run();
+    let clock = |f: &Fault| seconds(flight.truth.timestamp_us(f.time_s));
+    let samples: Vec<Sample> = if prototype.commands_detector().is_some() {
+        merge(sim_samples(&flight), sim_command_samples(&flight))
+    } else {
+        sim_samples(&flight)
+    };
+    let mut monitor = prototype.clone();
+    monitor.reset();
+    monitor.set_thrust_expo(thrust_expo);
+    let mut decisions: Vec<(usize, f64)> = Vec::new();
+    let mut rearm_at: Option<f64> = None;
+    let mut rearmed_from: Option<f64> = None;
+    for sample in &samples {
+        push(&mut monitor, sample, |event| {
+            if let MonitorEvent::FaultDetected(d) = event {
+                decisions.push((d.motor, d.decision_time_s));
+            }
+        });
+        if rearmed_from.is_none() {
+            if let Some(&(_, t)) = decisions.first() {
+                let due = *rearm_at.get_or_insert(t + REARM_AFTER_S);
+                if sample.time_s() >= due {
+                    monitor.rearm();
+                    rearmed_from = Some(sample.time_s());
+                }
+            }
+        }
+    }
+    let end_s = seconds(flight.truth.timestamp_us(duration_s));
+    let second_time = second.as_ref().map(clock);
+    let after_rearm: Option<(usize, f64)> =
+        rearmed_from.and_then(|from| decisions.iter().skip(1).copied().find(|&(_, t)| t >= from));
+    Ok(SecondResult {
+        seed,
+        scenario: scenario.name.clone(),
+        first,
+        second,
+        first_outcome: judge(
+            Some(first.motor),
+            Some(clock(&first)),
+            decisions.first().copied(),
+        ),
+        second_outcome: judge(second.map(|f| f.motor), second_time, after_rearm),
+        rearmed_s: rearmed_from.map_or(0.0, |from| (second_time.unwrap_or(end_s) - from).max(0.0)),
+    })
+}
+
+/// The second-failure section: the second failure's accuracy and latency on the flights with
+/// one (whose first decision was right), and false second flags on the reallocated flights
+/// without one.
+pub fn second_markdown(results: &[SecondResult]) -> String {
+    use std::fmt::Write;
+    let first_right = |r: &&SecondResult| r.first_outcome.kind == OutcomeKind::Correct;
+    let with: Vec<&SecondResult> = results
+        .iter()
+        .filter(|r| r.second.is_some())
+        .filter(first_right)
+        .collect();
+    let without: Vec<&SecondResult> = results
+        .iter()
+        .filter(|r| r.second.is_none())
+        .filter(first_right)
+        .collect();
+    let count =
+        |set: &[&SecondResult], kind| set.iter().filter(|r| r.second_outcome.kind == kind).count();
+    let mut latencies: Vec<f64> = with
+        .iter()
+        .filter(|r| r.second_outcome.kind == OutcomeKind::Correct)
+        .filter_map(|r| r.second_outcome.latency_s)
+        .collect();
+    latencies.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        latencies
+            .get(((latencies.len() as f64 * q).ceil() as usize).saturating_sub(1))
+            .map_or("–".to_string(), |l| format!("{l:.3}"))
+    };
+    let hours = without.iter().map(|r| r.rearmed_s).sum::<f64>() / 3600.0;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "\n### Second failures ({} flights, rearmed {REARM_AFTER_S} s after the first decision)\n\n\
+         {} of {} first decisions right. Of the flights with a right first decision:\n\n\
+         | flights | second motor right | wrong | missed | flagged before it | latency p50 / p95 (s) |\n|---|---|---|---|---|---|\n\
+         | {} with a second stop | {} ({:.1} %) | {} | {} | {} | {} / {} |\n\n\
+         False second flags on the {} reallocated flights without one: {} in {:.2} h rearmed.",
+        results.len(),
+        results.iter().filter(first_right).count(),
+        results.len(),
+        with.len(),
+        count(&with, OutcomeKind::Correct),
+        100.0 * count(&with, OutcomeKind::Correct) as f64 / with.len().max(1) as f64,
+        count(&with, OutcomeKind::WrongMotor),
+        count(&with, OutcomeKind::Missed),
+        count(&with, OutcomeKind::FalseAlarm),
+        at(0.5),
+        at(0.95),
+        without.len(),
+        count(&without, OutcomeKind::FalseAlarm),
+        hours
+    );
+    out
+}
