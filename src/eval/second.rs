@@ -156,14 +156,12 @@ fn fly(
                 decisions.push((d.motor, d.decision_time_s));
             }
         });
-        if rearmed_from.is_none() {
-            if let Some(&(_, t)) = decisions.first() {
-                let due = *rearm_at.get_or_insert(t + REARM_AFTER_S);
-                if sample.time_s() >= due {
-                    monitor.rearm();
-                    rearmed_from = Some(sample.time_s());
-                }
-            }
+        if rearmed_from.is_none()
+            && let Some(&(_, t)) = decisions.first()
+            && sample.time_s() >= *rearm_at.get_or_insert(t + REARM_AFTER_S)
+        {
+            monitor.rearm();
+            rearmed_from = Some(sample.time_s());
         }
     }
     let end_s = seconds(flight.truth.timestamp_us(duration_s));
