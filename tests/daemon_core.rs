@@ -595,3 +595,56 @@ fn the_operators_reset_command_clears_the_flags_and_the_detector_decides_again()
     assert_eq!(h.faults().len(), 2);
     assert_eq!(h.core.mask_bits(), 1 << (motor - 1));
 }
+
+#[test]
+fn with_rearm_after_the_daemon_flags_a_second_failure_beside_the_first() {
+    let config = DaemonConfig {
+        rearm_after_s: Some(1.0),
+        ..DaemonConfig::default()
+    };
+    let mut h = Harness::new(config);
+    h.choose_vehicle();
+    let healthy = h.rig.roll_for(None);
+    h.steps(20, healthy, 0.0);
+    let failure = |h: &Harness, motor: usize| {
+        (
+            h.rig.roll_for(Some(h.rig.region_of(motor))),
+            h.rig.pitch_for(motor),
+        )
+    };
+    let (first, second) = (8, 3);
+    let (roll, pitch) = failure(&h, first);
+    steps_to_decision(&mut h, roll, pitch, 100).unwrap();
+    // The reallocated vehicle flies level again; a second later the detector is rearmed.
+    h.steps(60, healthy, 0.0);
+    assert_eq!(
+        h.count_events(
+            |e| matches!(e, DaemonEvent::Rearmed { mask, .. } if *mask == 1 << (first - 1))
+        ),
+        1
+    );
+    let (roll, pitch) = failure(&h, second);
+    for _ in 0..300 {
+        h.step(roll, pitch);
+        if h.faults().len() == 2 {
+            break;
+        }
+    }
+    assert_eq!(h.faults().len(), 2);
+    assert_eq!(h.core.mask_bits(), (1 << (first - 1)) | (1 << (second - 1)));
+    assert_eq!(
+        masks(&h).last().unwrap().1,
+        (1 << (first - 1)) | (1 << (second - 1))
+    );
+    // Without the setting the detector stays latched on the first (the default).
+    let mut latched = Harness::new(DaemonConfig::default());
+    latched.choose_vehicle();
+    latched.steps(20, healthy, 0.0);
+    let (roll, pitch) = failure(&latched, first);
+    steps_to_decision(&mut latched, roll, pitch, 100).unwrap();
+    latched.steps(60, healthy, 0.0);
+    let (roll, pitch) = failure(&latched, second);
+    latched.steps(300, roll, pitch);
+    assert_eq!(latched.faults().len(), 1);
+    assert_eq!(latched.core.mask_bits(), 1 << (first - 1));
+}

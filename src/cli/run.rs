@@ -45,6 +45,12 @@ pub struct RunArgs {
     /// A stream silent for this many milliseconds (wall clock) is stale.
     #[arg(long, default_value_t = 200)]
     pub stale_ms: u32,
+    /// Watch for a second failure: rearm the detector this many seconds after each decision
+    /// (flags kept, the autopilot having reallocated). Off by default: the shipped models know
+    /// only healthy vehicles (57 % of second failures named on the octo-X, with false second
+    /// flags; docs/partial-failures.md).
+    #[arg(long, value_name = "SECONDS")]
+    pub rearm_after: Option<f64>,
     /// Require MAVLink 2 signing with this 32-byte secret (as SETUP_SIGNING): 64 hex digits,
     /// or @FILE holding them (or the 32 raw bytes). Unsigned, badly signed and replayed frames
     /// are dropped and counted; our frames are signed. Prefer @FILE: a command line is visible
@@ -91,6 +97,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         own_system_id: args.own_system_id,
         component_id: args.component_id,
         stale_after_s: f64::from(args.stale_ms.max(1)) / 1000.0,
+        rearm_after_s: args.rearm_after,
         ..DaemonConfig::default()
     };
     let mut core = DaemonCore::new(monitor, config)?;

@@ -98,6 +98,15 @@ pub enum DaemonEvent {
         /// Wall time since the oldest of them last arrived.
         age_s: f64,
     },
+    /// The detector watches again for a second failure (`--rearm-after`), its flags kept.
+    Rearmed {
+        /// Wall clock.
+        wall_time_s: f64,
+        /// Vehicle time of the sample it rearmed on.
+        vehicle_time_s: f64,
+        /// The flags it keeps (bit i-1 = motor i).
+        mask: u64,
+    },
     /// Both streams flow again after a stale period.
     Resumed {
         /// Wall clock.

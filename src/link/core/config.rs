@@ -32,6 +32,12 @@ pub struct DaemonConfig {
     pub mask_every_s: f64,
     /// The vehicle clock going back by more than this is a reboot (default 3 s).
     pub reboot_threshold_s: f64,
+    /// Rearm the detector this many vehicle seconds after each decision, to watch the
+    /// reallocated vehicle for a second failure (flags kept; see [`crate::Monitor::rearm`]).
+    /// Default: off. The shipped models were trained on healthy vehicles only: on
+    /// `rotorfdi eval --second-failure-flights` they name 57 % of second failures (octo-X),
+    /// with false second flags (docs/partial-failures.md).
+    pub rearm_after_s: Option<f64>,
 }
 
 impl Default for DaemonConfig {
@@ -47,6 +53,7 @@ impl Default for DaemonConfig {
             heartbeat_every_s: 1.0,
             mask_every_s: 1.0,
             reboot_threshold_s: 3.0,
+            rearm_after_s: None,
         }
     }
 }

@@ -93,6 +93,9 @@ pub struct DaemonCore {
     next_ack_at: f64,
     /// What the vehicle said about its airframe, and the verdict.
     identity: identity::Identity,
+    /// Vehicle time at which the detector is rearmed after its last decision
+    /// ([`DaemonConfig::rearm_after_s`]).
+    rearm_at_s: Option<f64>,
     /// Each flagged motor's estimated remaining effectiveness, sent as `FDI_LEFTn` with
     /// every `FDI_MASK`; forgotten when its flag clears.
     remaining: Vec<Option<f32>>,
@@ -108,6 +111,9 @@ impl DaemonCore {
         positive("heartbeat_every_s", config.heartbeat_every_s)?;
         positive("mask_every_s", config.mask_every_s)?;
         positive("reboot_threshold_s", config.reboot_threshold_s)?;
+        if let Some(rearm) = config.rearm_after_s {
+            positive("rearm_after_s", rearm)?;
+        }
         let rotor_count = monitor.flags().len();
         if rotor_count > u32::BITS as usize {
             return Err(DaemonError::TooManyRotors {
@@ -150,6 +156,7 @@ impl DaemonCore {
             next_ack_at: f64::NEG_INFINITY,
             identity: identity::Identity::default(),
             remaining: vec![None; rotor_count],
+            rearm_at_s: None,
         })
     }
 
@@ -447,6 +454,7 @@ impl DaemonCore {
     fn operator_reset(&mut self, now: f64, requester: (u8, u8)) {
         self.counters.operator_resets += 1;
         self.monitor.reset();
+        self.rearm_at_s = None;
         self.outbox.events.push(DaemonEvent::Reset {
             wall_time_s: now,
             reason: "operator".to_string(),

@@ -218,7 +218,26 @@ impl DaemonCore {
         while let Some(event) = self.monitor.poll() {
             self.on_monitor_event(now, event);
         }
+        self.rearm_if_due(now);
         self.publish_mask_if_changed(now);
+    }
+
+    /// Rearms the detector once `rearm_after_s` of vehicle time has passed since its decision.
+    fn rearm_if_due(&mut self, now: f64) {
+        let (Some(due), Some(ms)) = (self.rearm_at_s, self.latest_vehicle_ms) else {
+            return;
+        };
+        let vehicle_time_s = f64::from(ms) / 1000.0;
+        if vehicle_time_s < due {
+            return;
+        }
+        self.rearm_at_s = None;
+        self.monitor.rearm();
+        self.outbox.events.push(DaemonEvent::Rearmed {
+            wall_time_s: now,
+            vehicle_time_s,
+            mask: self.mask_bits(),
+        });
     }
 
     pub(super) fn fresh(&self, last: Option<f64>, now: f64) -> bool {
@@ -260,6 +279,10 @@ impl DaemonCore {
             },
             MonitorEvent::FaultDetected(decision) => {
                 self.send(&protocol::statustext_fault(decision.motor, decision.region));
+                self.rearm_at_s = self
+                    .config
+                    .rearm_after_s
+                    .map(|after| decision.decision_time_s + after);
                 DaemonEvent::FaultDetected {
                     wall_time_s,
                     region: decision.region,
