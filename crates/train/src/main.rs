@@ -361,6 +361,17 @@ fn main() -> Result<()> {
         Only::Region => ModelSelection::Region,
         Only::Locators => ModelSelection::Locators,
     };
+    // A quad's or a hexa's regions are one rotor each: no locator to train, so no flights to
+    // fly for them (that was 10 of a hexa set's 25 minutes).
+    let partition = rotorfdi_sim::Effectiveness::from_airframe(&airframe).partition();
+    if selection == ModelSelection::Locators && partition.regions.iter().all(|r| r.motors.len() < 2)
+    {
+        eprintln!(
+            "{}: every region is one rotor, so there is no locator to train",
+            airframe.name
+        );
+        return Ok(());
+    }
     let member = match args.member {
         None => 1,
         Some(k) => usize::try_from(k).context("--member")?,
