@@ -179,13 +179,14 @@ fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_phys
 fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     // (set, least right-motor share, most false alarms) on 2 failures per motor + 0.25 h. As
-    // shipped: quadx 8/8 and 0, hexax 12/12 and 1, octaquad 16/16 and 0, octax 16/16 and 0; each
-    // level is one flight below.
+    // shipped: quadx 8/8 and 0, hexax 12/12 and 1, octaquad 16/16 and 0, octax 16/16 and 0,
+    // dodecarotor 23/24 and 0; each level is one flight below.
     let levels: &[(&str, f64, usize)] = &[
         ("quadx", 0.87, 1),
         ("hexax", 0.91, 2),
         ("octaquad", 0.93, 1),
         ("octax", 0.93, 1),
+        ("dodecarotor", 0.91, 1),
     ];
     for &(name, min_accuracy, max_false_alarms) in levels {
         let weights = root.join("weights").join(name);
