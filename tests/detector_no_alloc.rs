@@ -224,12 +224,13 @@ fn the_severity_estimate_after_a_decision_allocates_nothing() {
     )
     .unwrap()
     .with_airframe(hexadecarotor());
-    // Commands on every step: the estimator fills its history (two quiet seconds give the
-    // healthy baseline) and, half a second after the decision, estimates.
+    // Commands on every step: the estimator fills its history (five quiet seconds give the
+    // healthy baseline, 4 to 2.5 s before the evidence) and, half a second after the
+    // decision, estimates.
     let commands = commands_with_spreads(16, 0.1, -0.1);
     let quiet = rig.roll_for(None);
     let samples = flight(&[
-        (100, quiet, 0.0, 0.0),
+        (250, quiet, 0.0, 0.0),
         (80, roll, pitch, 0.0),
         (60, roll, pitch, 0.0),
     ]);
