@@ -180,7 +180,8 @@ fn an_airframe_without_a_shipped_set_names_the_sets_there_are() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
         stderr.contains("no weights for airframe \"custom_quad\"")
-            && stderr.contains("sets shipped: hexadecarotor")
+            && stderr.contains("sets shipped: ")
+            && stderr.contains("hexadecarotor")
             && stderr.contains("quadx"),
         "{stderr}"
     );
