@@ -279,3 +279,28 @@ fn the_commands_thrust_curve_comes_from_mot_thst_expo_or_thr_mdl_fac() {
     let loaded = Airframe::from_toml(&to_toml(&imported)).unwrap();
     assert_eq!(loaded.outputs.thrust_expo, 0.65);
 }
+
+#[test]
+fn the_pwm_range_comes_from_mot_pwm_or_pwm_main_and_unset_values_keep_the_default() {
+    use rotorfdi_sim::import::pwm_range;
+    assert_eq!(
+        pwm_range(&params(&[
+            ("PWM_MAIN_MIN", 1075.0),
+            ("PWM_MAIN_MAX", 1950.0)
+        ])),
+        Some((1075.0, 1950.0))
+    );
+    assert_eq!(
+        pwm_range(&params(&[("MOT_PWM_MIN", 1100.0), ("MOT_PWM_MAX", 1900.0)])),
+        Some((1100.0, 1900.0))
+    );
+    // ArduPilot's 0 ("the throttle channel's range") and PX4's -1 are no range.
+    assert_eq!(
+        pwm_range(&params(&[("MOT_PWM_MIN", 0.0), ("MOT_PWM_MAX", 0.0)])),
+        None
+    );
+    assert_eq!(
+        pwm_range(&params(&[("PWM_MAIN_MIN", -1.0), ("PWM_MAIN_MAX", 1950.0)])),
+        None
+    );
+}

@@ -496,11 +496,8 @@ fn output_map(params: &Parameters, rotors: usize) -> Option<OutputMap> {
     }
     let mut map = super::outputs_from(channels)?;
     // MOT_PWM_MIN/MAX = 0 means "the throttle channel's range": left at the default.
-    if let (Some(&lo), Some(&hi)) = (params.get("MOT_PWM_MIN"), params.get("MOT_PWM_MAX"))
-        && lo > 0.0
-        && hi > lo + 100.0
-    {
-        (map.pwm_min_us, map.pwm_max_us) = (lo, hi);
+    if let Some(range) = super::pwm_range(params) {
+        (map.pwm_min_us, map.pwm_max_us) = range;
     }
     Some(map)
 }

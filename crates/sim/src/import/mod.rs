@@ -237,6 +237,18 @@ fn assemble(
     Ok((airframe, known))
 }
 
+/// The motor outputs' PWM range a vehicle's parameters give, if they give one: ArduPilot's
+/// `MOT_PWM_MIN/MAX`, PX4's `PWM_MAIN_MIN/MAX` (0 or −1 means "unset, the default range").
+/// The importers write it into `[outputs]`. (Replay does not apply a log's: RflyMAD's HIL
+/// logs say 1075–1950 µs and output up to 2000.)
+pub fn pwm_range(params: &Parameters) -> Option<(f64, f64)> {
+    ["MOT_PWM", "PWM_MAIN"].iter().find_map(|prefix| {
+        let lo = *params.get(&format!("{prefix}_MIN"))?;
+        let hi = *params.get(&format!("{prefix}_MAX"))?;
+        (lo > 0.0 && hi > lo + 100.0 && hi <= 3000.0).then_some((lo, hi))
+    })
+}
+
 /// The output table of `channels` (the 1-based output of each motor, 0 where none was found):
 /// `None` unless every motor has one; empty channels when motor i is on output i.
 fn outputs_from(channels: Vec<usize>) -> Option<crate::OutputMap> {

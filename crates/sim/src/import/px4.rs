@@ -157,7 +157,11 @@ fn output_map(params: &Parameters, rotors: usize) -> Option<OutputMap> {
             channels[motor as usize] = k;
         }
     }
-    super::outputs_from(channels)
+    let mut map = super::outputs_from(channels)?;
+    if let Some(range) = super::pwm_range(params) {
+        (map.pwm_min_us, map.pwm_max_us) = range;
+    }
+    Some(map)
 }
 
 /// Said when the outputs are not all placed.
