@@ -179,3 +179,71 @@ fn the_shipped_octos_decision_is_followed_half_a_second_later_by_its_severity() 
         );
     }
 }
+
+#[test]
+fn a_simulated_degraded_rotor_replays_from_the_cli_with_its_severity_in_the_summary_and_the_mcap() {
+    use crate::replay_support::{root, rotorfdi, text};
+    if !root().join("weights/octax/region.safetensors").is_file() {
+        println!("skipping: no octax weights");
+        return;
+    }
+    let dir = crate::daemon_support::temp_dir("severity-cli");
+    // A ULog: it carries the flight's thrust curve as PX4's THR_MDL_FAC, as a real log does.
+    let (log, annotated) = (dir.path().join("f.ulg"), dir.path().join("a.mcap"));
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_owned();
+    let airframe = path(&root().join("sim/airframes/octax.toml"));
+    let scenario = path(&root().join("sim/scenarios/hover_low.toml"));
+    let sim = rotorfdi(&[
+        "sim",
+        "--airframe",
+        &airframe,
+        "--scenario",
+        &scenario,
+        "--fault",
+        "3@12:0.35",
+        "--seed",
+        "5",
+        "--out",
+        &path(&log),
+    ]);
+    assert!(sim.status.success(), "{}", text(&sim.stderr));
+    let replay = rotorfdi(&[
+        "replay",
+        "--airframe",
+        &airframe,
+        "--json",
+        "--mcap-out",
+        &path(&annotated),
+        &path(&log),
+    ]);
+    assert!(replay.status.success(), "{}", text(&replay.stderr));
+    let stdout = text(&replay.stdout);
+    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let fault = &summary["faults"][0];
+    assert_eq!(fault["motor"], 3, "{stdout}");
+    let left = fault["remaining_estimate"]
+        .as_f64()
+        .expect("a severity estimate");
+    assert!((left - 0.35).abs() <= 0.15, "{left}");
+    // The annotated MCAP carries the event, in the daemon's JSON shape.
+    let bytes = std::fs::read(&annotated).unwrap();
+    let events: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == rotorfdi::replay::EVENTS_TOPIC)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    let severity: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["event"] == "severity_estimated")
+        .collect();
+    assert_eq!(severity.len(), 1, "{events:?}");
+    assert_eq!(severity[0]["motor"], 3);
+    assert_eq!(severity[0]["degraded"], true);
+    assert!(
+        severity[0]["text"]
+            .as_str()
+            .unwrap()
+            .starts_with("motor 3 degraded, ")
+    );
+}

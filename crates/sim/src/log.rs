@@ -210,7 +210,8 @@ pub fn write_ulog<W: Write>(flight: &Flight, w: W) -> Result<W, SimError> {
 
 /// [`write_ulog`] with `airframe`'s geometry as the parameters a PX4 log of it would start
 /// with (`CA_ROTOR_COUNT`, `CA_ROTORn_PX/PY/PZ/KM/CT`), so that replay can check the log
-/// against a set of weights as it checks a real PX4 log.
+/// against a set of weights as it checks a real PX4 log. Every sim ULog also carries the
+/// flight's `THR_MDL_FAC`.
 pub fn write_ulog_of<W: Write>(flight: &Flight, airframe: &Airframe, w: W) -> Result<W, SimError> {
     write_ulog_with(flight, Some(airframe), w)
 }
@@ -234,6 +235,14 @@ fn write_ulog_with<W: Write>(
         }
         .map_err(log)?;
     }
+    // The flight's thrust curve of its published commands, as the PX4 parameter a real log
+    // carries: replay reads the motor outputs through it (the severity estimate).
+    writer
+        .parameter_f32(
+            "THR_MDL_FAC",
+            truth.world.sensors.command_thrust_expo as f32,
+        )
+        .map_err(log)?;
     let truth_json = serde_json::to_string(truth).map_err(|e| SimError::Log(e.to_string()))?;
     writer
         .info(ULOG_GROUND_TRUTH_KEY, &truth_json)
