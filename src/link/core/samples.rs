@@ -299,7 +299,13 @@ impl DaemonCore {
             }
             MonitorEvent::SeverityEstimated(estimate) => {
                 self.send(&protocol::statustext_severity(&estimate));
-                self.remaining[estimate.motor - 1] = Some(estimate.remaining);
+                if let Some(slot) = estimate
+                    .motor
+                    .checked_sub(1)
+                    .and_then(|i| self.remaining.get_mut(i))
+                {
+                    *slot = Some(estimate.remaining);
+                }
                 self.publish_mask(wall_time_s);
                 DaemonEvent::SeverityEstimated {
                     wall_time_s,
