@@ -220,3 +220,43 @@ fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
         );
     }
 }
+
+/// The severity estimate's regression guard (issue 25): the octo-X set on two stops and three
+/// partial failures per motor (0–80 % left, steps, ramps, cut propellers) from the regression
+/// seed. The estimate follows every right decision; as shipped 15 of 16 stops and 17 of 17
+/// right partial decisions were within ±15 points; the levels sit one or two flights below.
+#[test]
+fn severity_estimates_of_the_octo_x_stay_within_15_points() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let Some(monitor) = crate::replay_support::shipped_monitor_of("octax") else {
+        return;
+    };
+    let airframe = Airframe::from_file(&root.join("sim/airframes/octax.toml")).unwrap();
+    let plan = EvalPlan {
+        failure_flights: 2 * airframe.rotor_count(),
+        fault_free_hours: 0.0,
+        partial_failure_flights: 3 * airframe.rotor_count(),
+        seed: REGRESSION_SEED,
+        ..EvalPlan::default()
+    };
+    let results = evaluate(
+        &plan,
+        &airframe,
+        &scenarios(),
+        &monitor,
+        BaselineConfig::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    let (partials, stops): (Vec<_>, Vec<_>) =
+        results.into_iter().partition(rotorfdi::eval::is_partial);
+    for (name, set, least) in [
+        ("stops", &stops, 0.87),
+        ("partial failures", &partials, 0.88),
+    ] {
+        let s = rotorfdi::eval::severity_accuracy(set).expect("right decisions");
+        println!("{name}: {s:?}");
+        assert_eq!(s.unestimated, 0, "{name}: {s:?}");
+        assert!(s.within_15_points >= least, "{name}: {s:?}");
+    }
+}
