@@ -216,8 +216,10 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     } else {
         Vec::new()
     };
+    // The partial section reads every flight (stops too, for their severity); the rest of
+    // the report only the stops and the fault-free flights.
+    let partial_section = partial_markdown(&results, &coaxial);
     let (partials, results): (Vec<_>, Vec<_>) = results.into_iter().partition(is_partial);
-    let partial_section = partial_markdown(&[results.as_slice(), &partials].concat(), &coaxial);
     let severity = serde_json::json!({
         "stops": severity_accuracy(&results),
         "partial_failures": severity_accuracy(&partials),

@@ -73,6 +73,43 @@ pub const BASELINE_S: (f64, f64) = (4.0, 2.5);
 /// Seconds of commanded torque kept for the baseline.
 const HISTORY_S: f64 = 6.0;
 
+/// The newest `capacity` items, the oldest overwritten: storage allocated once.
+#[derive(Debug, Clone)]
+struct Recent<T> {
+    slots: Vec<T>,
+    /// Next slot to write.
+    head: usize,
+    /// Valid entries, newest back from `head`.
+    len: usize,
+}
+
+impl<T: Copy> Recent<T> {
+    fn new(capacity: usize, filler: T) -> Recent<T> {
+        Recent {
+            slots: vec![filler; capacity.max(1)],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    fn push(&mut self, item: T) {
+        let capacity = self.slots.len();
+        self.slots[self.head] = item;
+        self.head = (self.head + 1) % capacity;
+        self.len = (self.len + 1).min(capacity);
+    }
+
+    fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
+    fn newest_first(&self) -> impl Iterator<Item = &T> {
+        let capacity = self.slots.len();
+        (0..self.len).map(move |k| &self.slots[(self.head + capacity - 1 - k) % capacity])
+    }
+}
+
 /// The last [`SEVERITY_STEPS`] steps' commands and what turns them into a remaining
 /// effectiveness. Sized once from the airframe; [`SeverityEstimator::observe`] and
 /// [`SeverityEstimator::estimate`] never allocate.
@@ -81,16 +118,11 @@ pub struct SeverityEstimator {
     /// Roll and pitch torque of each rotor per unit thrust share, rotor 1 first.
     arms: Vec<[f64; 2]>,
     thrust_expo: f64,
-    ring: [CommandColumns; SEVERITY_STEPS],
-    /// Next slot to write.
-    head: usize,
-    /// Valid entries, newest back from `head`.
-    len: usize,
+    /// The last [`SEVERITY_STEPS`] steps' commands.
+    recent: Recent<CommandColumns>,
     /// (step time, commanded roll and pitch torque per unit thrust share) of the last
-    /// [`HISTORY_S`], a ring like `ring`.
-    history: Vec<(f64, [f64; 2])>,
-    history_head: usize,
-    history_len: usize,
+    /// [`HISTORY_S`].
+    history: Recent<(f64, [f64; 2])>,
 }
 
 impl SeverityEstimator {
@@ -103,15 +135,12 @@ impl SeverityEstimator {
                 [column[ROLL], column[PITCH]]
             })
             .collect();
+        let history_steps = (HISTORY_S * rate_hz).ceil().max(1.0) as usize;
         SeverityEstimator {
             arms,
             thrust_expo: thrust_expo.clamp(0.0, 1.0),
-            ring: [CommandColumns::NONE; SEVERITY_STEPS],
-            head: 0,
-            len: 0,
-            history: vec![(f64::NAN, [0.0; 2]); (HISTORY_S * rate_hz).ceil().max(1.0) as usize],
-            history_head: 0,
-            history_len: 0,
+            recent: Recent::new(SEVERITY_STEPS, CommandColumns::NONE),
+            history: Recent::new(history_steps, (f64::NAN, [0.0; 2])),
         }
     }
 
@@ -127,22 +156,15 @@ impl SeverityEstimator {
             self.reset();
             return;
         }
-        self.ring[self.head] = step.commands;
-        self.head = (self.head + 1) % SEVERITY_STEPS;
-        self.len = (self.len + 1).min(SEVERITY_STEPS);
+        self.recent.push(step.commands);
         let (torque, _) = self.torque(&step.commands, None);
-        let capacity = self.history.len();
-        self.history[self.history_head] = (step.time_s, torque);
-        self.history_head = (self.history_head + 1) % capacity;
-        self.history_len = (self.history_len + 1).min(capacity);
+        self.history.push((step.time_s, torque));
     }
 
     /// Forgets the history.
     pub fn reset(&mut self) {
-        self.head = 0;
-        self.len = 0;
-        self.history_head = 0;
-        self.history_len = 0;
+        self.recent.clear();
+        self.history.clear();
     }
 
     /// The commanded roll and pitch torque of one step per unit thrust share, and the thrust
@@ -164,10 +186,8 @@ impl SeverityEstimator {
 
     /// The mean commanded torque of the steps from `from_s` to `to_s`, if any.
     fn baseline(&self, from_s: f64, to_s: f64) -> Option<[f64; 2]> {
-        let capacity = self.history.len();
         let (mut sum, mut count) = ([0.0f64; 2], 0usize);
-        for k in 0..self.history_len {
-            let (time_s, torque) = self.history[(self.history_head + capacity - 1 - k) % capacity];
+        for &(time_s, torque) in self.history.newest_first() {
             if (from_s..=to_s).contains(&time_s) {
                 sum[0] += torque[0];
                 sum[1] += torque[1];
@@ -175,7 +195,7 @@ impl SeverityEstimator {
             }
         }
         // At least half the span's steps: a baseline from a few steps after a gap is noise.
-        let expected = (to_s - from_s) * capacity as f64 / HISTORY_S;
+        let expected = (to_s - from_s) * self.history.slots.len() as f64 / HISTORY_S;
         (count > 0 && count as f64 >= 0.5 * expected)
             .then(|| [sum[0] / count as f64, sum[1] / count as f64])
     }
@@ -193,7 +213,7 @@ impl SeverityEstimator {
         let i = motor.checked_sub(1)?;
         let arm = *self.arms.get(i)?;
         let arm_sq = arm[0] * arm[0] + arm[1] * arm[1];
-        if self.len < MIN_STEPS || arm_sq < 1e-9 {
+        if self.recent.len < MIN_STEPS || arm_sq < 1e-9 {
             return None;
         }
         let base = self.baseline(
@@ -201,9 +221,8 @@ impl SeverityEstimator {
             first_evidence_s - BASELINE_S.1,
         )?;
         let (mut projected, mut norm) = (0.0, 0.0);
-        for k in 0..self.len {
-            let slot = (self.head + SEVERITY_STEPS - 1 - k) % SEVERITY_STEPS;
-            let (torque, own) = self.torque(&self.ring[slot], Some(i));
+        for columns in self.recent.newest_first() {
+            let (torque, own) = self.torque(columns, Some(i));
             projected += (arm[0] * (torque[0] - base[0]) + arm[1] * (torque[1] - base[1])) * own;
             norm += arm_sq * own * own;
         }

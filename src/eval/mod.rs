@@ -251,45 +251,55 @@ pub fn evaluate(
     }
     let planned = plan_flights(plan, airframe, scenarios)?;
     let b = Effectiveness::from_airframe(airframe);
+    fly_in_parallel(&planned, progress, |p| {
+        fly_one(
+            p,
+            plan,
+            airframe,
+            &scenarios[p.scenario],
+            monitor,
+            &b,
+            baseline,
+        )
+    })
+}
+
+/// `fly` on every planned flight, on every core, in plan order; `progress` is called once per
+/// finished flight. A worker that died is an error, not a missing flight.
+pub(super) fn fly_in_parallel<P: Sync, R: Send>(
+    planned: &[P],
+    progress: &(dyn Fn(usize, usize) + Sync),
+    fly: impl Fn(&P) -> Result<R, rotorfdi_sim::SimError> + Sync,
+) -> Result<Vec<R>, rotorfdi_sim::SimError> {
     let next = std::sync::atomic::AtomicUsize::new(0);
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(planned.len().max(1));
-    let mut results: Vec<Option<Result<FlightResult, rotorfdi_sim::SimError>>> =
+    let mut results: Vec<Option<Result<R, rotorfdi_sim::SimError>>> =
         (0..planned.len()).map(|_| None).collect();
-    let done: Vec<(usize, Result<FlightResult, rotorfdi_sim::SimError>)> =
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..workers)
-                .map(|_| {
-                    scope.spawn(|| {
-                        let mut mine = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(p) = planned.get(i) else { return mine };
-                            let r = fly_one(
-                                p,
-                                plan,
-                                airframe,
-                                &scenarios[p.scenario],
-                                monitor,
-                                &b,
-                                baseline,
-                            );
-                            mine.push((i, r));
-                            progress(
-                                next.load(std::sync::atomic::Ordering::Relaxed)
-                                    .min(planned.len()),
-                                planned.len(),
-                            );
-                        }
-                    })
+    let done: Vec<(usize, Result<R, rotorfdi_sim::SimError>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(p) = planned.get(i) else { return mine };
+                        mine.push((i, fly(p)));
+                        progress(
+                            next.load(std::sync::atomic::Ordering::Relaxed)
+                                .min(planned.len()),
+                            planned.len(),
+                        );
+                    }
                 })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap_or_default())
-                .collect()
-        });
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
     for (i, r) in done {
         results[i] = Some(r);
     }

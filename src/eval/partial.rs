@@ -71,11 +71,12 @@ pub fn severity_accuracy(results: &[FlightResult]) -> Option<SeverityAccuracy> {
         return None;
     }
     errors.sort_by(f64::total_cmp);
-    let at = |q: f64| {
-        errors
-            .get(((errors.len() as f64 * q).ceil() as usize).saturating_sub(1))
-            .copied()
-            .unwrap_or(f64::NAN)
+    let at = |p: f64| {
+        if errors.is_empty() {
+            f64::NAN
+        } else {
+            super::stats::percentile(&errors, p)
+        }
     };
     Some(SeverityAccuracy {
         estimated: errors.len(),
@@ -85,8 +86,8 @@ pub fn severity_accuracy(results: &[FlightResult]) -> Option<SeverityAccuracy> {
         } else {
             errors.iter().filter(|e| **e <= 15.0).count() as f64 / errors.len() as f64
         },
-        p50_error_points: at(0.5),
-        p90_error_points: at(0.9),
+        p50_error_points: at(50.0),
+        p90_error_points: at(90.0),
     })
 }
 

@@ -59,58 +59,43 @@ pub fn evaluate_second(
     let n = airframe.rotor_count();
     let base = EVAL_SEED_BASE | (seed << 32) | SECOND_SEED_OFFSET;
     let mut rng = ChaCha8Rng::seed_from_u64(base);
-    let plan: Vec<(u64, usize, usize, usize, f64, f64)> = (0..flights)
+    let plan: Vec<Planned> = (0..flights)
         .map(|i| {
             let first = i % n + 1;
             // The second rotor: any other one, drawn.
             let second = (first + rng.random_range(1..n)) % n;
-            (
-                base + i as u64,
-                (i / n) % scenarios.len().max(1),
-                first,
-                if second == 0 { n } else { second },
-                rng.random_range(0.0..1.0),
-                rng.random_range(0.0..1.0),
-            )
+            let at = rng.random_range(0.0..1.0);
+            let gap = rng.random_range(0.0..1.0);
+            Planned {
+                seed: base + i as u64,
+                scenario: (i / n) % scenarios.len().max(1),
+                first: (first, at),
+                // Every other flight has no second failure.
+                second: i
+                    .is_multiple_of(2)
+                    .then_some((if second == 0 { n } else { second }, gap)),
+            }
         })
         .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |w| w.get())
-        .min(plan.len().max(1));
-    let mut done: Vec<(usize, Result<SecondResult, rotorfdi_sim::SimError>)> =
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..workers)
-                .map(|_| {
-                    scope.spawn(|| {
-                        let mut mine = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(&(seed, scenario, first, second, at, gap)) = plan.get(i)
-                            else {
-                                return mine;
-                            };
-                            let second = i.is_multiple_of(2).then_some((second, gap));
-                            let r = fly(
-                                seed,
-                                airframe,
-                                &scenarios[scenario],
-                                monitor,
-                                (first, at),
-                                second,
-                            );
-                            mine.push((i, r));
-                        }
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap_or_default())
-                .collect()
-        });
-    done.sort_by_key(|(i, _)| *i);
-    done.into_iter().map(|(_, r)| r).collect()
+    super::fly_in_parallel(&plan, &|_, _| {}, |p| {
+        fly(
+            p.seed,
+            airframe,
+            &scenarios[p.scenario],
+            monitor,
+            p.first,
+            p.second,
+        )
+    })
+}
+
+/// One planned second-failure flight: (motor, fraction of the first window) of the first
+/// stop, (motor, fraction of the gap) of the second.
+struct Planned {
+    seed: u64,
+    scenario: usize,
+    first: (usize, f64),
+    second: Option<(usize, f64)>,
 }
 
 fn fly(
@@ -207,11 +192,9 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
         .filter_map(|r| r.second_outcome.latency_s)
         .collect();
     latencies.sort_by(f64::total_cmp);
-    let at = |q: f64| {
-        latencies
-            .get(((latencies.len() as f64 * q).ceil() as usize).saturating_sub(1))
-            .map_or("–".to_string(), |l| format!("{l:.3}"))
-    };
+    let latency = super::stats::latency_of(&latencies).map_or("– / –".to_string(), |l| {
+        format!("{:.3} / {:.3}", l.p50_s, l.p95_s)
+    });
     let hours = without.iter().map(|r| r.rearmed_s).sum::<f64>() / 3600.0;
     let mut out = String::new();
     let _ = writeln!(
@@ -219,7 +202,7 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
         "\n### Second failures ({} flights, rearmed {REARM_AFTER_S} s after the first decision)\n\n\
          {} of {} first decisions right. Of the flights with a right first decision:\n\n\
          | flights | second motor right | wrong | missed | flagged before it | latency p50 / p95 (s) |\n|---|---|---|---|---|---|\n\
-         | {} with a second stop | {} ({:.1} %) | {} | {} | {} | {} / {} |\n\n\
+         | {} with a second stop | {} ({:.1} %) | {} | {} | {} | {latency} |\n\n\
          False second flags on the {} reallocated flights without one: {} in {:.2} h rearmed.",
         results.len(),
         results.iter().filter(first_right).count(),
@@ -230,8 +213,6 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
         count(&with, OutcomeKind::WrongMotor),
         count(&with, OutcomeKind::Missed),
         count(&with, OutcomeKind::FalseAlarm),
-        at(0.5),
-        at(0.95),
         without.len(),
         count(&without, OutcomeKind::FalseAlarm),
         hours

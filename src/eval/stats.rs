@@ -76,7 +76,7 @@ pub fn stage_latencies(results: &[FlightResult]) -> Option<StageLatencies> {
 }
 
 /// Percentiles of sorted values, `None` if there are none.
-fn latency_of(sorted: &[f64]) -> Option<Latency> {
+pub(super) fn latency_of(sorted: &[f64]) -> Option<Latency> {
     let last = *sorted.last()?;
     Some(Latency {
         p50_s: percentile(sorted, 50.0),
@@ -86,7 +86,7 @@ fn latency_of(sorted: &[f64]) -> Option<Latency> {
 }
 
 /// Nearest-rank percentile of sorted values.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
+pub(super) fn percentile(sorted: &[f64], p: f64) -> f64 {
     let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
     sorted[rank.clamp(1, sorted.len()) - 1]
 }
