@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the with-commands set into weights/hexadecarotor/commands/ (or $OUT): a region model and four
+# Trains the with-commands set into weights/<airframe>/commands/ (or $OUT): a region model and the
 # locators that read the fourteen attitude columns plus every rotor's motor-command spread and
 # its change (`command_N`, `command_change_N`, see crates/residual/src/commands.rs), on the
 # scenarios' whole physics family with the published commands' thrust curve and PWM
@@ -7,14 +7,18 @@
 # and the set was trained within one session (flights and windows at about 60 %).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=${OUT:-weights/hexadecarotor/commands}
-ROTORS=${ROTORS:-16}
+# AIRFRAME: the airframe file the set is for (its rotor count sets the command columns);
+# TRAIN_BIN: a built rotorfdi-train to run instead of `cargo run` (so that a long run does not
+# pick up edits made meanwhile).
+AIRFRAME=${AIRFRAME:-sim/airframes/hexadecarotor.toml}
+OUT=${OUT:-weights/$(basename "$AIRFRAME" .toml)/commands}
+ROTORS=${ROTORS:-$(grep -c '^\[\[rotor\]\]' "$AIRFRAME")}
 mkdir -p "$OUT"
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 ATTITUDE=roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint
 COMMANDS=$(for i in $(seq 1 "$ROTORS"); do printf ",command_%d" "$i"; done)$(for i in $(seq 1 "$ROTORS"); do printf ",command_change_%d" "$i"; done)
 FEATURES=${FEATURES:-$ATTITUDE$COMMANDS}
-TRAIN="cargo run --release -q -p rotorfdi-train -- --airframe sim/airframes/hexadecarotor.toml --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"
+TRAIN="${TRAIN_BIN:-cargo run --release -q -p rotorfdi-train --} --airframe $AIRFRAME --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"
 step() { echo "== $* ($(date -u +%H:%M:%S))"; }
 
 if [ "${SKIP_REGION:-0}" = 1 ]; then step "region kept ($OUT/region.safetensors)"; else
