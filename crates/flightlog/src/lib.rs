@@ -125,9 +125,9 @@ pub use dataflash::{
 pub use error::LogError;
 pub use flight::from_mcap::FAULT_EVENTS_TOPIC;
 pub use flight::{
-    AttitudeRecord, FaultMarker, FlightData, LogDetails, LogFormat, OutputRecord, OutputStream,
-    OutputUnit, RATE_MAX_AGE_US, SetpointRecord, ULOG_MAGIC, detect_format, read_flight,
-    thrust_norm,
+    AttitudeRecord, ControlSetpointRecord, FaultMarker, FlightData, LogDetails, LogFormat,
+    OutputRecord, OutputStream, OutputUnit, RATE_MAX_AGE_US, SetpointRecord, ULOG_MAGIC,
+    detect_format, read_flight, thrust_norm,
 };
 pub use msgs::{
     ACTUATOR_MOTORS_NUM_CONTROLS, ACTUATOR_MOTORS_SCHEMA, ACTUATOR_OUTPUTS_NUM_OUTPUTS,
@@ -136,7 +136,7 @@ pub use msgs::{
     VEHICLE_ATTITUDE_SETPOINT_SCHEMA, VEHICLE_ATTITUDE_SETPOINT_UNVERSIONED_SCHEMA,
     VEHICLE_ATTITUDE_SETPOINT_V0_SCHEMA, VEHICLE_RATES_SETPOINT_SCHEMA, VehicleAngularVelocity,
     VehicleAttitude, VehicleAttitudeSetpoint, VehicleAttitudeSetpointUnversioned,
-    VehicleAttitudeSetpointV0, VehicleRatesSetpoint,
+    VehicleAttitudeSetpointV0, VehicleRatesSetpoint, VehicleThrustSetpoint, VehicleTorqueSetpoint,
 };
 pub use params_file::{ParameterFile, ParameterFileError, parse_parameter_file};
 pub use reader::{Px4Log, RECORD_LENGTH_LIMIT_FLOOR, TopicInfo, read_mcap};

@@ -120,6 +120,20 @@ pub fn thrust_norm(thrust_body: [f32; 3]) -> Option<f32> {
     norm.is_finite().then_some(norm)
 }
 
+/// One control cycle's torque and thrust setpoints as PX4's rate controller publishes them for
+/// its control allocator (`vehicle_torque_setpoint`, `vehicle_thrust_setpoint`): normalised,
+/// body FRD, the thrust of a multicopter along −z. The allocation of these is the motor
+/// commands; a caller with the airframe turns them into commands (`rotorfdi_sim::Px4Mix`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlSetpointRecord {
+    /// Vehicle clock (time since boot), µs: the torque setpoint's `timestamp`.
+    pub time_us: u64,
+    /// Normalised torque about body x, y, z.
+    pub torque: [f32; 3],
+    /// Normalised thrust along body x, y, z.
+    pub thrust: [f32; 3],
+}
+
 /// What an output stream's values are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -198,6 +212,9 @@ pub struct FlightData {
     pub fault_markers: Vec<FaultMarker>,
     /// Motor-output streams, best first (normalised motor commands before raw outputs).
     pub outputs: Vec<OutputStream>,
+    /// ULog: the torque setpoints, each with the newest thrust setpoint at or before it,
+    /// sorted by time, one per timestamp; empty where the log has none.
+    pub control_setpoints: Vec<ControlSetpointRecord>,
     /// tlog: the system id taken as the vehicle.
     pub system_id: Option<u8>,
     /// tlog: the component id of the vehicle's autopilot.
@@ -236,6 +253,7 @@ impl FlightData {
             available: Vec::new(),
             fault_markers: Vec::new(),
             outputs: Vec::new(),
+            control_setpoints: Vec::new(),
             system_id: None,
             component_id: None,
             parameters: BTreeMap::new(),

@@ -243,6 +243,30 @@ uint32 noutputs
 float32[16] output
 ";
 
+/// `px4_msgs/msg/VehicleTorqueSetpoint`: the rate controller's torque demand, normalised for
+/// the control allocator (roll, pitch, yaw about body FRD).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleTorqueSetpoint {
+    /// Publication time since system start, µs.
+    pub timestamp: u64,
+    /// Time of the sample the demand was computed from, µs.
+    pub timestamp_sample: u64,
+    /// Normalised torque about body x, y, z.
+    pub xyz: [f32; 3],
+}
+
+/// `px4_msgs/msg/VehicleThrustSetpoint`: the collective thrust demand, normalised (a
+/// multicopter's is along −z: `xyz[2]` is −0..−1).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleThrustSetpoint {
+    /// Publication time since system start, µs.
+    pub timestamp: u64,
+    /// Time of the sample the demand was computed from, µs.
+    pub timestamp_sample: u64,
+    /// Normalised thrust along body x, y, z.
+    pub xyz: [f32; 3],
+}
+
 /// The later `ActuatorOutputs` revision with `uint8 noutputs`; read only, never written.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub(crate) struct ActuatorOutputsNarrow {

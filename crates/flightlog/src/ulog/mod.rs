@@ -20,6 +20,8 @@
 //! - setpoint: `vehicle_attitude_setpoint` `q_d`, plus `roll_body`/`pitch_body`/`yaw_body`
 //!   where the log has them; when `q_d_valid` is false or `q_d` is absent or zero, the Euler
 //!   fields alone;
+//! - motor outputs: `actuator_motors`, `actuator_outputs`; the allocator's input:
+//!   `vehicle_torque_setpoint` with `vehicle_thrust_setpoint` ([`crate::ControlSetpointRecord`]);
 //! - fault markers: `rfly_ctrl_lxl` (RflyMAD fault injection), one marker where `mode` goes
 //!   from 0 to 1.
 //!
@@ -83,6 +85,7 @@ pub fn read_ulog(bytes: &[u8]) -> Result<FlightData, LogError> {
     read_attitude(&file, &mut data);
     read_setpoint(&file, &mut data);
     outputs::read_outputs(&file, &mut data);
+    outputs::read_control_setpoints(&file, &mut data);
     data.fault_markers = rfly_markers(&file, &mut data);
     data.parameters.clone_from(&file.parameters);
     data.details = LogDetails::Ulog(UlogStats {

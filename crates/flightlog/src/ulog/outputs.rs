@@ -1,10 +1,12 @@
 //! The motor outputs of a ULog: `actuator_motors` (normalised, what the allocation asked of
 //! each motor) first, then `actuator_outputs` instance 0 (the values written to the outputs:
-//! PWM µs on PWM outputs), each as logged, before any airframe mapping.
+//! PWM µs on PWM outputs), each as logged, before any airframe mapping; and what the allocation
+//! was asked for, `vehicle_torque_setpoint` and `vehicle_thrust_setpoint` instance 0 (PX4's
+//! default logging profile writes these at 50 Hz and `actuator_motors` at 10 Hz).
 
 use super::parse::UlogFile;
-use super::samples;
-use crate::flight::{FlightData, OutputRecord, OutputStream, OutputUnit};
+use super::{VECTOR_LEN, array_fields, read_floats, samples};
+use crate::flight::{ControlSetpointRecord, FlightData, OutputRecord, OutputStream, OutputUnit};
 
 /// The most array entries looked for (`ACTUATOR_OUTPUT_STATUS`'s width; PX4 logs 12 and 16).
 const MAX_ENTRIES: usize = 32;
@@ -53,6 +55,54 @@ pub(super) fn read_outputs(file: &UlogFile<'_>, data: &mut FlightData) {
                 source: format!("{topic} ({array})"),
                 unit,
                 records,
+            });
+        }
+    }
+}
+
+/// `(timestamp, xyz)` of every usable sample of `topic`, sorted by time; the unusable ones are
+/// counted.
+fn vectors(file: &UlogFile<'_>, topic: &str, unusable: &mut u64) -> Vec<(u64, [f32; VECTOR_LEN])> {
+    let mut out = Vec::new();
+    for (layout, payload) in samples(file, topic) {
+        let time = layout.timestamp_field().and_then(|f| f.unsigned(payload));
+        let xyz = array_fields::<VECTOR_LEN>(layout, "xyz").and_then(|f| read_floats(&f, payload));
+        match (time, xyz) {
+            (Some(t), Some(xyz)) => out.push((t, xyz)),
+            _ => *unusable += 1,
+        }
+    }
+    out.sort_by_key(|(t, _)| *t);
+    out.dedup_by_key(|(t, _)| *t);
+    out
+}
+
+/// Pairs each torque setpoint with the newest thrust setpoint at or before it (PX4's rate
+/// controller publishes both in one cycle, the thrust first); torque setpoints before the first
+/// thrust setpoint are left out.
+pub(super) fn read_control_setpoints(file: &UlogFile<'_>, data: &mut FlightData) {
+    let mut unusable = 0_u64;
+    let torque = vectors(file, "vehicle_torque_setpoint", &mut unusable);
+    let thrust = vectors(file, "vehicle_thrust_setpoint", &mut unusable);
+    if unusable > 0 {
+        data.skipped += unusable;
+        data.warnings.push(format!(
+            "{unusable} vehicle_torque_setpoint / vehicle_thrust_setpoint samples without a \
+             timestamp or an xyz array were skipped"
+        ));
+    }
+    let mut next = 0;
+    let mut latest = None;
+    for (time_us, torque) in torque {
+        while let Some(&(_, xyz)) = thrust.get(next).filter(|(t, _)| *t <= time_us) {
+            latest = Some(xyz);
+            next += 1;
+        }
+        if let Some(thrust) = latest {
+            data.control_setpoints.push(ControlSetpointRecord {
+                time_us,
+                torque,
+                thrust,
             });
         }
     }

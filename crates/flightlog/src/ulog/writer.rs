@@ -12,6 +12,7 @@ use crate::error::LogError;
 use crate::msgs::{
     ACTUATOR_MOTORS_NUM_CONTROLS, ACTUATOR_OUTPUTS_NUM_OUTPUTS, ActuatorMotors, ActuatorOutputs,
     VehicleAngularVelocity, VehicleAttitude, VehicleAttitudeSetpoint, VehicleRatesSetpoint,
+    VehicleThrustSetpoint, VehicleTorqueSetpoint,
 };
 
 /// The file magic and version 1.
@@ -30,19 +31,23 @@ enum Topic {
     RatesSetpoint,
     ActuatorMotors,
     ActuatorOutputs,
+    TorqueSetpoint,
+    ThrustSetpoint,
 }
 
-const TOPICS: [Topic; 6] = [
+const TOPICS: [Topic; 8] = [
     Topic::Attitude,
     Topic::AngularVelocity,
     Topic::AttitudeSetpoint,
     Topic::RatesSetpoint,
     Topic::ActuatorMotors,
     Topic::ActuatorOutputs,
+    Topic::TorqueSetpoint,
+    Topic::ThrustSetpoint,
 ];
 
 /// PX4 v1.15's definitions of the topics written.
-const FORMATS: [&str; 6] = [
+const FORMATS: [&str; 8] = [
     "vehicle_attitude:uint64_t timestamp;uint64_t timestamp_sample;float[4] q;\
      float[4] delta_q_reset;uint8_t quat_reset_counter;uint8_t[7] _padding0;",
     "vehicle_angular_velocity:uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz;\
@@ -54,6 +59,10 @@ const FORMATS: [&str; 6] = [
     "actuator_motors:uint64_t timestamp;uint64_t timestamp_sample;float[12] control;\
      uint16_t reversible_flags;uint8_t[6] _padding0;",
     "actuator_outputs:uint64_t timestamp;uint32_t noutputs;float[16] output;\
+     uint8_t[4] _padding0;",
+    "vehicle_torque_setpoint:uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz;\
+     uint8_t[4] _padding0;",
+    "vehicle_thrust_setpoint:uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz;\
      uint8_t[4] _padding0;",
 ];
 
@@ -205,6 +214,22 @@ impl<W: Write> UlogWriter<W> {
         })
     }
 
+    /// `vehicle_torque_setpoint` (instance 0).
+    pub fn torque_setpoint(&mut self, m: &VehicleTorqueSetpoint) -> Result<(), LogError> {
+        self.data(Topic::TorqueSetpoint, |b| {
+            put_u64(b, &[m.timestamp, m.timestamp_sample]);
+            put_f32(b, &m.xyz);
+        })
+    }
+
+    /// `vehicle_thrust_setpoint` (instance 0).
+    pub fn thrust_setpoint(&mut self, m: &VehicleThrustSetpoint) -> Result<(), LogError> {
+        self.data(Topic::ThrustSetpoint, |b| {
+            put_u64(b, &[m.timestamp, m.timestamp_sample]);
+            put_f32(b, &m.xyz);
+        })
+    }
+
     /// Flushes and returns the output.
     pub fn finish(mut self) -> Result<W, LogError> {
         self.out.flush().map_err(io("the end of the file"))?;
@@ -350,6 +375,22 @@ mod tests {
                 output,
             })
             .unwrap();
+            // The thrust setpoint of the first cycle is missing: that torque setpoint has no
+            // thrust to pair with and is left out.
+            if i > 0 {
+                w.thrust_setpoint(&VehicleThrustSetpoint {
+                    timestamp: t,
+                    timestamp_sample: t,
+                    xyz: [0.0, 0.0, -0.4 - 0.01 * i as f32],
+                })
+                .unwrap();
+            }
+            w.torque_setpoint(&VehicleTorqueSetpoint {
+                timestamp: t,
+                timestamp_sample: t,
+                xyz: [0.01 * i as f32, -0.02, 0.03],
+            })
+            .unwrap();
         }
         w.logged_string(LOG_LEVEL_CRITICAL, 50_000, "motor 3 failed")
             .unwrap();
@@ -375,6 +416,11 @@ mod tests {
         let crate::LogDetails::Ulog(stats) = &data.details else {
             panic!("{:?}", data.details);
         };
-        assert_eq!((stats.logged_strings, stats.subscriptions), (1, 6));
+        assert_eq!((stats.logged_strings, stats.subscriptions), (1, 8));
+        let setpoints = &data.control_setpoints;
+        assert_eq!(setpoints.len(), 4, "{setpoints:?}");
+        assert_eq!(setpoints[0].time_us, 22_000);
+        assert_eq!(setpoints[3].torque, [0.04, -0.02, 0.03]);
+        assert_eq!(setpoints[3].thrust, [0.0, 0.0, -0.44]);
     }
 }
