@@ -39,6 +39,7 @@ mod replay_commands;
 mod replay_dataflash;
 mod replay_hostile;
 mod replay_real;
+mod replay_real_setpoints;
 mod replay_sim;
 mod replay_sim_tlog;
 mod replay_sim_ulog;

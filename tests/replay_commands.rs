@@ -21,7 +21,7 @@ fn a_sim_log_replays_the_commands_the_flight_published() {
     let data = read_flight(&bytes).unwrap();
     // actuator_motors has 12 slots, so for 16 rotors the 16-wide actuator_outputs is used.
     assert_eq!(data.outputs.len(), 2);
-    let converted = flight_samples_with_commands(&data, &OutputMap::default(), 16);
+    let converted = flight_samples_with_commands(&data, &OutputMap::default(), None, 16);
     assert_eq!(
         converted.commands.source.as_deref(),
         Some("/fmu/out/actuator_outputs (output)")
@@ -61,7 +61,7 @@ fn a_rewired_airframe_reads_each_rotor_from_its_own_channel() {
         channels,
         ..OutputMap::default()
     };
-    let converted = flight_samples_with_commands(&data, &map, 16);
+    let converted = flight_samples_with_commands(&data, &map, None, 16);
     let first = converted
         .samples
         .iter()

@@ -73,7 +73,7 @@ fn a_sim_vehicle_tlog_carries_both_output_messages_onto_every_rotor() {
             "SERVO_OUTPUT_RAW (servoN_raw)"
         ]
     );
-    let converted = flight_samples_with_commands(&data, &OutputMap::default(), 16);
+    let converted = flight_samples_with_commands(&data, &OutputMap::default(), None, 16);
     assert_eq!(converted.commands.unmapped, 0);
     // The simulator publishes its commands with each new attitude setpoint (the position
     // loop's rate, about 25 Hz), whatever rate the stream is asked for.
@@ -82,7 +82,7 @@ fn a_sim_vehicle_tlog_carries_both_output_messages_onto_every_rotor() {
     // The PWM stream maps onto the same commands, to PWM's 1 µs resolution.
     let mut pwm_only = data.clone();
     pwm_only.outputs.remove(0);
-    let from_pwm = flight_samples_with_commands(&pwm_only, &OutputMap::default(), 16);
+    let from_pwm = flight_samples_with_commands(&pwm_only, &OutputMap::default(), None, 16);
     assert!(from_pwm.stats.commands.samples > 0);
     assert_eq!(
         from_pwm.commands.source.as_deref(),

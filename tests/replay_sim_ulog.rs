@@ -10,9 +10,9 @@ use std::process::Command;
 
 use replay_support::*;
 use rotorfdi::feed::Sample;
-use rotorfdi::replay::flight_samples_with_commands;
+use rotorfdi::replay::{ALLOCATED_SETPOINTS, flight_samples_with_commands};
 use rotorfdi_flightlog::read_flight;
-use rotorfdi_sim::OutputMap;
+use rotorfdi_sim::{Effectiveness, OutputMap, Px4Mix};
 
 const MOTOR: usize = 5;
 const FAULT_S: f64 = 12.0;
@@ -21,7 +21,7 @@ const FAULT_S: f64 = 12.0;
 fn samples_of(bytes: &[u8]) -> (Vec<String>, Option<String>) {
     let data = read_flight(bytes).unwrap();
     assert!(data.warnings.is_empty(), "{:?}", data.warnings);
-    let converted = flight_samples_with_commands(&data, &OutputMap::default(), 16);
+    let converted = flight_samples_with_commands(&data, &OutputMap::default(), None, 16);
     assert_eq!(converted.commands.unmapped, 0);
     let samples = converted
         .samples
@@ -49,6 +49,73 @@ fn a_sim_ulog_holds_the_samples_of_its_mcap_bit_for_bit() {
         rotorfdi_sim::log::write_ulog(&flight, Vec::new()).unwrap(),
         ulog
     );
+}
+
+/// The thrust share a published command stands for: the flight's thrust curve undone.
+fn thrust_of(command: f64, expo: f64) -> f64 {
+    (1.0 - expo) * command + expo * command * command
+}
+
+#[test]
+fn a_sim_ulog_s_torque_and_thrust_setpoints_allocate_to_its_motor_commands() {
+    let flight = orbit_with_stop(MOTOR, FAULT_S, 3);
+    let airframe = rotorfdi_sim::Airframe::from_file(&reference_airframe()).unwrap();
+    let mix = Px4Mix::from_effectiveness(&Effectiveness::from_airframe(&airframe));
+    let expo = flight.truth.world.sensors.command_thrust_expo;
+    let data = read_flight(&rotorfdi_sim::log::write_ulog(&flight, Vec::new()).unwrap()).unwrap();
+    assert_eq!(data.control_setpoints.len(), flight.motors.len());
+    let mut allocated = vec![0.0; 16];
+    let mut worst: f64 = 0.0;
+    for (record, motors) in data.control_setpoints.iter().zip(&flight.motors) {
+        assert_eq!(record.time_us, motors.timestamp_us);
+        let torque = record.torque.map(f64::from);
+        assert!(mix.commands(torque, record.thrust.map(f64::from), &mut allocated));
+        for (a, &c) in allocated.iter().zip(&motors.commands) {
+            worst = worst.max((a - thrust_of(c, expo)).abs());
+        }
+    }
+    // What PX4's mix would ask of each motor is what our allocator gave it, to the PWM step
+    // (1/1000 of the command), float32 and the entries PX4 zeroes; the failed rotor included,
+    // since the allocator does not know it failed.
+    assert!(worst < 5e-3, "worst difference {worst}");
+}
+
+#[test]
+fn a_ulog_whose_motor_outputs_come_at_a_fifth_of_the_rate_gives_the_setpoints_allocated() {
+    let flight = orbit_with_stop(MOTOR, FAULT_S, 3);
+    let airframe = rotorfdi_sim::Airframe::from_file(&reference_airframe()).unwrap();
+    let mix = Px4Mix::from_effectiveness(&Effectiveness::from_airframe(&airframe));
+    let mut data =
+        read_flight(&rotorfdi_sim::log::write_ulog(&flight, Vec::new()).unwrap()).unwrap();
+    let full = flight_samples_with_commands(&data, &OutputMap::default(), Some(&mix), 16);
+    assert_eq!(
+        full.commands.source.as_deref(),
+        Some("actuator_outputs (output)")
+    );
+    // As PX4's default logging profile has them: motor outputs at a fifth of the setpoints'
+    // rate (10 Hz against 50 Hz).
+    for stream in &mut data.outputs {
+        stream.records = stream.records.iter().step_by(5).cloned().collect();
+    }
+    let slow = flight_samples_with_commands(&data, &OutputMap::default(), None, 16);
+    assert_eq!(
+        slow.commands.source.as_deref(),
+        Some("actuator_outputs (output)")
+    );
+    let allocated = flight_samples_with_commands(&data, &OutputMap::default(), Some(&mix), 16);
+    assert_eq!(
+        allocated.commands.source.as_deref(),
+        Some(ALLOCATED_SETPOINTS)
+    );
+    assert!(allocated.commands.thrust_space);
+    assert_eq!(allocated.commands.unmapped, 0);
+    // Every control cycle's setpoints, at the rate the full outputs came (this flight's
+    // attitude rate), not the decimated one.
+    let rate = allocated.stats.commands.rate_hz.unwrap();
+    let slow_rate = slow.stats.commands.rate_hz.unwrap();
+    assert_eq!(Some(rate), full.stats.commands.rate_hz);
+    assert!(slow_rate < rotorfdi::replay::MIN_OUTPUT_RATE_HZ && rate > 4.0 * slow_rate);
+    assert_eq!(allocated.stats.commands.samples, flight.motors.len());
 }
 
 #[test]
@@ -133,6 +200,8 @@ print('CA_ROTOR15_KM', round(u.initial_parameters['CA_ROTOR15_KM'], 4))
                 ("vehicle_attitude", attitude),
                 ("vehicle_attitude_setpoint", setpoints),
                 ("vehicle_rates_setpoint", setpoints),
+                ("vehicle_thrust_setpoint", motors),
+                ("vehicle_torque_setpoint", motors),
             ] {
                 let line = format!("{topic} 0 {count}");
                 assert!(text.lines().any(|l| l == line), "{line} not in {text}");

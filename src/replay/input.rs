@@ -1,9 +1,11 @@
 //! A [`FlightData`] as the monitor's input: measured and setpoint samples on the vehicle clock.
 
-use rotorfdi_flightlog::{AttitudeRecord, FlightData, OutputStream, OutputUnit, SetpointRecord};
+use rotorfdi_flightlog::{
+    AttitudeRecord, ControlSetpointRecord, FlightData, OutputStream, OutputUnit, SetpointRecord,
+};
 use rotorfdi_residual::attitude::{quaternion_to_euler, wrap_angle};
 use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, SetpointSample};
-use rotorfdi_sim::OutputMap;
+use rotorfdi_sim::{OutputMap, Px4Mix};
 use serde::{Deserialize, Serialize};
 
 use crate::feed::{Sample, merge, seconds};
@@ -39,11 +41,24 @@ pub struct InputStats {
 /// Where the commands came from and how many records mapped.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CommandsUsed {
-    /// The output stream used, e.g. `actuator_motors (control)`.
+    /// The output stream used, e.g. `actuator_motors (control)`, or [`ALLOCATED_SETPOINTS`].
     pub source: Option<String>,
     /// Records of that stream that did not map onto every rotor (a channel missing or NaN).
     pub unmapped: usize,
+    /// The commands are thrust shares, not a motor output through the vehicle's thrust curve:
+    /// the allocated setpoints are.
+    #[serde(default)]
+    pub thrust_space: bool,
 }
+
+/// The source name of commands allocated from PX4's torque and thrust setpoints.
+pub const ALLOCATED_SETPOINTS: &str =
+    "vehicle_torque_setpoint + vehicle_thrust_setpoint (allocated through the airframe)";
+
+/// An output stream slower than this is passed over for the allocated setpoints when those are
+/// faster: the with-commands models read 50 Hz windows, and a command held over five steps (PX4
+/// logs `actuator_motors` at 10 Hz by default) is not what they were trained on.
+pub const MIN_OUTPUT_RATE_HZ: f64 = 40.0;
 
 /// The merged sample stream of a flight and what the conversion saw.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,32 +125,84 @@ pub fn flight_samples(flight: &FlightData) -> FlightSamples {
 
 /// [`flight_samples`] plus the motor commands of `rotors` rotors, mapped through the airframe's
 /// `map` from the first of the log's output streams that covers every rotor on most of its
-/// records (normalised motor commands before raw outputs, as the readers order them).
+/// records (normalised motor commands before raw outputs, as the readers order them). With the
+/// airframe's PX4 `mix`, a log's torque and thrust setpoints are allocated into commands and
+/// used instead when that stream is slower than [`MIN_OUTPUT_RATE_HZ`] (or missing) and they
+/// come faster.
 pub fn flight_samples_with_commands(
     flight: &FlightData,
     map: &OutputMap,
+    mix: Option<&Px4Mix>,
     rotors: usize,
 ) -> FlightSamples {
     let mut converted = flight_samples(flight);
     let mut buffer = vec![0.0; rotors];
-    for stream in &flight.outputs {
+    let output = flight.outputs.iter().find_map(|stream| {
         let (commands, unmapped) = stream_commands(stream, map, &mut buffer);
-        if commands.len() > unmapped {
-            converted.stats.commands = StreamStats {
-                samples: commands.len(),
-                without_attitude: 0,
-                rate_hz: median_rate_hz(stream.records.iter().map(|r| r.time_us)),
-            };
-            converted.commands = CommandsUsed {
+        (commands.len() > unmapped).then(|| {
+            let rate = median_rate_hz(stream.records.iter().map(|r| r.time_us));
+            let used = CommandsUsed {
                 source: Some(stream.source.clone()),
                 unmapped,
+                thrust_space: false,
             };
-            let samples = std::mem::take(&mut converted.samples);
-            converted.samples = merge(samples, commands);
-            break;
-        }
+            (commands, used, rate)
+        })
+    });
+    let output_rate = output
+        .as_ref()
+        .and_then(|(_, _, rate)| *rate)
+        .unwrap_or(0.0);
+    let allocated = mix
+        .filter(|mix| mix.rotor_count() == rotors && output_rate < MIN_OUTPUT_RATE_HZ)
+        .and_then(|mix| {
+            let (commands, unmapped) =
+                allocated_commands(&flight.control_setpoints, mix, &mut buffer);
+            let rate = median_rate_hz(flight.control_setpoints.iter().map(|r| r.time_us));
+            let used = CommandsUsed {
+                source: Some(ALLOCATED_SETPOINTS.to_string()),
+                unmapped,
+                thrust_space: true,
+            };
+            (commands.len() > unmapped && rate.unwrap_or(0.0) > output_rate)
+                .then_some((commands, used, rate))
+        });
+    if let Some((commands, used, rate)) = allocated.or(output) {
+        converted.stats.commands = StreamStats {
+            samples: commands.len(),
+            without_attitude: 0,
+            rate_hz: rate,
+        };
+        converted.commands = used;
+        let samples = std::mem::take(&mut converted.samples);
+        converted.samples = merge(samples, commands);
     }
     converted
+}
+
+/// The setpoints allocated into command samples (those that allocate), and how many did not.
+fn allocated_commands(
+    records: &[ControlSetpointRecord],
+    mix: &Px4Mix,
+    out: &mut [f64],
+) -> (Vec<Sample>, usize) {
+    let mut unmapped = 0;
+    let mut samples = Vec::with_capacity(records.len());
+    for record in records {
+        let sample = mix
+            .commands(
+                record.torque.map(f64::from),
+                record.thrust.map(f64::from),
+                out,
+            )
+            .then(|| CommandSample::new(seconds(record.time_us), out).ok())
+            .flatten();
+        match sample {
+            Some(c) => samples.push(Sample::Commands(c)),
+            None => unmapped += 1,
+        }
+    }
+    (samples, unmapped)
 }
 
 /// The stream's records as command samples (those that map), and how many did not.

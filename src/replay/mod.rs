@@ -55,8 +55,8 @@ pub use annotate::{
 pub use engine::{LocatorOutput, ModelOutput, Replay, ReplayCounters, StepRecord, Trace, replay};
 pub use events::ReplayEvent;
 pub use input::{
-    CommandsUsed, FlightSamples, InputStats, StreamStats, flight_samples,
-    flight_samples_with_commands, median_rate_hz,
+    ALLOCATED_SETPOINTS, CommandsUsed, FlightSamples, InputStats, MIN_OUTPUT_RATE_HZ, StreamStats,
+    flight_samples, flight_samples_with_commands, median_rate_hz,
 };
 #[cfg(feature = "plot")]
 pub use plot::plot_png;
@@ -167,16 +167,25 @@ pub fn replay_flight(
     // Commands only where a set or the severity estimate reads them (an attitude-only set
     // decides exactly as without them).
     let converted = if monitor.reads_commands() {
+        let mix = monitor.airframe().map(|a| {
+            rotorfdi_sim::Px4Mix::from_effectiveness(&rotorfdi_sim::Effectiveness::from_airframe(a))
+        });
         flight_samples_with_commands(
             &flight,
             monitor.output_map(),
+            mix.as_ref(),
             monitor.detector().partition().rotor_count,
         )
     } else {
         flight_samples(&flight)
     };
-    // The log's own thrust curve, where it has one, as the daemon asks the vehicle for it.
-    let logged_curve = crate::detector::thrust_curve_of(&flight.parameters);
+    // The log's own thrust curve, where it has one, as the daemon asks the vehicle for it;
+    // commands allocated from the setpoints are thrust shares already.
+    let logged_curve = if converted.commands.thrust_space {
+        Some(0.0)
+    } else {
+        crate::detector::thrust_curve_of(&flight.parameters)
+    };
     let result = match logged_curve {
         Some(expo) => {
             let mut monitor = monitor.clone();
@@ -186,6 +195,9 @@ pub fn replay_flight(
         None => replay(monitor, &converted.samples),
     };
     let mut summary = FileSummary::of_flight(name, &flight, Some(&converted.stats), Some(&result));
+    summary
+        .commands_source
+        .clone_from(&converted.commands.source);
     if let Some(warning) = check.warning {
         summary.warnings.push(warning);
     }

@@ -119,6 +119,10 @@ pub struct FileSummary {
     pub setpoint_source: Option<String>,
     /// Sample counts and rates.
     pub input: Option<InputStats>,
+    /// Where the motor commands came from (an output stream, or PX4's torque and thrust
+    /// setpoints allocated through the airframe); `None` where none were read.
+    #[serde(default)]
+    pub commands_source: Option<String>,
     /// Pipeline and detector totals.
     pub counters: Option<ReplayCounters>,
     /// Every segment reset.
@@ -248,6 +252,7 @@ impl FileSummary {
             attitude_source: None,
             setpoint_source: None,
             input: None,
+            commands_source: None,
             counters: None,
             resets: Vec::new(),
             faults: Vec::new(),

@@ -26,6 +26,7 @@ use crate::effectiveness::Effectiveness;
 use crate::faults::{Fault, FaultKind, PartialFailureFamily};
 use crate::mission::MissionPlan;
 use crate::physics::PhysicsFamily;
+use crate::px4_mix::Px4Mix;
 use crate::randomize::{DrawnWorld, draw_physics, draw_world, draw_yaw_setpoint_steps};
 use crate::scenario::Scenario;
 use crate::sensors::{Schedule, Sensors};
@@ -96,6 +97,12 @@ pub struct MotorSample {
     pub timestamp_us: u64,
     /// Commands in [0, 1], one per rotor.
     pub commands: Vec<f64>,
+    /// The rate controller's torque demand of the cycle as PX4's normalised
+    /// `vehicle_torque_setpoint` (roll, pitch, yaw; see [`crate::px4_mix`]).
+    pub torque_setpoint: [f64; 3],
+    /// The collective thrust demand as PX4's normalised `vehicle_thrust_setpoint` (z up
+    /// negative).
+    pub thrust_setpoint: [f64; 3],
 }
 
 /// Something the simulation published.
@@ -203,6 +210,10 @@ pub struct Simulation {
     reallocated: Vec<bool>,
     next_yaw_step: usize,
     outbox: Vec<Published>,
+    /// PX4's normalised mix of the nominal vehicle: what the demand is published through.
+    px4_mix: Px4Mix,
+    /// The last cycle's `[T, τx, τy, τz]` demand to the allocator.
+    demand: [f64; 4],
 }
 
 /// Independent random streams drawn from one seed.
@@ -277,6 +288,7 @@ impl Simulation {
         let dt = 1.0 / options.physics_rate_hz;
         let control_dt = dt * f64::from(options.control_divider);
         let nominal = Effectiveness::from_airframe(airframe);
+        let px4_mix = Px4Mix::from_effectiveness(&nominal);
         let mut allocator = Allocator::new(nominal);
         let n = airframe.rotor_count();
         let body = BodyState::at_rest(Vector3::from(plan.start), plan.start_yaw);
@@ -366,6 +378,13 @@ impl Simulation {
             reallocated: vec![false; n],
             next_yaw_step: 0,
             outbox: Vec::new(),
+            px4_mix,
+            demand: [
+                trim.thrust_n,
+                trim.torque_n_m.x,
+                trim.torque_n_m.y,
+                trim.torque_n_m.z,
+            ],
             truth,
         })
     }
@@ -552,6 +571,7 @@ impl Simulation {
             .rate_controller
             .update(&self.rate_sp, &gyro, &self.saturated, control_dt);
         let demand = [self.target.thrust_n, torque.x, torque.y, torque.z];
+        self.demand = demand;
         let allocation = self.allocator.allocate(demand, &mut self.thrusts);
         for axis in 0..3 {
             let want = demand[axis + 1];
@@ -678,6 +698,7 @@ impl Simulation {
         // 20-50 Hz staircase, which no autopilot streaming them at 50 Hz sends.
         if attitude_due {
             let sensors = &self.truth.world.sensors;
+            let (torque_setpoint, thrust_setpoint) = self.px4_mix.setpoints_of(self.demand);
             self.outbox.push(Published::Motors(MotorSample {
                 timestamp_us,
                 commands: self
@@ -685,6 +706,8 @@ impl Simulation {
                     .iter()
                     .map(|&u| sensors.published_command(u))
                     .collect(),
+                torque_setpoint,
+                thrust_setpoint,
             }));
         }
     }

@@ -23,6 +23,8 @@
 //!   derived from the signs of `B`'s roll and pitch columns.
 //! - [`allocation`]: the algorithm: pseudo-inverse plus PX4-style sequential desaturation that
 //!   keeps roll/pitch before yaw and thrust; reallocation on `B_f` when told of a failure.
+//!   [`px4_mix`] is PX4's normalised form of the same pseudo-inverse: what turns the torque and
+//!   thrust setpoints a PX4 log carries into motor commands, and our demand into those setpoints.
 //! - [`dynamics`], [`control`], [`control_ardupilot`], [`sensors`], [`wind`], [`faults`]: the
 //!   6-DOF body with motor lag, coasting and braking rotors, rotor drag and ground effect (RK4 at
 //!   1 kHz), the PX4-like cascade (position → velocity → attitude → rate → torque) and an
@@ -74,6 +76,7 @@ pub mod log;
 pub mod mission;
 pub mod outputs;
 pub mod physics;
+pub mod px4_mix;
 pub mod randomize;
 pub mod scenario;
 pub mod sensors;
@@ -88,6 +91,7 @@ pub use faults::{Fault, FaultKind, PartialFailureFamily};
 pub use flight::{Flight, GroundTruth, Published, SimOptions, Simulation};
 pub use outputs::OutputMap;
 pub use physics::{ControllerKind, PhysicsFamily, PhysicsMember, StopMode};
+pub use px4_mix::Px4Mix;
 pub use scenario::{Randomization, Range, Scenario};
 
 /// Standard gravity, m/s².

@@ -11,7 +11,8 @@ use std::io::{Seek, Write};
 
 use rotorfdi_flightlog::msgs::{
     ACTUATOR_OUTPUTS_NUM_OUTPUTS, ActuatorMotors, ActuatorOutputs, VehicleAngularVelocity,
-    VehicleAttitude, VehicleAttitudeSetpoint, VehicleRatesSetpoint,
+    VehicleAttitude, VehicleAttitudeSetpoint, VehicleRatesSetpoint, VehicleThrustSetpoint,
+    VehicleTorqueSetpoint,
 };
 use rotorfdi_flightlog::{LOG_LEVEL_CRITICAL, LogWriter, UlogWriter, WriterOptions};
 
@@ -138,6 +139,23 @@ pub fn write_mcap<W: Write + Seek>(flight: &Flight, w: W) -> Result<W, SimError>
         .map_err(log)?;
     }
     writer.finish().map_err(log)
+}
+
+/// A control cycle's `vehicle_torque_setpoint` and `vehicle_thrust_setpoint` (ULog only: PX4's
+/// default `dds_topics.yaml` does not bridge them to ROS 2).
+fn control_setpoints(m: &MotorSample) -> (VehicleTorqueSetpoint, VehicleThrustSetpoint) {
+    (
+        VehicleTorqueSetpoint {
+            timestamp: m.timestamp_us,
+            timestamp_sample: m.timestamp_us,
+            xyz: f32x(&m.torque_setpoint),
+        },
+        VehicleThrustSetpoint {
+            timestamp: m.timestamp_us,
+            timestamp_sample: m.timestamp_us,
+            xyz: f32x(&m.thrust_setpoint),
+        },
+    )
 }
 
 /// A sample's `vehicle_attitude` and `vehicle_angular_velocity`, for either format.
@@ -270,8 +288,11 @@ fn write_ulog_with<W: Write>(
             }
             Record::Motors(x) => {
                 let (motors, outputs) = motor_messages(x);
+                let (torque, thrust) = control_setpoints(x);
                 writer
-                    .actuator_motors(&motors)
+                    .thrust_setpoint(&thrust)
+                    .and_then(|()| writer.torque_setpoint(&torque))
+                    .and_then(|()| writer.actuator_motors(&motors))
                     .and_then(|()| writer.actuator_outputs(&outputs))
             }
         }
