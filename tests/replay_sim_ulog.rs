@@ -40,6 +40,13 @@ fn a_sim_ulog_holds_the_samples_of_its_mcap_bit_for_bit() {
         .into_inner();
     let (from_ulog, ulog_source) = samples_of(&ulog);
     let (from_mcap, _) = samples_of(&mcap);
+    // The torque and thrust setpoints too, in both formats.
+    let ulog_setpoints = read_flight(&ulog).unwrap().control_setpoints;
+    assert_eq!(ulog_setpoints.len(), flight.motors.len());
+    assert_eq!(
+        read_flight(&mcap).unwrap().control_setpoints,
+        ulog_setpoints
+    );
     assert_eq!(from_ulog.len(), from_mcap.len());
     assert_eq!(from_ulog, from_mcap);
     // actuator_motors has 12 slots, so for 16 rotors the 16-wide actuator_outputs is used.

@@ -134,7 +134,8 @@ pub use msgs::{
     ACTUATOR_OUTPUTS_SCHEMA, ActuatorMotors, ActuatorOutputs, AttitudeSetpoint, Px4Message,
     SetpointLayout, VEHICLE_ANGULAR_VELOCITY_SCHEMA, VEHICLE_ATTITUDE_SCHEMA,
     VEHICLE_ATTITUDE_SETPOINT_SCHEMA, VEHICLE_ATTITUDE_SETPOINT_UNVERSIONED_SCHEMA,
-    VEHICLE_ATTITUDE_SETPOINT_V0_SCHEMA, VEHICLE_RATES_SETPOINT_SCHEMA, VehicleAngularVelocity,
+    VEHICLE_ATTITUDE_SETPOINT_V0_SCHEMA, VEHICLE_RATES_SETPOINT_SCHEMA,
+    VEHICLE_THRUST_SETPOINT_SCHEMA, VEHICLE_TORQUE_SETPOINT_SCHEMA, VehicleAngularVelocity,
     VehicleAttitude, VehicleAttitudeSetpoint, VehicleAttitudeSetpointUnversioned,
     VehicleAttitudeSetpointV0, VehicleRatesSetpoint, VehicleThrustSetpoint, VehicleTorqueSetpoint,
 };

@@ -11,7 +11,7 @@ use crate::msgs::{
     ACTUATOR_OUTPUTS_NARROW_SCHEMA, ActuatorMotors, ActuatorOutputs, ActuatorOutputsNarrow,
     AttitudeSetpoint, Px4Message, SetpointLayout, VehicleAngularVelocity, VehicleAttitude,
     VehicleAttitudeSetpoint, VehicleAttitudeSetpointUnversioned, VehicleAttitudeSetpointV0,
-    VehicleRatesSetpoint,
+    VehicleRatesSetpoint, VehicleThrustSetpoint, VehicleTorqueSetpoint,
 };
 use crate::schema::MsgDefinition;
 use crate::writer::{CDR_MESSAGE_ENCODING, JSON_MESSAGE_ENCODING, ROS2MSG_SCHEMA_ENCODING};
@@ -57,6 +57,10 @@ pub struct Px4Log {
     pub actuator_motors: Vec<ActuatorMotors>,
     /// `ActuatorOutputs` (the `uint8 noutputs` revision is widened to `u32`).
     pub actuator_outputs: Vec<ActuatorOutputs>,
+    /// `VehicleTorqueSetpoint`.
+    pub torque_setpoint: Vec<VehicleTorqueSetpoint>,
+    /// `VehicleThrustSetpoint`.
+    pub thrust_setpoint: Vec<VehicleThrustSetpoint>,
     /// Every message of every `json` channel: (topic, log time µs, value), sorted by time.
     pub json: Vec<(String, u64, serde_json::Value)>,
     /// All channels, sorted by topic name.
@@ -80,6 +84,8 @@ enum Decoder {
     ActuatorMotors,
     ActuatorOutputs,
     ActuatorOutputsNarrow,
+    TorqueSetpoint,
+    ThrustSetpoint,
 }
 
 impl Decoder {
@@ -91,6 +97,8 @@ impl Decoder {
             Self::RatesSetpoint => Px4Message::RatesSetpoint,
             Self::ActuatorMotors => Px4Message::ActuatorMotors,
             Self::ActuatorOutputs | Self::ActuatorOutputsNarrow => Px4Message::ActuatorOutputs,
+            Self::TorqueSetpoint => Px4Message::TorqueSetpoint,
+            Self::ThrustSetpoint => Px4Message::ThrustSetpoint,
         }
     }
 
@@ -116,6 +124,8 @@ impl Decoder {
             Px4Message::ActuatorOutputs => {
                 vec![Self::ActuatorOutputs, Self::ActuatorOutputsNarrow]
             }
+            Px4Message::TorqueSetpoint => vec![Self::TorqueSetpoint],
+            Px4Message::ThrustSetpoint => vec![Self::ThrustSetpoint],
         }
     }
 
@@ -138,6 +148,8 @@ impl Decoder {
             Self::ActuatorOutputsNarrow => {
                 Decoded::ActuatorOutputs(codec::decode::<ActuatorOutputsNarrow>(payload)?.into())
             }
+            Self::TorqueSetpoint => Decoded::TorqueSetpoint(codec::decode(payload)?),
+            Self::ThrustSetpoint => Decoded::ThrustSetpoint(codec::decode(payload)?),
         })
     }
 }
@@ -150,6 +162,8 @@ enum Decoded {
     RatesSetpoint(VehicleRatesSetpoint),
     ActuatorMotors(ActuatorMotors),
     ActuatorOutputs(ActuatorOutputs),
+    TorqueSetpoint(VehicleTorqueSetpoint),
+    ThrustSetpoint(VehicleThrustSetpoint),
 }
 
 #[derive(Debug)]
@@ -443,6 +457,8 @@ fn assemble(mut channels: BTreeMap<u16, ChannelState>, mut warnings: Vec<String>
                 Decoded::RatesSetpoint(m) => log.rates_setpoint.push(m),
                 Decoded::ActuatorMotors(m) => log.actuator_motors.push(m),
                 Decoded::ActuatorOutputs(m) => log.actuator_outputs.push(m),
+                Decoded::TorqueSetpoint(m) => log.torque_setpoint.push(m),
+                Decoded::ThrustSetpoint(m) => log.thrust_setpoint.push(m),
             }
         }
     }
@@ -466,6 +482,8 @@ fn assemble(mut channels: BTreeMap<u16, ChannelState>, mut warnings: Vec<String>
     log.rates_setpoint.sort_by_key(|m| m.timestamp);
     log.actuator_motors.sort_by_key(|m| m.timestamp);
     log.actuator_outputs.sort_by_key(|m| m.timestamp);
+    log.torque_setpoint.sort_by_key(|m| m.timestamp);
+    log.thrust_setpoint.sort_by_key(|m| m.timestamp);
     log.json.sort_by_key(|(_, time_us, _)| *time_us);
 
     log.topics = channels.into_values().map(|state| state.info).collect();

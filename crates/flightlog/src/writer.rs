@@ -9,7 +9,7 @@ use crate::codec;
 use crate::error::LogError;
 use crate::msgs::{
     ActuatorMotors, ActuatorOutputs, Px4Message, VehicleAngularVelocity, VehicleAttitude,
-    VehicleAttitudeSetpoint, VehicleRatesSetpoint,
+    VehicleAttitudeSetpoint, VehicleRatesSetpoint, VehicleThrustSetpoint, VehicleTorqueSetpoint,
 };
 
 /// The MCAP profile for ROS 2 data (schema encoding `ros2msg`, message encoding `cdr`).
@@ -151,6 +151,16 @@ impl<W: Write + Seek> LogWriter<W> {
     /// Writes an `ActuatorOutputs` to `<prefix>/actuator_outputs`.
     pub fn actuator_outputs(&mut self, m: &ActuatorOutputs) -> Result<(), LogError> {
         self.write_px4(Px4Message::ActuatorOutputs, m.timestamp, m)
+    }
+
+    /// Writes a `VehicleTorqueSetpoint` to `<prefix>/vehicle_torque_setpoint`.
+    pub fn torque_setpoint(&mut self, m: &VehicleTorqueSetpoint) -> Result<(), LogError> {
+        self.write_px4(Px4Message::TorqueSetpoint, m.timestamp, m)
+    }
+
+    /// Writes a `VehicleThrustSetpoint` to `<prefix>/vehicle_thrust_setpoint`.
+    pub fn thrust_setpoint(&mut self, m: &VehicleThrustSetpoint) -> Result<(), LogError> {
+        self.write_px4(Px4Message::ThrustSetpoint, m.timestamp, m)
     }
 
     /// Writes a JSON value to `topic` (e.g. `/rotorfdi/ground_truth`) at `time_us`.

@@ -1,7 +1,8 @@
 //! Flight logs: a simulated flight as an MCAP file in the PX4 ROS 2 message layouts, or as
 //! the ULog a PX4 SITL run would write ([`write_ulog`]).
 //!
-//! Attitude, attitude setpoint, angular velocity, rates setpoint and motor outputs go out as
+//! Attitude, attitude setpoint, angular velocity, rates setpoint, motor outputs and the torque
+//! and thrust setpoints the outputs were allocated from go out as
 //! `px4_msgs` CDR on the topics a ROS 2 bag of a real PX4 vehicle would use, so one reader
 //! serves both. Ground truth (the seed, everything drawn, the faults) goes on JSON channels
 //! that Foxglove shows beside them: `/rotorfdi/ground_truth` once at the start and
@@ -131,8 +132,11 @@ pub fn write_mcap<W: Write + Seek>(flight: &Flight, w: W) -> Result<W, SimError>
             }
             Record::Motors(x) => {
                 let (motors, outputs) = motor_messages(x);
+                let (torque, thrust) = control_setpoints(x);
                 writer
-                    .actuator_motors(&motors)
+                    .thrust_setpoint(&thrust)
+                    .and_then(|()| writer.torque_setpoint(&torque))
+                    .and_then(|()| writer.actuator_motors(&motors))
                     .and_then(|()| writer.actuator_outputs(&outputs))
             }
         }
@@ -141,8 +145,8 @@ pub fn write_mcap<W: Write + Seek>(flight: &Flight, w: W) -> Result<W, SimError>
     writer.finish().map_err(log)
 }
 
-/// A control cycle's `vehicle_torque_setpoint` and `vehicle_thrust_setpoint` (ULog only: PX4's
-/// default `dds_topics.yaml` does not bridge them to ROS 2).
+/// A control cycle's `vehicle_torque_setpoint` and `vehicle_thrust_setpoint`, for either format
+/// (PX4's default `dds_topics.yaml` does not bridge them to ROS 2; many setups add them).
 fn control_setpoints(m: &MotorSample) -> (VehicleTorqueSetpoint, VehicleThrustSetpoint) {
     (
         VehicleTorqueSetpoint {

@@ -102,6 +102,17 @@ pub(super) fn read(bytes: &[u8]) -> Result<FlightData, LogError> {
 
     data.fault_markers = fault_markers(&log);
     data.outputs = outputs(&log, &topic_of);
+    let torque: Vec<_> = log
+        .torque_setpoint
+        .iter()
+        .map(|m| (m.timestamp, m.xyz))
+        .collect();
+    let thrust: Vec<_> = log
+        .thrust_setpoint
+        .iter()
+        .map(|m| (m.timestamp, m.xyz))
+        .collect();
+    data.control_setpoints = super::pair_control_setpoints(&torque, &thrust);
     Ok(data.finish())
 }
 

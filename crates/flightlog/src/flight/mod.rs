@@ -134,6 +134,33 @@ pub struct ControlSetpointRecord {
     pub thrust: [f32; 3],
 }
 
+/// Pairs each torque setpoint `(time, xyz)` with the newest thrust setpoint at or before it
+/// (PX4's rate controller publishes both in one cycle); torque setpoints before the first
+/// thrust setpoint are left out. Both sorted by time.
+pub(crate) fn pair_control_setpoints(
+    torque: &[(u64, [f32; 3])],
+    thrust: &[(u64, [f32; 3])],
+) -> Vec<ControlSetpointRecord> {
+    let mut next = 0;
+    let mut latest = None;
+    let mut out = Vec::with_capacity(torque.len());
+    for &(time_us, torque) in torque {
+        while let Some(&(_, xyz)) = thrust.get(next).filter(|(t, _)| *t <= time_us) {
+            latest = Some(xyz);
+            next += 1;
+        }
+        if let Some(thrust) = latest {
+            out.push(ControlSetpointRecord {
+                time_us,
+                torque,
+                thrust,
+            });
+        }
+    }
+    out.dedup_by_key(|r| r.time_us);
+    out
+}
+
 /// What an output stream's values are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -212,8 +239,9 @@ pub struct FlightData {
     pub fault_markers: Vec<FaultMarker>,
     /// Motor-output streams, best first (normalised motor commands before raw outputs).
     pub outputs: Vec<OutputStream>,
-    /// ULog: the torque setpoints, each with the newest thrust setpoint at or before it,
-    /// sorted by time, one per timestamp; empty where the log has none.
+    /// ULog `vehicle_torque_setpoint` / MCAP `VehicleTorqueSetpoint`, each with the newest
+    /// thrust setpoint at or before it, sorted by time, one per timestamp; empty where the log
+    /// has none.
     pub control_setpoints: Vec<ControlSetpointRecord>,
     /// tlog: the system id taken as the vehicle.
     pub system_id: Option<u8>,

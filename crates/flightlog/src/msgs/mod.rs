@@ -255,6 +255,14 @@ pub struct VehicleTorqueSetpoint {
     pub xyz: [f32; 3],
 }
 
+/// `ros2msg` schema text for [`VehicleTorqueSetpoint`].
+pub const VEHICLE_TORQUE_SETPOINT_SCHEMA: &str = "\
+uint64 timestamp
+uint64 timestamp_sample
+
+float32[3] xyz
+";
+
 /// `px4_msgs/msg/VehicleThrustSetpoint`: the collective thrust demand, normalised (a
 /// multicopter's is along −z: `xyz[2]` is −0..−1).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -266,6 +274,14 @@ pub struct VehicleThrustSetpoint {
     /// Normalised thrust along body x, y, z.
     pub xyz: [f32; 3],
 }
+
+/// `ros2msg` schema text for [`VehicleThrustSetpoint`].
+pub const VEHICLE_THRUST_SETPOINT_SCHEMA: &str = "\
+uint64 timestamp
+uint64 timestamp_sample
+
+float32[3] xyz
+";
 
 /// The later `ActuatorOutputs` revision with `uint8 noutputs`; read only, never written.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -398,6 +414,10 @@ pub enum Px4Message {
     ActuatorMotors,
     /// [`ActuatorOutputs`].
     ActuatorOutputs,
+    /// [`VehicleTorqueSetpoint`].
+    TorqueSetpoint,
+    /// [`VehicleThrustSetpoint`].
+    ThrustSetpoint,
 }
 
 /// The ROS 2 package all PX4 message types live in.
@@ -405,13 +425,15 @@ pub const PX4_PACKAGE: &str = "px4_msgs";
 
 impl Px4Message {
     /// Every message type, in the order the reader reports them.
-    pub const ALL: [Px4Message; 6] = [
+    pub const ALL: [Px4Message; 8] = [
         Self::Attitude,
         Self::AttitudeSetpoint,
         Self::AngularVelocity,
         Self::RatesSetpoint,
         Self::ActuatorMotors,
         Self::ActuatorOutputs,
+        Self::TorqueSetpoint,
+        Self::ThrustSetpoint,
     ];
 
     /// The bare type name, e.g. `VehicleAttitude`.
@@ -423,6 +445,8 @@ impl Px4Message {
             Self::RatesSetpoint => "VehicleRatesSetpoint",
             Self::ActuatorMotors => "ActuatorMotors",
             Self::ActuatorOutputs => "ActuatorOutputs",
+            Self::TorqueSetpoint => "VehicleTorqueSetpoint",
+            Self::ThrustSetpoint => "VehicleThrustSetpoint",
         }
     }
 
@@ -441,6 +465,8 @@ impl Px4Message {
             Self::RatesSetpoint => "vehicle_rates_setpoint",
             Self::ActuatorMotors => "actuator_motors",
             Self::ActuatorOutputs => "actuator_outputs",
+            Self::TorqueSetpoint => "vehicle_torque_setpoint",
+            Self::ThrustSetpoint => "vehicle_thrust_setpoint",
         }
     }
 
@@ -453,6 +479,8 @@ impl Px4Message {
             Self::RatesSetpoint => VEHICLE_RATES_SETPOINT_SCHEMA,
             Self::ActuatorMotors => ACTUATOR_MOTORS_SCHEMA,
             Self::ActuatorOutputs => ACTUATOR_OUTPUTS_SCHEMA,
+            Self::TorqueSetpoint => VEHICLE_TORQUE_SETPOINT_SCHEMA,
+            Self::ThrustSetpoint => VEHICLE_THRUST_SETPOINT_SCHEMA,
         }
     }
 

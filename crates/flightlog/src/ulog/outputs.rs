@@ -6,7 +6,7 @@
 
 use super::parse::UlogFile;
 use super::{VECTOR_LEN, array_fields, read_floats, samples};
-use crate::flight::{ControlSetpointRecord, FlightData, OutputRecord, OutputStream, OutputUnit};
+use crate::flight::{FlightData, OutputRecord, OutputStream, OutputUnit, pair_control_setpoints};
 
 /// The most array entries looked for (`ACTUATOR_OUTPUT_STATUS`'s width; PX4 logs 12 and 16).
 const MAX_ENTRIES: usize = 32;
@@ -77,9 +77,8 @@ fn vectors(file: &UlogFile<'_>, topic: &str, unusable: &mut u64) -> Vec<(u64, [f
     out
 }
 
-/// Pairs each torque setpoint with the newest thrust setpoint at or before it (PX4's rate
-/// controller publishes both in one cycle, the thrust first); torque setpoints before the first
-/// thrust setpoint are left out.
+/// The torque setpoints paired with the thrust setpoints (see
+/// [`crate::flight::pair_control_setpoints`]).
 pub(super) fn read_control_setpoints(file: &UlogFile<'_>, data: &mut FlightData) {
     let mut unusable = 0_u64;
     let torque = vectors(file, "vehicle_torque_setpoint", &mut unusable);
@@ -91,19 +90,5 @@ pub(super) fn read_control_setpoints(file: &UlogFile<'_>, data: &mut FlightData)
              timestamp or an xyz array were skipped"
         ));
     }
-    let mut next = 0;
-    let mut latest = None;
-    for (time_us, torque) in torque {
-        while let Some(&(_, xyz)) = thrust.get(next).filter(|(t, _)| *t <= time_us) {
-            latest = Some(xyz);
-            next += 1;
-        }
-        if let Some(thrust) = latest {
-            data.control_setpoints.push(ControlSetpointRecord {
-                time_us,
-                torque,
-                thrust,
-            });
-        }
-    }
+    data.control_setpoints = pair_control_setpoints(&torque, &thrust);
 }
