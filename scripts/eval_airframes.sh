@@ -3,22 +3,27 @@
 # the README's airframe table. Seed 0 (training never draws it); thresholds were tuned on seed 1.
 #
 #   scripts/eval_airframes.sh [NAME ...]        # default: every folder in weights/
+#
+# SET=commands scores each set's with-commands models (weights/<name>/commands/) with the
+# commands streamed, on the same flights; WEIGHTS_ROOT=dir reads <dir>/<name> instead.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FLIGHTS=${FLIGHTS:-512}
 HOURS=${HOURS:-10}
 SEED=${SEED:-0}
+ROOT=${WEIGHTS_ROOT:-weights}
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=($(ls weights))
+[ ${#names[@]} -gt 0 ] || names=($(ls "$ROOT"))
+if [ "${SET:-attitude}" = commands ]; then INPUTS=(); LABEL=" + commands"; else INPUTS=(--attitude-only); LABEL=""; fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "| airframe | rotors | right motor | wrong (coaxial partner) / missed / early | latency p50 / p95 | false flags |"
 echo "|---|---|---|---|---|---|"
 for name in "${names[@]}"; do
-    ./target/release/rotorfdi eval --airframe "sim/airframes/$name.toml" --weights "weights/$name" \
-        --attitude-only --seed "$SEED" --failure-flights "$FLIGHTS" --fault-free-hours "$HOURS" \
+    ./target/release/rotorfdi eval --airframe "sim/airframes/$name.toml" --weights "$ROOT/$name" \
+        "${INPUTS[@]}" --seed "$SEED" --failure-flights "$FLIGHTS" --fault-free-hours "$HOURS" \
         --window-flights 0 --json 2>/dev/null > "$work/r.json"
-    python3 - "$work/r.json" "$name" "sim/airframes/$name.toml" <<'PY'
+    python3 - "$work/r.json" "$name$LABEL" "sim/airframes/$name.toml" <<'PY'
 import json, sys, tomllib
 report = json.load(open(sys.argv[1]))
 rotors = tomllib.load(open(sys.argv[3], "rb"))["rotor"]
