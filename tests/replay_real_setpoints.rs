@@ -82,3 +82,27 @@ fn a_px4_1_14_log_replays_with_its_setpoints_allocated_at_50_hz_and_no_flag() {
     assert!((rate - 50.0).abs() < 1.0, "{rate} Hz");
     assert!(summary.faults.is_empty(), "{:?}", summary.faults);
 }
+
+/// The bug: forced onto the 16-rotor's weights, this quad's setpoints were allocated through
+/// the 16-rotor's mix, and the with-commands set flagged a motor 12 the vehicle does not have.
+/// Setpoints are allocated only for a log whose vehicle matched the weights' airframe.
+#[test]
+fn a_forced_airframe_mismatch_allocates_no_setpoints_and_raises_no_flag() {
+    let Some(dir) = real_data() else { return };
+    let Some(monitor) = shipped_monitor_of("hexadecarotor") else {
+        return;
+    };
+    let path = dir.join(LOG);
+    let bytes = std::fs::read(&path).unwrap();
+    let forced = ReplayOptions {
+        force_airframe: true,
+    };
+    let done = replay_bytes(&path.display().to_string(), &bytes, &monitor, forced).unwrap();
+    assert_eq!(done.summary.status, FileStatus::Replayed);
+    // (Its 16-wide actuator_outputs still map, channel by channel, as before.)
+    assert_ne!(
+        done.summary.commands_source.as_deref(),
+        Some(ALLOCATED_SETPOINTS)
+    );
+    assert!(done.summary.faults.is_empty(), "{:?}", done.summary.faults);
+}

@@ -167,7 +167,12 @@ pub fn replay_flight(
     // Commands only where a set or the severity estimate reads them (an attitude-only set
     // decides exactly as without them).
     let converted = if monitor.reads_commands() {
-        let mix = monitor.airframe().map(|a| {
+        // The setpoints are allocated through the weights' airframe, so only for a log whose
+        // vehicle was checked to be it: a quad's setpoints through a 16-rotor's mix would be
+        // sixteen commands of nothing (an output stream cannot make that mistake: four outputs
+        // do not map onto sixteen rotors).
+        let matched = matches!(check.verdict, Verdict::Match { .. });
+        let mix = monitor.airframe().filter(|_| matched).map(|a| {
             rotorfdi_sim::Px4Mix::from_effectiveness(&rotorfdi_sim::Effectiveness::from_airframe(a))
         });
         flight_samples_with_commands(
