@@ -3,7 +3,8 @@
 # locators that read the fourteen attitude columns plus every rotor's motor-command spread and
 # its change (`command_N`, `command_change_N`, see crates/residual/src/commands.rs), on the
 # scenarios' whole physics family with the published commands' thrust curve and PWM
-# quantisation randomized. Smaller than train_shipped.sh: the commands make the task easier
+# quantisation randomized, then (MINE=1, the default) the region model once more on hard negatives
+# mined by its first version. Smaller than train_shipped.sh: the commands make the task easier
 # and the set was trained within one session (flights and windows at about 60 %).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,4 +32,14 @@ step locators
 $TRAIN --seed 11 --flights 800 --locator-windows 3000 --locator-no-fault-windows 3000 \
     --locator-min-post-fault-steps 5 --locator-early-windows 0.3 0.5 --only locators \
     --locator-features "$FEATURES"
+# The shipped sets' region models were then retrained on the fault-free windows the first one
+# scored highest (half to a quarter of the false flags, docs/commands.md, docs/airframes.md).
+if [ "${SKIP_REGION:-0}" != 1 ] && [ "${MINE:-1}" = 1 ]; then
+step "region on hard negatives mined by the first region model"
+miner=$(mktemp -d)/miner.safetensors
+cp "$OUT/region.safetensors" "$miner"
+$TRAIN --seed 9 --flights 320 --region-windows 10000 4000 --only region \
+    --region-features "$FEATURES" --yaw-steps-per-minute 0.5 3 --yaw-step-deg 10 180 \
+    --region-early-windows 0.3 0.4 --region-min-post-fault-steps 3 --hard-negative-model "$miner"
+fi
 step done
