@@ -104,6 +104,18 @@ fn mcap_crate_reads_our_channels_and_schemas() {
             "cdr",
             n_motors,
         ),
+        (
+            "/fmu/out/vehicle_torque_setpoint",
+            "px4_msgs/msg/VehicleTorqueSetpoint",
+            "cdr",
+            n_motors,
+        ),
+        (
+            "/fmu/out/vehicle_thrust_setpoint",
+            "px4_msgs/msg/VehicleThrustSetpoint",
+            "cdr",
+            n_motors,
+        ),
         ("/rotorfdi/ground_truth", "rotorfdi.GroundTruth", "json", 1),
         ("/rotorfdi/fault_events", "rotorfdi.FaultEvent", "json", 1),
     ]
@@ -118,6 +130,14 @@ fn our_reader_gets_back_what_the_simulator_published() {
     let (flight, bytes) = log_bytes(10);
     let log = rotorfdi_flightlog::read_mcap(&bytes).unwrap();
     assert_eq!(log.skipped, 0);
+    assert_eq!(log.torque_setpoint.len(), flight.motors.len());
+    for (read, published) in log.torque_setpoint.iter().zip(&flight.motors) {
+        assert_eq!(read.timestamp, published.timestamp_us);
+        assert_eq!(read.xyz, published.torque_setpoint.map(|v| v as f32));
+    }
+    for (read, published) in log.thrust_setpoint.iter().zip(&flight.motors) {
+        assert_eq!(read.xyz, published.thrust_setpoint.map(|v| v as f32));
+    }
     assert_eq!(log.attitude.len(), flight.attitude.len());
     for (read, published) in log.attitude.iter().zip(&flight.attitude) {
         assert_eq!(read.timestamp, published.timestamp_us);
