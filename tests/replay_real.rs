@@ -15,12 +15,6 @@ fn replay_path(path: &Path, monitor: &rotorfdi::Monitor) -> FileReplay {
     replay_with(path, monitor, ReplayOptions::default())
 }
 
-fn replay_with(path: &Path, monitor: &rotorfdi::Monitor, options: ReplayOptions) -> FileReplay {
-    let bytes = std::fs::read(path).unwrap();
-    replay_bytes(&path.display().to_string(), &bytes, monitor, options)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
 /// The shipped weights are the 16-rotor reference's and these vehicles are quadrotors and a
 /// VTOL: replayed anyway, because the tests that use it are about false alarms on real
 /// attitude data, which any vehicle's residuals exercise.

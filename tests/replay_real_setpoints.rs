@@ -7,7 +7,7 @@
 use crate::replay_support;
 
 use replay_support::*;
-use rotorfdi::replay::{ALLOCATED_SETPOINTS, FileStatus, ReplayOptions, replay_bytes};
+use rotorfdi::replay::{ALLOCATED_SETPOINTS, FileStatus, ReplayOptions};
 use rotorfdi_flightlog::read_flight;
 use rotorfdi_sim::import::{Assumed, import};
 use rotorfdi_sim::{Effectiveness, Px4Mix};
@@ -63,15 +63,7 @@ fn a_px4_1_14_log_replays_with_its_setpoints_allocated_at_50_hz_and_no_flag() {
     let Some(monitor) = shipped_monitor_of("quadx") else {
         return;
     };
-    let path = dir.join(LOG);
-    let bytes = std::fs::read(&path).unwrap();
-    let done = replay_bytes(
-        &path.display().to_string(),
-        &bytes,
-        &monitor,
-        ReplayOptions::default(),
-    )
-    .unwrap();
+    let done = replay_with(&dir.join(LOG), &monitor, ReplayOptions::default());
     let summary = &done.summary;
     assert_eq!(summary.status, FileStatus::Replayed);
     assert_eq!(
@@ -92,12 +84,10 @@ fn a_forced_airframe_mismatch_allocates_no_setpoints_and_raises_no_flag() {
     let Some(monitor) = shipped_monitor_of("hexadecarotor") else {
         return;
     };
-    let path = dir.join(LOG);
-    let bytes = std::fs::read(&path).unwrap();
     let forced = ReplayOptions {
         force_airframe: true,
     };
-    let done = replay_bytes(&path.display().to_string(), &bytes, &monitor, forced).unwrap();
+    let done = replay_with(&dir.join(LOG), &monitor, forced);
     assert_eq!(done.summary.status, FileStatus::Replayed);
     // (Its 16-wide actuator_outputs still map, channel by channel, as before.)
     assert_ne!(

@@ -224,3 +224,15 @@ pub fn shipped_monitor_of(name: &str) -> Option<Monitor> {
     let airframe = rotorfdi_sim::Airframe::from_file(&airframe_path(name)).unwrap();
     Some(rotorfdi::detector::load_monitor(&weights, &airframe).unwrap())
 }
+
+/// Reads and replays the log at `path` through `monitor`; a read or replay error fails the
+/// test, naming the file.
+pub fn replay_with(
+    path: &Path,
+    monitor: &Monitor,
+    options: rotorfdi::replay::ReplayOptions,
+) -> rotorfdi::replay::FileReplay {
+    let bytes = std::fs::read(path).unwrap();
+    rotorfdi::replay::replay_bytes(&path.display().to_string(), &bytes, monitor, options)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}

@@ -186,23 +186,11 @@ fn allocated_commands(
     mix: &Px4Mix,
     out: &mut [f64],
 ) -> (Vec<Sample>, usize) {
-    let mut unmapped = 0;
-    let mut samples = Vec::with_capacity(records.len());
-    for record in records {
-        let sample = mix
-            .commands(
-                record.torque.map(f64::from),
-                record.thrust.map(f64::from),
-                out,
-            )
-            .then(|| CommandSample::new(seconds(record.time_us), out).ok())
-            .flatten();
-        match sample {
-            Some(c) => samples.push(Sample::Commands(c)),
-            None => unmapped += 1,
-        }
-    }
-    (samples, unmapped)
+    command_samples(records, out, |record, out| {
+        let torque = record.torque.map(f64::from);
+        let filled = mix.commands(torque, record.thrust.map(f64::from), out);
+        filled.then_some(record.time_us)
+    })
 }
 
 /// The stream's records as command samples (those that map), and how many did not.
@@ -216,13 +204,24 @@ fn stream_commands(
         OutputUnit::Pwm => Some(true),
         OutputUnit::Detect => None,
     };
+    command_samples(&stream.records, out, |record, out| {
+        map.commands(&record.values, pwm, out)
+            .then_some(record.time_us)
+    })
+}
+
+/// One command sample per record that `fill` turns into every rotor's command (it writes them
+/// into `out` and returns the record's time), and how many it could not.
+fn command_samples<R>(
+    records: &[R],
+    out: &mut [f64],
+    mut fill: impl FnMut(&R, &mut [f64]) -> Option<u64>,
+) -> (Vec<Sample>, usize) {
     let mut unmapped = 0;
-    let mut samples = Vec::with_capacity(stream.records.len());
-    for record in &stream.records {
-        let sample = map
-            .commands(&record.values, pwm, out)
-            .then(|| CommandSample::new(seconds(record.time_us), out).ok())
-            .flatten();
+    let mut samples = Vec::with_capacity(records.len());
+    for record in records {
+        let sample =
+            fill(record, out).and_then(|time_us| CommandSample::new(seconds(time_us), out).ok());
         match sample {
             Some(c) => samples.push(Sample::Commands(c)),
             None => unmapped += 1,

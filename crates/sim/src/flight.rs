@@ -212,8 +212,6 @@ pub struct Simulation {
     outbox: Vec<Published>,
     /// PX4's normalised mix of the nominal vehicle: what the demand is published through.
     px4_mix: Px4Mix,
-    /// The last cycle's `[T, τx, τy, τz]` demand to the allocator.
-    demand: [f64; 4],
 }
 
 /// Independent random streams drawn from one seed.
@@ -379,12 +377,6 @@ impl Simulation {
             next_yaw_step: 0,
             outbox: Vec::new(),
             px4_mix,
-            demand: [
-                trim.thrust_n,
-                trim.torque_n_m.x,
-                trim.torque_n_m.y,
-                trim.torque_n_m.z,
-            ],
             truth,
         })
     }
@@ -571,7 +563,6 @@ impl Simulation {
             .rate_controller
             .update(&self.rate_sp, &gyro, &self.saturated, control_dt);
         let demand = [self.target.thrust_n, torque.x, torque.y, torque.z];
-        self.demand = demand;
         let allocation = self.allocator.allocate(demand, &mut self.thrusts);
         for axis in 0..3 {
             let want = demand[axis + 1];
@@ -581,7 +572,7 @@ impl Simulation {
         for (c, u) in self.commands.iter_mut().zip(&self.thrusts) {
             *c = u.sqrt();
         }
-        self.publish(t);
+        self.publish(t, demand);
     }
 
     /// The share of full rotor speed the battery gives now: less as it discharges over the
@@ -644,7 +635,9 @@ impl Simulation {
         }
     }
 
-    fn publish(&mut self, t: f64) {
+    /// Publishes what is due at `t`; `demand` is this cycle's `[T, τx, τy, τz]` to the
+    /// allocator (the torque and thrust setpoints).
+    fn publish(&mut self, t: f64, demand: [f64; 4]) {
         let timestamp_us = self.truth.timestamp_us(t);
         let attitude_due = self.attitude_schedule.due(t, &mut self.publish_rng);
         if attitude_due {
@@ -698,7 +691,7 @@ impl Simulation {
         // 20-50 Hz staircase, which no autopilot streaming them at 50 Hz sends.
         if attitude_due {
             let sensors = &self.truth.world.sensors;
-            let (torque_setpoint, thrust_setpoint) = self.px4_mix.setpoints_of(self.demand);
+            let (torque_setpoint, thrust_setpoint) = self.px4_mix.setpoints_of(demand);
             self.outbox.push(Published::Motors(MotorSample {
                 timestamp_us,
                 commands: self

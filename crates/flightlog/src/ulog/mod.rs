@@ -157,6 +157,23 @@ fn named_fields<const N: usize>(layout: &Layout, names: [&str; N]) -> Option<[Fl
     fields.try_into().ok()
 }
 
+/// `(timestamp, xyz)` of every sample of `topic` (instance 0) that has both, sorted by time
+/// (stably), and how many did not.
+fn timed_vectors(file: &UlogFile<'_>, topic: &str) -> (Vec<(u64, [f32; VECTOR_LEN])>, u64) {
+    let mut unusable = 0;
+    let mut out = Vec::new();
+    for (layout, payload) in samples(file, topic) {
+        let time = layout.timestamp_field().and_then(|f| f.unsigned(payload));
+        let xyz = array_fields::<VECTOR_LEN>(layout, "xyz").and_then(|f| read_floats(&f, payload));
+        match (time, xyz) {
+            (Some(t), Some(xyz)) => out.push((t, xyz)),
+            _ => unusable += 1,
+        }
+    }
+    out.sort_by_key(|(t, _)| *t);
+    (out, unusable)
+}
+
 fn read_floats<const N: usize>(fields: &[FlatField; N], payload: &[u8]) -> Option<[f32; N]> {
     let mut out = [0.0; N];
     for (slot, field) in out.iter_mut().zip(fields) {
@@ -201,15 +218,7 @@ fn read_attitude(file: &UlogFile<'_>, data: &mut FlightData) {
         data.attitude_source = Some("vehicle_attitude (q, rollspeed/pitchspeed/yawspeed)".into());
         return;
     }
-    let mut rates: Vec<(u64, [f32; VECTOR_LEN])> = samples(file, "vehicle_angular_velocity")
-        .into_iter()
-        .filter_map(|(layout, payload)| {
-            let time = layout.timestamp_field()?.unsigned(payload)?;
-            let xyz = read_floats(&array_fields::<VECTOR_LEN>(layout, "xyz")?, payload)?;
-            Some((time, xyz))
-        })
-        .collect();
-    rates.sort_by_key(|(t, _)| *t);
+    let (rates, _) = timed_vectors(file, "vehicle_angular_velocity");
     if rates.is_empty() {
         data.attitude_source = Some("vehicle_attitude (q, no rates)".into());
     } else {

@@ -5,7 +5,7 @@
 //! default logging profile writes these at 50 Hz and `actuator_motors` at 10 Hz).
 
 use super::parse::UlogFile;
-use super::{VECTOR_LEN, array_fields, read_floats, samples};
+use super::{samples, timed_vectors};
 use crate::flight::{FlightData, OutputRecord, OutputStream, OutputUnit, pair_control_setpoints};
 
 /// The most array entries looked for (`ACTUATOR_OUTPUT_STATUS`'s width; PX4 logs 12 and 16).
@@ -60,29 +60,14 @@ pub(super) fn read_outputs(file: &UlogFile<'_>, data: &mut FlightData) {
     }
 }
 
-/// `(timestamp, xyz)` of every usable sample of `topic`, sorted by time; the unusable ones are
-/// counted.
-fn vectors(file: &UlogFile<'_>, topic: &str, unusable: &mut u64) -> Vec<(u64, [f32; VECTOR_LEN])> {
-    let mut out = Vec::new();
-    for (layout, payload) in samples(file, topic) {
-        let time = layout.timestamp_field().and_then(|f| f.unsigned(payload));
-        let xyz = array_fields::<VECTOR_LEN>(layout, "xyz").and_then(|f| read_floats(&f, payload));
-        match (time, xyz) {
-            (Some(t), Some(xyz)) => out.push((t, xyz)),
-            _ => *unusable += 1,
-        }
-    }
-    out.sort_by_key(|(t, _)| *t);
-    out.dedup_by_key(|(t, _)| *t);
-    out
-}
-
 /// The torque setpoints paired with the thrust setpoints (see
 /// [`crate::flight::pair_control_setpoints`]).
 pub(super) fn read_control_setpoints(file: &UlogFile<'_>, data: &mut FlightData) {
-    let mut unusable = 0_u64;
-    let torque = vectors(file, "vehicle_torque_setpoint", &mut unusable);
-    let thrust = vectors(file, "vehicle_thrust_setpoint", &mut unusable);
+    let (mut torque, bad_torque) = timed_vectors(file, "vehicle_torque_setpoint");
+    let (mut thrust, bad_thrust) = timed_vectors(file, "vehicle_thrust_setpoint");
+    torque.dedup_by_key(|(t, _)| *t);
+    thrust.dedup_by_key(|(t, _)| *t);
+    let unusable = bad_torque + bad_thrust;
     if unusable > 0 {
         data.skipped += unusable;
         data.warnings.push(format!(
