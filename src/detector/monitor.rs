@@ -139,6 +139,8 @@ pub struct Monitor {
     commands: Option<Detector>,
     /// Whether the with-commands cascade holds steps since its last restart.
     commands_fed: bool,
+    /// Whether the with-commands set reads the torque-mismatch columns (found once, when added).
+    commands_need_torque: bool,
     /// The set whose events are handed out and whose flags count.
     active: InputSet,
     /// Which autopilot output drives which rotor: how front ends turn an output stream into
@@ -174,6 +176,7 @@ impl Monitor {
             detector,
             commands: None,
             commands_fed: false,
+            commands_need_torque: false,
             active: InputSet::Attitude,
             output_map: rotorfdi_sim::OutputMap::default(),
             airframe: None,
@@ -209,6 +212,7 @@ impl Monitor {
                 expected_hz: self.detector.rate_hz(),
             });
         }
+        self.commands_need_torque = commands.reads_torque_mismatch();
         self.commands = Some(commands);
         Ok(self)
     }
@@ -225,6 +229,14 @@ impl Monitor {
     pub fn with_airframe(mut self, airframe: rotorfdi_sim::Airframe) -> Monitor {
         self.output_map = airframe.outputs.clone();
         let b = rotorfdi_sim::Effectiveness::from_airframe(&airframe);
+        // The torque-mismatch columns, built exactly as training builds them
+        // (`rotorfdi_train::torque_model_of`): the airframe's nominal thrust curve.
+        let torque = rotorfdi_residual::TorqueModel::new(
+            &b.angular_acceleration_columns(&airframe),
+            airframe.outputs.thrust_expo,
+            airframe.mean_motor_time_constant_s(),
+        );
+        self.pipeline.set_torque_model(torque.ok());
         if b.rotor_count() == self.detector.partition().rotor_count {
             self.severity = Some(SeverityEstimator::new(
                 &b,
@@ -386,8 +398,11 @@ impl Monitor {
             return;
         };
         let rotors = commands.partition().rotor_count;
+        // A set that reads the torque mismatch is blind without the airframe's torque model
+        // (its columns would be 0): it never runs then, and the attitude set decides.
+        let usable = self.pipeline.torque_model().is_some() || !self.commands_need_torque;
         let with_commands = match event {
-            PipelineEvent::Step(step) if step.commands.covers(rotors) => {
+            PipelineEvent::Step(step) if usable && step.commands.covers(rotors) => {
                 self.commands_fed = true;
                 Some(commands.update(event))
             }

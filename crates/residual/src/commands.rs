@@ -110,6 +110,9 @@ pub struct CommandColumns {
     /// input, but what turns the spreads back into commands, e.g. for a severity estimate.
     #[serde(default)]
     pub mean: f32,
+    /// `torque_mismatch_roll/pitch/yaw`, rad/s² ([`crate::torque`]); 0 without a torque model.
+    #[serde(default)]
+    pub torque_mismatch: [f32; 3],
 }
 
 impl CommandColumns {
@@ -119,11 +122,22 @@ impl CommandColumns {
         spread: [0.0; MAX_COMMANDS],
         change: [0.0; MAX_COMMANDS],
         mean: 0.0,
+        torque_mismatch: [0.0; 3],
     };
 
     /// Whether the step carries commands for exactly `rotors` rotors.
     pub fn covers(&self, rotors: usize) -> bool {
         self.count as usize == rotors && rotors > 0
+    }
+
+    /// The commands themselves, rebuilt from the mean and the spreads, into `out` (rotor 1
+    /// first); returns how many.
+    pub fn commands_into(&self, out: &mut [f32; MAX_COMMANDS]) -> usize {
+        let n = self.count as usize;
+        for (slot, spread) in out.iter_mut().zip(&self.spread[..n]) {
+            *slot = self.mean * (1.0 + spread);
+        }
+        n
     }
 }
 

@@ -51,6 +51,13 @@
 //! tells a rotor from its coaxial partner is read against it. Holding position
 //! in wind or flying forward, the tilt is what says where the air comes from.
 //!
+//! Steps with motor commands ([`commands`]) also carry each rotor's command spread and its
+//! change, and, when the pipeline was given the airframe's [`TorqueModel`]
+//! ([`ResidualPipeline::set_torque_model`]), three *torque mismatches*: the angular
+//! acceleration the commands asked for and the gyro did not see ([`torque`]). Newton holds on
+//! every vehicle under every controller, so a manoeuvre leaves none and a lost rotor leaves its
+//! own torque: its arm's direction in roll and pitch, its spin's sign in yaw.
+//!
 //! **Fallback:** when a measured source carries no body rates (either of the
 //! two samples bracketing a grid point lacks them), the measured Euler rates
 //! are computed exactly like the setpoint's: the backward difference of the
@@ -103,6 +110,7 @@ mod offline;
 mod pipeline;
 mod resample;
 mod ring;
+pub mod torque;
 pub mod tracking;
 mod window;
 
@@ -114,6 +122,7 @@ pub use pipeline::{
     MAX_RATE_HZ, MeasuredSample, PipelineConfig, PipelineEvent, ResetReason, ResidualPipeline,
     SetpointSample, Stream,
 };
+pub use torque::{TorqueModel, TorqueModelError};
 pub use window::{SpecError, Window, WindowSpec, reads_commands};
 
 use serde::{Deserialize, Serialize};
@@ -146,6 +155,9 @@ pub enum Feature {
     Command(u8),
     /// `command_change_N`: rotor N's spread minus its recent average.
     CommandChange(u8),
+    /// `torque_mismatch_roll/pitch/yaw` (axis 0, 1, 2): the angular acceleration the commands
+    /// asked for and the vehicle did not get ([`torque`]).
+    TorqueMismatch(u8),
 }
 
 impl Feature {
@@ -180,6 +192,21 @@ impl Feature {
             .collect()
     }
 
+    /// The three torque-mismatch columns, roll first.
+    pub const TORQUE_MISMATCH: [Feature; 3] = [
+        Feature::TorqueMismatch(0),
+        Feature::TorqueMismatch(1),
+        Feature::TorqueMismatch(2),
+    ];
+
+    /// Whether the column exists only on steps with motor commands.
+    pub const fn needs_commands(self) -> bool {
+        matches!(
+            self,
+            Feature::Command(_) | Feature::CommandChange(_) | Feature::TorqueMismatch(_)
+        )
+    }
+
     /// The rotor (0-based) a command column reads, `None` for the attitude features.
     pub const fn rotor(self) -> Option<usize> {
         match self {
@@ -209,6 +236,9 @@ impl Feature {
             Feature::CommandChange(i) => {
                 return format!("command_change_{}", i as usize + 1).into();
             }
+            Feature::TorqueMismatch(0) => "torque_mismatch_roll",
+            Feature::TorqueMismatch(1) => "torque_mismatch_pitch",
+            Feature::TorqueMismatch(_) => "torque_mismatch_yaw",
         };
         fixed.into()
     }
@@ -226,7 +256,10 @@ impl Feature {
         if let Some(digits) = name.strip_prefix("command_") {
             return rotor(digits).map(Feature::Command);
         }
-        Feature::ALL.into_iter().find(|f| f.name() == name)
+        Feature::ALL
+            .into_iter()
+            .chain(Feature::TORQUE_MISMATCH)
+            .find(|f| f.name() == name)
     }
 
     /// [`Feature::from_name`] for names read from metadata or a command line: an unknown name
@@ -241,13 +274,14 @@ impl Feature {
         names.push(format!(
             "command_N, command_change_N (N = 1..={MAX_COMMANDS})"
         ));
+        names.extend(Feature::TORQUE_MISMATCH.map(|f| f.name().into_owned()));
         names.join(", ")
     }
 
     /// Column of an attitude feature in [`ResidualStep::features`]; `None` for command columns.
     pub const fn index(self) -> Option<usize> {
         match self {
-            Feature::Command(_) | Feature::CommandChange(_) => None,
+            Feature::Command(_) | Feature::CommandChange(_) | Feature::TorqueMismatch(_) => None,
             // Fieldless variants come first, so the discriminant is the column.
             Feature::Roll => Some(0),
             Feature::Pitch => Some(1),
@@ -267,11 +301,14 @@ impl Feature {
     }
 
     /// The flat column of this feature in [`ResidualStep::columns`]: the attitude features,
-    /// then [`MAX_COMMANDS`] spreads, then as many changes.
+    /// then [`MAX_COMMANDS`] spreads, then as many changes, then the three torque mismatches.
     pub const fn column(self) -> usize {
         match self {
             Feature::Command(i) => FEATURE_COUNT + i as usize,
             Feature::CommandChange(i) => FEATURE_COUNT + MAX_COMMANDS + i as usize,
+            Feature::TorqueMismatch(axis) => {
+                FEATURE_COUNT + 2 * MAX_COMMANDS + if axis < 2 { axis as usize } else { 2 }
+            }
             other => match other.index() {
                 Some(i) => i,
                 None => 0,
@@ -281,7 +318,7 @@ impl Feature {
 }
 
 /// Width of [`ResidualStep::columns`].
-pub const COLUMN_COUNT: usize = FEATURE_COUNT + 2 * MAX_COMMANDS;
+pub const COLUMN_COUNT: usize = FEATURE_COUNT + 2 * MAX_COMMANDS + 3;
 
 impl TryFrom<String> for Feature {
     type Error = SpecError;
@@ -337,6 +374,9 @@ impl ResidualStep {
         match feature {
             Feature::Command(i) => command(&self.commands.spread, i),
             Feature::CommandChange(i) => command(&self.commands.change, i),
+            Feature::TorqueMismatch(axis) if self.commands.count > 0 => {
+                self.commands.torque_mismatch[(axis as usize).min(2)]
+            }
             other => other.index().map_or(0.0, |i| self.features[i]),
         }
     }
@@ -349,6 +389,10 @@ impl ResidualStep {
         out[FEATURE_COUNT..FEATURE_COUNT + n].copy_from_slice(&self.commands.spread[..n]);
         out[FEATURE_COUNT + MAX_COMMANDS..FEATURE_COUNT + MAX_COMMANDS + n]
             .copy_from_slice(&self.commands.change[..n]);
+        if n > 0 {
+            let first = Feature::TorqueMismatch(0).column();
+            out[first..first + 3].copy_from_slice(&self.commands.torque_mismatch);
+        }
         out
     }
 }

@@ -6,6 +6,7 @@ use crate::pipeline::{
     ConfigError, Counters, MAX_GRID_INDEX, MeasuredSample, PipelineConfig, PipelineEvent,
     ResidualPipeline, SetpointSample,
 };
+use crate::torque::TorqueModel;
 use std::ops::Range;
 
 /// Merge both recorded streams by time, drive one [`ResidualPipeline`] with
@@ -33,19 +34,22 @@ pub fn residuals_with_counters(
     setpoints: &[SetpointSample],
     config: PipelineConfig,
 ) -> Result<(Vec<PipelineEvent>, Counters), ConfigError> {
-    residuals_with_commands(measured, setpoints, &[], config)
+    residuals_with_commands(measured, setpoints, &[], config, None)
 }
 
 /// [`residuals_with_counters`] with the optional motor-command stream merged in as well
 /// (epoch by epoch like the others; on equal times measured, then setpoint, then commands,
-/// the order an autopilot publishes them in one control cycle).
+/// the order an autopilot publishes them in one control cycle). `torque` is the airframe's
+/// torque model for the torque-mismatch columns ([`ResidualPipeline::set_torque_model`]).
 pub fn residuals_with_commands(
     measured: &[MeasuredSample],
     setpoints: &[SetpointSample],
     commands: &[CommandSample],
     config: PipelineConfig,
+    torque: Option<TorqueModel>,
 ) -> Result<(Vec<PipelineEvent>, Counters), ConfigError> {
     let mut pipeline = ResidualPipeline::new(config)?;
+    pipeline.set_torque_model(torque);
     let mut events = Vec::new();
     let times: [Vec<f64>; 3] = [
         measured.iter().map(|s| s.time_s).collect(),

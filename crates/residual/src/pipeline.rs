@@ -3,9 +3,10 @@
 //! [`ResidualStep`]s on the grid.
 
 use crate::attitude::{Attitude, AttitudeError, wrap_angle};
-use crate::commands::{CommandColumns, CommandSample, CommandTracker};
+use crate::commands::{CommandColumns, CommandSample, CommandTracker, MAX_COMMANDS};
 use crate::resample::{GridValue, StreamResampler, StreamSample, grid_time};
 use crate::ring::FixedRing;
+use crate::torque::{TorqueModel, TorqueTracker};
 use crate::tracking::TrackingModel;
 use crate::{FEATURE_COUNT, Feature, ResidualStep};
 use serde::{Deserialize, Serialize};
@@ -235,6 +236,8 @@ pub struct ResidualPipeline {
     tracking: TrackingModel,
     /// The held motor commands (the command columns).
     commands: CommandTracker,
+    /// The torque-mismatch columns' filters and the airframe's torque model, if given.
+    torque: TorqueTracker,
 }
 
 /// Whether a setpoint's thrust says the vehicle is not flying. A non-finite thrust is not
@@ -272,7 +275,19 @@ impl ResidualPipeline {
             segment_has_steps: false,
             tracking: TrackingModel::new(config.rate_hz),
             commands: CommandTracker::new(config.rate_hz),
+            torque: TorqueTracker::new(config.rate_hz),
         })
+    }
+
+    /// Gives the pipeline the airframe's torque model, so that steps with commands carry the
+    /// torque-mismatch columns ([`crate::torque`]); without one they are 0.
+    pub fn set_torque_model(&mut self, model: Option<TorqueModel>) {
+        self.torque.set_model(model);
+    }
+
+    /// The torque model given with [`ResidualPipeline::set_torque_model`].
+    pub fn torque_model(&self) -> Option<&TorqueModel> {
+        self.torque.model()
     }
 
     pub fn config(&self) -> &PipelineConfig {
@@ -342,6 +357,7 @@ impl ResidualPipeline {
         self.segment_has_steps = false;
         self.tracking.clear();
         self.commands.clear();
+        self.torque.break_history();
     }
 
     fn validate(
@@ -548,7 +564,12 @@ impl ResidualPipeline {
             });
         }
         let time_s = grid_time(measured.index, self.config.rate_hz);
-        let commands: CommandColumns = self.commands.columns_at(time_s, self.config.max_gap_s);
+        let mut commands: CommandColumns = self.commands.columns_at(time_s, self.config.max_gap_s);
+        let mut held = [0.0f32; MAX_COMMANDS];
+        let n = commands.commands_into(&mut held);
+        commands.torque_mismatch = self
+            .torque
+            .step(&held[..n], measured.angles, measured.rates);
         if commands.count > 0 {
             self.counters.command_steps += 1;
         }
@@ -584,6 +605,7 @@ impl ResidualPipeline {
         }
         self.tracking.break_history();
         self.commands.break_history();
+        self.torque.break_history();
     }
 
     fn latest_time(&self) -> f64 {

@@ -9,7 +9,7 @@ use crate::{FEATURE_COUNT, Feature, ResidualStep};
 
 /// Whether a spec reads motor-command columns (and so needs steps that carry them).
 pub fn reads_commands(features: &[Feature]) -> bool {
-    features.iter().any(|f| f.rotor().is_some())
+    features.iter().any(|f| f.needs_commands())
 }
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

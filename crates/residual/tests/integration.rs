@@ -7,3 +7,4 @@ mod common;
 mod properties;
 mod residuals;
 mod segments;
+mod torque;

@@ -65,6 +65,22 @@ impl Effectiveness {
         )
     }
 
+    /// Each rotor's `[roll, pitch, yaw]` angular acceleration at full thrust share, rad/s²:
+    /// its torque column divided by the airframe's principal inertia (`J⁻¹·B`, `J` diagonal
+    /// as the airframe file gives it). What the torque-mismatch columns compare the gyro with.
+    pub fn angular_acceleration_columns(&self, airframe: &Airframe) -> Vec<[f64; 3]> {
+        let [jx, jy, jz] = airframe.inertia_kg_m2;
+        (0..self.rotor_count())
+            .map(|i| {
+                [
+                    self.matrix[(ROLL, i)] / jx,
+                    self.matrix[(PITCH, i)] / jy,
+                    self.matrix[(YAW, i)] / jz,
+                ]
+            })
+            .collect()
+    }
+
     /// The faulted matrix `B_f = B·diag(¬f)` (eq. 15): failed rotors' columns are zero.
     /// `failed` must have one entry per rotor; missing entries count as healthy.
     pub fn faulted(&self, failed: &[bool]) -> Self {

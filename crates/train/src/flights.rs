@@ -7,7 +7,7 @@ use indicatif::ProgressBar;
 use rand::RngExt;
 use rotorfdi_residual::{
     Attitude, COLUMN_COUNT, CommandSample, MeasuredSample, PipelineConfig, PipelineEvent,
-    SetpointSample, residuals_with_commands,
+    SetpointSample, TorqueModel, residuals_with_commands,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, Flight, Partition, Scenario, SimOptions};
 use rotorfdi_sim::{Simulation, flight};
@@ -311,7 +311,7 @@ pub fn simulate_flight(
         spec: *spec,
         fault,
         usable_from_s: clock_seconds(flight.truth.timestamp_us(config.warmup_s)),
-        segments: flight_segments(&flight, config.pipeline)?,
+        segments: flight_segments(&flight, config.pipeline, torque_model_of(airframe))?,
     })
 }
 
@@ -332,11 +332,21 @@ fn clock_seconds(timestamp_us: u64) -> f64 {
     timestamp_us as f64 * 1e-6
 }
 
+/// The torque model the detector builds from the same airframe file (the airframe's nominal
+/// thrust curve, not the flight's drawn one: the detector does not know the vehicle's either).
+pub fn torque_model_of(airframe: &Airframe) -> Option<TorqueModel> {
+    let columns = Effectiveness::from_airframe(airframe).angular_acceleration_columns(airframe);
+    let expo = airframe.outputs.thrust_expo;
+    TorqueModel::new(&columns, expo, airframe.mean_motor_time_constant_s()).ok()
+}
+
 /// Converts the simulator's published streams and runs them through `residuals_of`, the same
-/// pipeline the detector runs, cutting the result into segments at every reset.
+/// pipeline the detector runs, cutting the result into segments at every reset. `torque`:
+/// the airframe's torque model ([`torque_model_of`]) for the torque-mismatch columns.
 pub fn flight_segments(
     flight: &Flight,
     pipeline: PipelineConfig,
+    torque: Option<TorqueModel>,
 ) -> Result<Vec<Segment>, TrainError> {
     let measured: Vec<MeasuredSample> = flight
         .attitude
@@ -366,7 +376,7 @@ pub fn flight_segments(
         .iter()
         .filter_map(|m| CommandSample::new(clock_seconds(m.timestamp_us), &m.commands).ok())
         .collect();
-    let (events, _) = residuals_with_commands(&measured, &setpoints, &commands, pipeline)?;
+    let (events, _) = residuals_with_commands(&measured, &setpoints, &commands, pipeline, torque)?;
     for event in events {
         match event {
             PipelineEvent::Step(step) => {

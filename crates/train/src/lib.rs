@@ -145,7 +145,7 @@ pub use export::{digest_hex, export_model, git_commit, model_meta};
 pub use flights::{
     EVALUATION_SEED_BIT, FaultTiming, FlightFeatures, FlightSet, FlightSpec, Segment,
     assign_splits, flight_segments, generate_flights, plan_flights, scenario_rotation,
-    simulate_flight, training_flight_seed,
+    simulate_flight, torque_model_of, training_flight_seed,
 };
 pub use metrics::{ClassMetrics, Metrics};
 #[cfg(feature = "training")]

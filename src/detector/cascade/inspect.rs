@@ -114,6 +114,23 @@ impl Detector {
             .flat_map(|stage| stage.members.iter().map(|m| &m.model))
     }
 
+    /// Whether any model reads the torque-mismatch columns, which only a pipeline given the
+    /// airframe's torque model computes ([`rotorfdi_residual::TorqueModel`]).
+    pub fn reads_torque_mismatch(&self) -> bool {
+        let reads = |model: &Model| {
+            model.meta().features.iter().any(|name| {
+                rotorfdi_residual::Feature::from_name(name)
+                    .is_some_and(|f| matches!(f, rotorfdi_residual::Feature::TorqueMismatch(_)))
+            })
+        };
+        self.region_models().any(reads)
+            || self
+                .locators
+                .iter()
+                .flat_map(|stage| stage.members.iter())
+                .any(|m| reads(&m.model))
+    }
+
     /// Steps after a (segment) reset until every window is full and classification starts.
     pub fn steps_to_ready(&self) -> usize {
         self.locators
