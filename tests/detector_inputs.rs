@@ -341,3 +341,26 @@ fn the_attitude_set_on_standby_runs_no_model_and_votes_from_the_step_it_takes_ov
     );
     assert_eq!(decided(&events), [motor]);
 }
+
+#[test]
+fn a_commands_set_reading_the_torque_mismatch_never_runs_without_the_airframe() {
+    // Without the airframe's torque model the pipeline leaves the torque-mismatch columns at
+    // 0, which such a set would read as "healthy" (or worse) whatever happened.
+    let attitude = Rig::hexadecarotor();
+    let commands = Rig::reading("hexadecarotor", "torque_mismatch_roll", "command_2");
+    let healthy = commands_with_spreads(ROTORS, 0.0, 0.0);
+    let quiet = (attitude.roll_for(None), 0.0);
+    let run = |mut monitor: Monitor| {
+        let mut events = Vec::new();
+        for k in 0..40 {
+            push_step(&mut monitor, k, quiet, Some(&healthy));
+            drain(&mut monitor, &mut events);
+        }
+        (monitor.inputs(), input_changes(&events))
+    };
+    let blind = monitor(&attitude, &commands);
+    assert_eq!(run(blind), (InputSet::Attitude, vec![]));
+    let airframe = rotorfdi_sim::Airframe::from_file(&airframe_path("hexadecarotor")).unwrap();
+    let seeing = monitor(&attitude, &commands).with_airframe(airframe);
+    assert_eq!(run(seeing), (InputSet::Commands, vec![InputSet::Commands]));
+}
