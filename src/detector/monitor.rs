@@ -496,6 +496,8 @@ impl Monitor {
 
     /// Sets the thrust curve of the vehicle's motor commands (`u = (1 − e)·c + e·c²`, see
     /// [`rotorfdi_sim::OutputMap::thrust_expo`]) that the severity estimate reads them through.
+    /// The torque-mismatch columns keep the airframe file's curve, the one training used (near
+    /// half command every curve has a slope near 1, and the columns drop a constant offset).
     pub fn set_thrust_expo(&mut self, thrust_expo: f64) {
         self.output_map.thrust_expo = thrust_expo;
         if let Some(severity) = self.severity.as_mut() {
