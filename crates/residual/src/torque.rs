@@ -129,6 +129,8 @@ struct State {
 pub(crate) struct TorqueTracker {
     model: Option<TorqueModel>,
     dt: f64,
+    /// Per-step smoothing of the motor lag, the mismatch low-pass and its average.
+    alphas: [f64; 3],
     state: Option<State>,
 }
 
@@ -157,11 +159,15 @@ impl TorqueTracker {
         TorqueTracker {
             model: None,
             dt: 1.0 / rate_hz,
+            alphas: [1.0; 3],
             state: None,
         }
     }
 
     pub(crate) fn set_model(&mut self, model: Option<TorqueModel>) {
+        let motor_tau = model.map_or(0.0, |m| m.motor_time_constant_s);
+        self.alphas =
+            [motor_tau, MISMATCH_TAU_S, COMMAND_CHANGE_TAU_S].map(|tau| smoothing(self.dt, tau));
         self.model = model;
         self.state = None;
     }
@@ -192,9 +198,7 @@ impl TorqueTracker {
             });
             return [0.0; 3];
         };
-        let motor = smoothing(self.dt, model.motor_time_constant_s);
-        let fast = smoothing(self.dt, MISMATCH_TAU_S);
-        let slow = smoothing(self.dt, COMMAND_CHANGE_TAU_S);
+        let [motor, fast, slow] = self.alphas;
         let mut out = [0.0f32; 3];
         for axis in 0..3 {
             state.lagged[axis] += motor * (commanded[axis] - state.lagged[axis]);
