@@ -229,13 +229,10 @@ impl Monitor {
     pub fn with_airframe(mut self, airframe: rotorfdi_sim::Airframe) -> Monitor {
         self.output_map = airframe.outputs.clone();
         let b = rotorfdi_sim::Effectiveness::from_airframe(&airframe);
-        // The torque-mismatch columns, built exactly as training builds them
-        // (`rotorfdi_train::torque_model_of`): the airframe's nominal thrust curve.
-        let torque = rotorfdi_residual::TorqueModel::new(
-            &b.angular_acceleration_columns(&airframe),
-            airframe.outputs.thrust_expo,
-            airframe.mean_motor_time_constant_s(),
-        );
+        // The torque-mismatch columns, from the inputs training derives them from too.
+        let t = rotorfdi_sim::TorqueInputs::of(&airframe);
+        let torque =
+            rotorfdi_residual::TorqueModel::new(&t.accel, t.thrust_expo, t.motor_time_constant_s);
         self.pipeline.set_torque_model(torque.ok());
         if b.rotor_count() == self.detector.partition().rotor_count {
             self.severity = Some(SeverityEstimator::new(

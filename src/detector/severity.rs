@@ -201,8 +201,7 @@ impl SeverityEstimator {
     }
 
     fn thrust_share(&self, command: f64) -> f64 {
-        let c = command.max(0.0);
-        (1.0 - self.thrust_expo) * c + self.thrust_expo * c * c
+        rotorfdi_residual::torque::thrust_share(command.max(0.0), self.thrust_expo)
     }
 
     /// The remaining effectiveness (0 = no thrust, 1 = healthy) of `motor` (1-based) from the

@@ -565,11 +565,13 @@ impl ResidualPipeline {
         }
         let time_s = grid_time(measured.index, self.config.rate_hz);
         let mut commands: CommandColumns = self.commands.columns_at(time_s, self.config.max_gap_s);
-        let mut held = [0.0f32; MAX_COMMANDS];
-        let n = commands.commands_into(&mut held);
-        commands.torque_mismatch = self
-            .torque
-            .step(&held[..n], measured.angles, measured.rates);
+        if self.torque.model().is_some() {
+            let mut held = [0.0f32; MAX_COMMANDS];
+            let n = commands.commands_into(&mut held);
+            commands.torque_mismatch =
+                self.torque
+                    .step(&held[..n], measured.angles, measured.rates);
+        }
         if commands.count > 0 {
             self.counters.command_steps += 1;
         }

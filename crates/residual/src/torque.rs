@@ -39,6 +39,13 @@ use crate::commands::{COMMAND_CHANGE_TAU_S, MAX_COMMANDS};
 /// onset, long enough to average five 50 Hz differences.
 pub const MISMATCH_TAU_S: f64 = 0.1;
 
+/// A command's thrust share through the thrust curve `u = (1 − e)·c + e·c²` (PX4's
+/// `actuator_motors` are thrust, `e` = 0; ArduPilot's PWM follows `MOT_THST_EXPO`). No clamping:
+/// each caller decides what range of commands it trusts.
+pub fn thrust_share(command: f64, thrust_expo: f64) -> f64 {
+    (1.0 - thrust_expo) * command + thrust_expo * command * command
+}
+
 /// What each rotor's thrust does to the body's angular acceleration, from the airframe.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueModel {
@@ -102,11 +109,9 @@ impl TorqueModel {
 
     /// The angular acceleration the commands ask for, rad/s² (roll, pitch, yaw).
     fn commanded(&self, commands: &[f32]) -> [f64; 3] {
-        let e = self.thrust_expo;
         let mut out = [0.0; 3];
         for (a, &c) in self.accel.iter().zip(commands) {
-            let c = f64::from(c).clamp(0.0, 1.0);
-            let u = (1.0 - e) * c + e * c * c;
+            let u = thrust_share(f64::from(c).clamp(0.0, 1.0), self.thrust_expo);
             for axis in 0..3 {
                 out[axis] += f64::from(a[axis]) * u;
             }

@@ -108,12 +108,6 @@ impl Airframe {
         Matrix3::from_diagonal(&Vector3::from(self.inertia_kg_m2))
     }
 
-    /// The rotors' mean motor time constant, seconds (0 without rotors).
-    pub fn mean_motor_time_constant_s(&self) -> f64 {
-        let n = self.rotor.len().max(1) as f64;
-        self.rotor.iter().map(|r| r.time_constant_s).sum::<f64>() / n
-    }
-
     /// Sum of every rotor's maximum thrust, newtons.
     pub fn max_total_thrust_n(&self) -> f64 {
         self.rotor.iter().map(Rotor::max_thrust_n).sum()

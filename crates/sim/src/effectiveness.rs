@@ -23,6 +23,50 @@ pub const PITCH: usize = 2;
 /// Row of `B` holding yaw torque.
 pub const YAW: usize = 3;
 
+/// What the detector's torque-mismatch columns need from an airframe (the arguments of
+/// `rotorfdi_residual::TorqueModel::new`), derived in this one place so that training and the
+/// detector build the same model ([`TorqueInputs::of`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueInputs {
+    /// Each rotor's `[roll, pitch, yaw]` angular acceleration at full thrust share, rad/s²:
+    /// its torque column of `B` divided by the airframe's principal inertia (`J⁻¹·B`, `J`
+    /// diagonal as the airframe file gives it).
+    pub accel: Vec<[f64; 3]>,
+    /// The airframe file's thrust curve of the commands: the nominal one, not a flight's or a
+    /// vehicle's own (training cannot know the vehicle's either).
+    pub thrust_expo: f64,
+    /// The rotors' mean motor time constant, seconds (0 without rotors).
+    pub motor_time_constant_s: f64,
+}
+
+impl TorqueInputs {
+    /// The inputs for `airframe`.
+    pub fn of(airframe: &Airframe) -> TorqueInputs {
+        let b = Effectiveness::from_airframe(airframe);
+        let [jx, jy, jz] = airframe.inertia_kg_m2;
+        let accel = (0..b.rotor_count())
+            .map(|i| {
+                [
+                    b.matrix[(ROLL, i)] / jx,
+                    b.matrix[(PITCH, i)] / jy,
+                    b.matrix[(YAW, i)] / jz,
+                ]
+            })
+            .collect();
+        let n = airframe.rotor.len().max(1) as f64;
+        TorqueInputs {
+            accel,
+            thrust_expo: airframe.outputs.thrust_expo,
+            motor_time_constant_s: airframe
+                .rotor
+                .iter()
+                .map(|r| r.time_constant_s)
+                .sum::<f64>()
+                / n,
+        }
+    }
+}
+
 /// The 4×N control-effectiveness matrix of an airframe.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Effectiveness {
@@ -63,22 +107,6 @@ impl Effectiveness {
             self.matrix[(PITCH, index)],
             self.matrix[(YAW, index)],
         )
-    }
-
-    /// Each rotor's `[roll, pitch, yaw]` angular acceleration at full thrust share, rad/s²:
-    /// its torque column divided by the airframe's principal inertia (`J⁻¹·B`, `J` diagonal
-    /// as the airframe file gives it). What the torque-mismatch columns compare the gyro with.
-    pub fn angular_acceleration_columns(&self, airframe: &Airframe) -> Vec<[f64; 3]> {
-        let [jx, jy, jz] = airframe.inertia_kg_m2;
-        (0..self.rotor_count())
-            .map(|i| {
-                [
-                    self.matrix[(ROLL, i)] / jx,
-                    self.matrix[(PITCH, i)] / jy,
-                    self.matrix[(YAW, i)] / jz,
-                ]
-            })
-            .collect()
     }
 
     /// The faulted matrix `B_f = B·diag(¬f)` (eq. 15): failed rotors' columns are zero.

@@ -86,7 +86,7 @@ pub mod wind;
 use std::path::{Path, PathBuf};
 
 pub use airframe::{Airframe, Rotor, Spin};
-pub use effectiveness::{Effectiveness, Partition, Region};
+pub use effectiveness::{Effectiveness, Partition, Region, TorqueInputs};
 pub use faults::{Fault, FaultKind, PartialFailureFamily};
 pub use flight::{Flight, GroundTruth, Published, SimOptions, Simulation};
 pub use outputs::OutputMap;

@@ -9,7 +9,9 @@ use rotorfdi_residual::{
     Attitude, COLUMN_COUNT, CommandSample, MeasuredSample, PipelineConfig, PipelineEvent,
     SetpointSample, TorqueModel, residuals_with_commands,
 };
-use rotorfdi_sim::{Airframe, Effectiveness, Flight, Partition, Scenario, SimOptions};
+use rotorfdi_sim::{
+    Airframe, Effectiveness, Flight, Partition, Scenario, SimOptions, TorqueInputs,
+};
 use rotorfdi_sim::{Simulation, flight};
 use serde::Serialize;
 
@@ -332,12 +334,11 @@ fn clock_seconds(timestamp_us: u64) -> f64 {
     timestamp_us as f64 * 1e-6
 }
 
-/// The torque model the detector builds from the same airframe file (the airframe's nominal
-/// thrust curve, not the flight's drawn one: the detector does not know the vehicle's either).
+/// The torque model the detector builds from the same airframe file ([`TorqueInputs`]: the
+/// airframe's nominal thrust curve, not the flight's drawn one).
 pub fn torque_model_of(airframe: &Airframe) -> Option<TorqueModel> {
-    let columns = Effectiveness::from_airframe(airframe).angular_acceleration_columns(airframe);
-    let expo = airframe.outputs.thrust_expo;
-    TorqueModel::new(&columns, expo, airframe.mean_motor_time_constant_s()).ok()
+    let t = TorqueInputs::of(airframe);
+    TorqueModel::new(&t.accel, t.thrust_expo, t.motor_time_constant_s).ok()
 }
 
 /// Converts the simulator's published streams and runs them through `residuals_of`, the same

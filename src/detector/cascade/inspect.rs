@@ -117,18 +117,13 @@ impl Detector {
     /// Whether any model reads the torque-mismatch columns, which only a pipeline given the
     /// airframe's torque model computes ([`rotorfdi_residual::TorqueModel`]).
     pub fn reads_torque_mismatch(&self) -> bool {
-        let reads = |model: &Model| {
-            model.meta().features.iter().any(|name| {
-                rotorfdi_residual::Feature::from_name(name)
-                    .is_some_and(|f| matches!(f, rotorfdi_residual::Feature::TorqueMismatch(_)))
-            })
-        };
-        self.region_models().any(reads)
-            || self
-                .locators
-                .iter()
-                .flat_map(|stage| stage.members.iter())
-                .any(|m| reads(&m.model))
+        let region = self.region.members.iter().map(|m| &m.window);
+        let locators =
+            (self.locators.iter()).flat_map(|stage| stage.members.iter().map(|m| &m.window));
+        region.chain(locators).any(|window| {
+            (window.spec().features.iter())
+                .any(|f| matches!(f, rotorfdi_residual::Feature::TorqueMismatch(_)))
+        })
     }
 
     /// Steps after a (segment) reset until every window is full and classification starts.
