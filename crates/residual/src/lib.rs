@@ -106,6 +106,7 @@
 
 pub mod attitude;
 pub mod commands;
+mod fit;
 mod offline;
 mod pipeline;
 mod resample;

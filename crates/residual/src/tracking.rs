@@ -19,10 +19,12 @@
 //!
 //! # Cost and determinism
 //! Fixed-size arrays, no allocation: per step and axis one rank-one update of a
-//! `(TAPS + 1)²` matrix and one Cholesky solve, under a microsecond for all three axes. The
+//! `(TAPS + 1)²` matrix and one Cholesky solve ([`crate::fit`]), under a microsecond for all three axes. The
 //! fit only ever sees the samples of its own stream, so training, replay and the daemon get
 //! the same innovations bit for bit. Across a segment reset the fit is kept (the vehicle is
 //! the same) and only the setpoint-rate history is cleared.
+
+use crate::fit::OnlineFit;
 
 /// Setpoint-rate taps per axis: 0.16 s at 50 Hz, longer than either controller's lag.
 pub const TAPS: usize = 8;
@@ -34,26 +36,18 @@ const N: usize = TAPS + 1;
 /// a tap whose rate never exceeds ~0.03 rad/s carries less than the floor and stays near 0.
 const RIDGE: f64 = 1e-3;
 
-/// One axis's fit.
+/// One axis's fit and its setpoint-rate history.
 #[derive(Debug, Clone, PartialEq)]
 struct AxisFit {
-    /// Normal matrix Σ λᵏ φφᵀ (+ ridge), row-major.
-    normal: [[f64; N]; N],
-    /// Σ λᵏ φ r.
-    moment: [f64; N],
+    fit: OnlineFit<N>,
     /// Setpoint rates, newest first.
     history: [f64; TAPS],
 }
 
 impl AxisFit {
     fn new() -> Self {
-        let mut normal = [[0.0; N]; N];
-        for (i, row) in normal.iter_mut().enumerate() {
-            row[i] = RIDGE;
-        }
         Self {
-            normal,
-            moment: [0.0; N],
+            fit: OnlineFit::new([0.0; N], [RIDGE; N]),
             history: [0.0; TAPS],
         }
     }
@@ -65,58 +59,9 @@ impl AxisFit {
         self.history[0] = setpoint_rate;
         let mut phi = [1.0; N];
         phi[..TAPS].copy_from_slice(&self.history);
-        let weights = self.solve();
-        let predicted: f64 = weights.iter().zip(&phi).map(|(w, p)| w * p).sum();
-        let innovation = residual - predicted;
-        for i in 0..N {
-            for j in 0..N {
-                self.normal[i][j] = lambda * self.normal[i][j] + phi[i] * phi[j];
-            }
-            // The ridge floor, kept through the forgetting.
-            self.normal[i][i] += (1.0 - lambda) * RIDGE;
-            self.moment[i] = lambda * self.moment[i] + phi[i] * residual;
-        }
+        let innovation = residual - self.fit.predict(&phi);
+        self.fit.update(&phi, residual, lambda, 1.0);
         innovation
-    }
-
-    /// The weights `normal⁻¹ · moment`, by Cholesky; zero if the matrix is not positive
-    /// definite (it always is with the ridge, unless values overflowed).
-    fn solve(&self) -> [f64; N] {
-        let mut l = [[0.0; N]; N];
-        for i in 0..N {
-            for j in 0..=i {
-                let mut sum = self.normal[i][j];
-                // The same order as the textbook loop over k < j, so results stay bit-equal.
-                for (a, b) in l[i][..j].iter().zip(&l[j][..j]) {
-                    sum -= a * b;
-                }
-                if i == j {
-                    if !(sum > 0.0 && sum.is_finite()) {
-                        return [0.0; N];
-                    }
-                    l[i][i] = sum.sqrt();
-                } else {
-                    l[i][j] = sum / l[j][j];
-                }
-            }
-        }
-        let mut y = [0.0; N];
-        for i in 0..N {
-            let mut sum = self.moment[i];
-            for k in 0..i {
-                sum -= l[i][k] * y[k];
-            }
-            y[i] = sum / l[i][i];
-        }
-        let mut x = [0.0; N];
-        for i in (0..N).rev() {
-            let mut sum = y[i];
-            for k in i + 1..N {
-                sum -= l[k][i] * x[k];
-            }
-            x[i] = sum / l[i][i];
-        }
-        x
     }
 }
 
