@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Trains the with-commands set into weights/<airframe>/commands/ (or $OUT): a region model and the
 # locators that read the fourteen attitude columns plus every rotor's motor-command spread and
-# its change (`command_N`, `command_change_N`, see crates/residual/src/commands.rs) and the three
-# torque mismatches (crates/residual/src/torque.rs), on the
+# its change (`command_N`, `command_change_N`, see crates/residual/src/commands.rs), the three
+# torque mismatches and the three torque innovations (crates/residual/src/torque.rs), on the
 # scenarios' whole physics family with the published commands' thrust curve and PWM
 # quantisation randomized, then (MINE=1, the default) the region model once more on hard negatives
 # mined by its first version. Smaller than train_shipped.sh: the commands make the task easier
@@ -20,7 +20,7 @@ mkdir -p "$OUT"
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 ATTITUDE=roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint
 COMMANDS=$(for i in $(seq 1 "$ROTORS"); do printf ",command_%d" "$i"; done)$(for i in $(seq 1 "$ROTORS"); do printf ",command_change_%d" "$i"; done)
-TORQUE=,torque_mismatch_roll,torque_mismatch_pitch,torque_mismatch_yaw
+TORQUE=,torque_mismatch_roll,torque_mismatch_pitch,torque_mismatch_yaw,torque_innovation_roll,torque_innovation_pitch,torque_innovation_yaw
 FEATURES=${FEATURES:-$ATTITUDE$COMMANDS$TORQUE}
 TRAIN="${TRAIN_BIN:-cargo run --release -q -p rotorfdi-train --} --airframe $AIRFRAME --scenarios sim/scenarios --out $OUT --hidden-region 32 --hidden-locator 64"
 step() { echo "== $* ($(date -u +%H:%M:%S))"; }

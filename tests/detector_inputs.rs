@@ -346,8 +346,14 @@ fn the_attitude_set_on_standby_runs_no_model_and_votes_from_the_step_it_takes_ov
 fn a_commands_set_reading_the_torque_mismatch_never_runs_without_the_airframe() {
     // Without the airframe's torque model the pipeline leaves the torque-mismatch columns at
     // 0, which such a set would read as "healthy" (or worse) whatever happened.
+    for column in ["torque_mismatch_roll", "torque_innovation_yaw"] {
+        commands_set_reading_runs_only_with_the_airframe(column);
+    }
+}
+
+fn commands_set_reading_runs_only_with_the_airframe(column: &str) {
     let attitude = Rig::hexadecarotor();
-    let commands = Rig::reading("hexadecarotor", "torque_mismatch_roll", "command_2");
+    let commands = Rig::reading("hexadecarotor", column, "command_2");
     let healthy = commands_with_spreads(ROTORS, 0.0, 0.0);
     let quiet = (attitude.roll_for(None), 0.0);
     let run = |mut monitor: Monitor| {

@@ -113,6 +113,9 @@ pub struct CommandColumns {
     /// `torque_mismatch_roll/pitch/yaw`, rad/s² ([`crate::torque`]); 0 without a torque model.
     #[serde(default)]
     pub torque_mismatch: [f32; 3],
+    /// `torque_innovation_roll/pitch/yaw`, rad/s² ([`crate::torque`]); 0 without a torque model.
+    #[serde(default)]
+    pub torque_innovation: [f32; 3],
 }
 
 impl CommandColumns {
@@ -123,6 +126,7 @@ impl CommandColumns {
         change: [0.0; MAX_COMMANDS],
         mean: 0.0,
         torque_mismatch: [0.0; 3],
+        torque_innovation: [0.0; 3],
     };
 
     /// Whether the step carries commands for exactly `rotors` rotors.

@@ -49,8 +49,8 @@ impl<const N: usize> OnlineFit<N> {
     pub(crate) fn update(&mut self, phi: &[f64; N], y: f64, lambda: f64, weight: f64) {
         for i in 0..N {
             let wphi = weight * phi[i];
-            for j in 0..N {
-                self.normal[i][j] = lambda * self.normal[i][j] + wphi * phi[j];
+            for (n, p) in self.normal[i].iter_mut().zip(phi) {
+                *n = lambda * *n + wphi * p;
             }
             // The ridge, kept through the forgetting.
             self.normal[i][i] += (1.0 - lambda) * self.ridge[i];
@@ -115,7 +115,10 @@ mod tests {
         }
         let w = fit.solve();
         // Within the ridge's pull towards the prior of 0 (1e-3 against ~500 per weight).
-        assert!((w[0] - 2.0).abs() < 1e-4 && (w[1] - 0.5).abs() < 1e-4, "{w:?}");
+        assert!(
+            (w[0] - 2.0).abs() < 1e-4 && (w[1] - 0.5).abs() < 1e-4,
+            "{w:?}"
+        );
         assert!((w[2] - 5.0).abs() < 1e-9, "unexcited weight {}", w[2]);
         assert!((fit.predict(&[1.0, 1.0, 0.0]) - 2.5).abs() < 1e-4);
     }

@@ -56,7 +56,9 @@
 //! ([`ResidualPipeline::set_torque_model`]), three *torque mismatches*: the angular
 //! acceleration the commands asked for and the gyro did not see ([`torque`]). Newton holds on
 //! every vehicle under every controller, so a manoeuvre leaves none and a lost rotor leaves its
-//! own torque: its arm's direction in roll and pitch, its spin's sign in yaw.
+//! own torque: its arm's direction in roll and pitch, its spin's sign in yaw. Beside them, three
+//! *torque innovations*: the same difference against the law this vehicle's flight has shown
+//! so far (how much of `α_cmd` it gets and how late), which no airframe file describes exactly.
 //!
 //! **Fallback:** when a measured source carries no body rates (either of the
 //! two samples bracketing a grid point lacks them), the measured Euler rates
@@ -159,6 +161,10 @@ pub enum Feature {
     /// `torque_mismatch_roll/pitch/yaw` (axis 0, 1, 2): the angular acceleration the commands
     /// asked for and the vehicle did not get ([`torque`]).
     TorqueMismatch(u8),
+    /// `torque_innovation_roll/pitch/yaw` (axis 0, 1, 2): the angular acceleration that this
+    /// vehicle's own commanded-to-measured law, learned during the flight, does not explain
+    /// ([`torque`]).
+    TorqueInnovation(u8),
 }
 
 impl Feature {
@@ -200,11 +206,21 @@ impl Feature {
         Feature::TorqueMismatch(2),
     ];
 
+    /// The three torque-innovation columns, roll first.
+    pub const TORQUE_INNOVATION: [Feature; 3] = [
+        Feature::TorqueInnovation(0),
+        Feature::TorqueInnovation(1),
+        Feature::TorqueInnovation(2),
+    ];
+
     /// Whether the column exists only on steps with motor commands.
     pub const fn needs_commands(self) -> bool {
         matches!(
             self,
-            Feature::Command(_) | Feature::CommandChange(_) | Feature::TorqueMismatch(_)
+            Feature::Command(_)
+                | Feature::CommandChange(_)
+                | Feature::TorqueMismatch(_)
+                | Feature::TorqueInnovation(_)
         )
     }
 
@@ -240,6 +256,9 @@ impl Feature {
             Feature::TorqueMismatch(0) => "torque_mismatch_roll",
             Feature::TorqueMismatch(1) => "torque_mismatch_pitch",
             Feature::TorqueMismatch(_) => "torque_mismatch_yaw",
+            Feature::TorqueInnovation(0) => "torque_innovation_roll",
+            Feature::TorqueInnovation(1) => "torque_innovation_pitch",
+            Feature::TorqueInnovation(_) => "torque_innovation_yaw",
         };
         fixed.into()
     }
@@ -260,6 +279,7 @@ impl Feature {
         Feature::ALL
             .into_iter()
             .chain(Feature::TORQUE_MISMATCH)
+            .chain(Feature::TORQUE_INNOVATION)
             .find(|f| f.name() == name)
     }
 
@@ -276,13 +296,17 @@ impl Feature {
             "command_N, command_change_N (N = 1..={MAX_COMMANDS})"
         ));
         names.extend(Feature::TORQUE_MISMATCH.map(|f| f.name().into_owned()));
+        names.extend(Feature::TORQUE_INNOVATION.map(|f| f.name().into_owned()));
         names.join(", ")
     }
 
     /// Column of an attitude feature in [`ResidualStep::features`]; `None` for command columns.
     pub const fn index(self) -> Option<usize> {
         match self {
-            Feature::Command(_) | Feature::CommandChange(_) | Feature::TorqueMismatch(_) => None,
+            Feature::Command(_)
+            | Feature::CommandChange(_)
+            | Feature::TorqueMismatch(_)
+            | Feature::TorqueInnovation(_) => None,
             // Fieldless variants come first, so the discriminant is the column.
             Feature::Roll => Some(0),
             Feature::Pitch => Some(1),
@@ -302,13 +326,17 @@ impl Feature {
     }
 
     /// The flat column of this feature in [`ResidualStep::columns`]: the attitude features,
-    /// then [`MAX_COMMANDS`] spreads, then as many changes, then the three torque mismatches.
+    /// then [`MAX_COMMANDS`] spreads, then as many changes, then the three torque mismatches and
+    /// the three torque innovations.
     pub const fn column(self) -> usize {
         match self {
             Feature::Command(i) => FEATURE_COUNT + i as usize,
             Feature::CommandChange(i) => FEATURE_COUNT + MAX_COMMANDS + i as usize,
             Feature::TorqueMismatch(axis) => {
                 FEATURE_COUNT + 2 * MAX_COMMANDS + if axis < 2 { axis as usize } else { 2 }
+            }
+            Feature::TorqueInnovation(axis) => {
+                FEATURE_COUNT + 2 * MAX_COMMANDS + 3 + if axis < 2 { axis as usize } else { 2 }
             }
             other => match other.index() {
                 Some(i) => i,
@@ -319,7 +347,7 @@ impl Feature {
 }
 
 /// Width of [`ResidualStep::columns`].
-pub const COLUMN_COUNT: usize = FEATURE_COUNT + 2 * MAX_COMMANDS + 3;
+pub const COLUMN_COUNT: usize = FEATURE_COUNT + 2 * MAX_COMMANDS + 6;
 
 impl TryFrom<String> for Feature {
     type Error = SpecError;
@@ -378,6 +406,9 @@ impl ResidualStep {
             Feature::TorqueMismatch(axis) if self.commands.count > 0 => {
                 self.commands.torque_mismatch[(axis as usize).min(2)]
             }
+            Feature::TorqueInnovation(axis) if self.commands.count > 0 => {
+                self.commands.torque_innovation[(axis as usize).min(2)]
+            }
             other => other.index().map_or(0.0, |i| self.features[i]),
         }
     }
@@ -393,6 +424,8 @@ impl ResidualStep {
         if n > 0 {
             let first = Feature::TorqueMismatch(0).column();
             out[first..first + 3].copy_from_slice(&self.commands.torque_mismatch);
+            let first = Feature::TorqueInnovation(0).column();
+            out[first..first + 3].copy_from_slice(&self.commands.torque_innovation);
         }
         out
     }

@@ -357,7 +357,7 @@ impl ResidualPipeline {
         self.segment_has_steps = false;
         self.tracking.clear();
         self.commands.clear();
-        self.torque.break_history();
+        self.torque.clear();
     }
 
     fn validate(
@@ -568,7 +568,7 @@ impl ResidualPipeline {
         if self.torque.model().is_some() {
             let mut held = [0.0f32; MAX_COMMANDS];
             let n = commands.commands_into(&mut held);
-            commands.torque_mismatch =
+            (commands.torque_mismatch, commands.torque_innovation) =
                 self.torque
                     .step(&held[..n], measured.angles, measured.rates);
         }

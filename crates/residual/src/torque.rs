@@ -29,15 +29,41 @@
 //!   so the bias of a vehicle the model does not describe exactly drops out, as in
 //!   `command_change_N`.
 //!
+//! # The torque innovation: the same question asked of this vehicle's own law
+//!
+//! On healthy stick slams and attitude steps of the physics family the mismatch is as large as
+//! a lost rotor's torque (its 99th percentile 6–16 rad/s², `docs/commands.md`). A least-squares
+//! fit of the gyro's angular acceleration on the airframe's `α_cmd` over such flights says
+//! why: the vehicle gets 0.5–0.9 of it, and later than one motor time constant (the gyro's
+//! filtering, spin-up against spin-down, the command's curve, the bottom rotors' wake), and
+//! none of that is the same on two vehicles. So each axis also keeps a fit, learned during the
+//! flight, of `ω̇` on the last [`INNOVATION_TAPS`] steps of `α_cmd` and a bias (the fit of
+//! [`crate::tracking`], [`crate::fit`]), that starts at the airframe's model (a first-order lag
+//! by the motor time constant) and is pulled back to it by a ridge where the flight has not
+//! shown otherwise. The column is `ω̇` minus the fit's prediction before the step is folded
+//! in, low-passed over [`MISMATCH_TAU_S`]. On fault-free flights of the physics family its 99th
+//! percentile is about half the mismatch's in every scenario (stick slams 10.9 → 5.2 rad/s² in
+//! roll/pitch, 2.3 → 1.0 in yaw); a lost rotor's first 0.3 s peak at a median of 2.3–7.4.
+//!
 //! The gyroscopic term `ω × Jω` is left out: at the body rates of attitude flight it is two
 //! orders below one rotor's torque. A step without commands, or with commands for a different
-//! rotor count, restarts the filters (its columns are 0).
+//! rotor count, restarts the filters (its columns are 0); the fits are kept until the pipeline
+//! is reset for another flight.
 
 use crate::commands::{COMMAND_CHANGE_TAU_S, MAX_COMMANDS};
+use crate::fit::OnlineFit;
 
 /// Low-pass time constant of the mismatch against gyro noise, seconds: shorter than a failure's
 /// onset, long enough to average five 50 Hz differences.
 pub const MISMATCH_TAU_S: f64 = 0.1;
+
+/// Commanded-acceleration taps of the torque innovation's fit: 0.16 s at 50 Hz, longer than
+/// any motor lag plus the publication delay between a command and the gyro sample it moves.
+pub const INNOVATION_TAPS: usize = 8;
+/// Forgetting time of the torque innovation's fit, seconds.
+pub const INNOVATION_FORGETTING_S: f64 = 10.0;
+/// Regressors of the torque innovation's fit: the taps and a bias.
+const INNOVATION_N: usize = INNOVATION_TAPS + 1;
 
 /// A command's thrust share through the thrust curve `u = (1 − e)·c + e·c²` (PX4's
 /// `actuator_motors` are thrust, `e` = 0; ArduPilot's PWM follows `MOT_THST_EXPO`). No clamping:
@@ -127,6 +153,11 @@ struct State {
     previous_rates: [f64; 3],
     fast: [f64; 3],
     slow: [f64; 3],
+    /// The commanded acceleration per axis over the last [`INNOVATION_TAPS`] steps, newest
+    /// first.
+    history: [[f64; INNOVATION_TAPS]; 3],
+    /// The low-passed torque innovation.
+    innovation: [f64; 3],
 }
 
 /// Runs a [`TorqueModel`] over the grid steps.
@@ -137,6 +168,12 @@ pub(crate) struct TorqueTracker {
     /// Per-step smoothing of the motor lag, the mismatch low-pass and its average.
     alphas: [f64; 3],
     state: Option<State>,
+    /// Per axis: how this vehicle's angular acceleration follows its commanded one, learned
+    /// during the flight (kept across a segment break, as the vehicle is the same).
+    fits: [OnlineFit<INNOVATION_N>; 3],
+    /// The fit's prior: the airframe's model, a first-order lag by the motor time constant.
+    prior: [f64; INNOVATION_N],
+    lambda: f64,
 }
 
 fn smoothing(dt: f64, tau: f64) -> f64 {
@@ -159,13 +196,42 @@ fn body_rates(angles: [f64; 3], euler_rates: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// The taps of a first-order lag by `tau` on a grid of `dt` (newest first) and a bias of 0:
+/// what the airframe's model says before the flight has taught the fit anything.
+fn lag_taps(tau: f64, dt: f64) -> [f64; INNOVATION_N] {
+    let a = smoothing(dt, tau);
+    let mut taps = [0.0; INNOVATION_N];
+    let mut weight = a;
+    for tap in taps.iter_mut().take(INNOVATION_TAPS) {
+        *tap = weight;
+        weight *= 1.0 - a;
+    }
+    taps
+}
+
+/// Ridge of each tap towards the prior, (rad/s²)²: about one second of a hover's commanded
+/// acceleration, so the airframe's model holds until the flight has shown otherwise.
+const TAP_RIDGE: f64 = 50.0;
+/// Ridge of the bias: small, a vehicle's own offset (CG, rotor drag) is learned freely.
+const BIAS_RIDGE: f64 = 1e-3;
+
+fn fresh_fits(prior: [f64; INNOVATION_N]) -> [OnlineFit<INNOVATION_N>; 3] {
+    let mut ridge = [TAP_RIDGE; INNOVATION_N];
+    ridge[INNOVATION_TAPS] = BIAS_RIDGE;
+    [0; 3].map(|_| OnlineFit::new(prior, ridge))
+}
+
 impl TorqueTracker {
     pub(crate) fn new(rate_hz: f64) -> TorqueTracker {
+        let prior = lag_taps(0.0, 1.0 / rate_hz);
         TorqueTracker {
             model: None,
             dt: 1.0 / rate_hz,
             alphas: [1.0; 3],
             state: None,
+            fits: fresh_fits(prior),
+            prior,
+            lambda: (-1.0 / (INNOVATION_FORGETTING_S * rate_hz)).exp(),
         }
     }
 
@@ -175,52 +241,79 @@ impl TorqueTracker {
             [motor_tau, MISMATCH_TAU_S, COMMAND_CHANGE_TAU_S].map(|tau| smoothing(self.dt, tau));
         self.model = model;
         self.state = None;
+        self.prior = lag_taps(motor_tau, self.dt);
+        self.fits = fresh_fits(self.prior);
     }
 
     pub(crate) fn model(&self) -> Option<&TorqueModel> {
         self.model.as_ref()
     }
 
-    /// The columns of a step with `commands` (empty: none), measured `angles` and Euler rates.
+    /// The columns of a step with `commands` (empty: none), measured `angles` and Euler rates:
+    /// the torque mismatches, then the torque innovations.
     pub(crate) fn step(
         &mut self,
         commands: &[f32],
         angles: [f64; 3],
         euler_rates: [f64; 3],
-    ) -> [f32; 3] {
+    ) -> ([f32; 3], [f32; 3]) {
         let Some(model) = self.model.filter(|m| m.rotor_count() == commands.len()) else {
             self.state = None;
-            return [0.0; 3];
+            return ([0.0; 3], [0.0; 3]);
         };
         let commanded = model.commanded(commands);
         let rates = body_rates(angles, euler_rates);
         let Some(mut state) = self.state else {
+            let mut history = [[0.0; INNOVATION_TAPS]; 3];
+            for (axis, h) in history.iter_mut().enumerate() {
+                *h = [commanded[axis]; INNOVATION_TAPS];
+            }
             self.state = Some(State {
                 lagged: commanded,
                 previous_rates: rates,
                 fast: [0.0; 3],
                 slow: [0.0; 3],
+                history,
+                innovation: [0.0; 3],
             });
-            return [0.0; 3];
+            return ([0.0; 3], [0.0; 3]);
         };
         let [motor, fast, slow] = self.alphas;
-        let mut out = [0.0f32; 3];
+        let mut mismatches = [0.0f32; 3];
+        let mut innovations = [0.0f32; 3];
         for axis in 0..3 {
+            let measured = (rates[axis] - state.previous_rates[axis]) / self.dt;
             state.lagged[axis] += motor * (commanded[axis] - state.lagged[axis]);
-            let mismatch =
-                (rates[axis] - state.previous_rates[axis]) / self.dt - state.lagged[axis];
+            let mismatch = measured - state.lagged[axis];
             state.fast[axis] += fast * (mismatch - state.fast[axis]);
-            out[axis] = (state.fast[axis] - state.slow[axis]) as f32;
+            mismatches[axis] = (state.fast[axis] - state.slow[axis]) as f32;
             state.slow[axis] += slow * (state.fast[axis] - state.slow[axis]);
+
+            let history = &mut state.history[axis];
+            history.copy_within(0..INNOVATION_TAPS - 1, 1);
+            history[0] = commanded[axis];
+            let mut phi = [1.0; INNOVATION_N];
+            phi[..INNOVATION_TAPS].copy_from_slice(history);
+            let fit = &mut self.fits[axis];
+            let innovation = measured - fit.predict(&phi);
+            fit.update(&phi, measured, self.lambda, 1.0);
+            state.innovation[axis] += fast * (innovation - state.innovation[axis]);
+            innovations[axis] = state.innovation[axis] as f32;
         }
         state.previous_rates = rates;
         self.state = Some(state);
-        out
+        (mismatches, innovations)
     }
 
     /// Forget the filters (segment end or a step without commands); the model stays.
     pub(crate) fn break_history(&mut self) {
         self.state = None;
+    }
+
+    /// Forget the filters and what the fits learned (a new flight); the model stays.
+    pub(crate) fn clear(&mut self) {
+        self.state = None;
+        self.fits = fresh_fits(self.prior);
     }
 }
 
@@ -253,13 +346,13 @@ mod tests {
         let mut pitch_rate = 0.0;
         let mut last = [0.0f32; 3];
         for _ in 0..50 {
-            last = tracker.step(&commands, [0.0; 3], [0.0, pitch_rate, 0.0]);
+            last = tracker.step(&commands, [0.0; 3], [0.0, pitch_rate, 0.0]).0;
             pitch_rate += 2.0 * dt;
         }
         assert!(last.iter().all(|v| v.abs() < 1e-3), "{last:?}");
         // Rotor 1 (front, yaw +) stops: the vehicle gets 0.6·[0, 10, 1] less than asked.
         for _ in 0..15 {
-            last = tracker.step(&commands, [0.0; 3], [0.0, pitch_rate, 0.0]);
+            last = tracker.step(&commands, [0.0; 3], [0.0, pitch_rate, 0.0]).0;
             pitch_rate += (2.0 - 6.0) * dt;
         }
         assert!(last[1] < -3.0, "pitch mismatch {last:?}");
@@ -269,9 +362,15 @@ mod tests {
     #[test]
     fn no_model_wrong_count_and_bad_models_give_zero_columns_or_errors() {
         let mut tracker = TorqueTracker::new(50.0);
-        assert_eq!(tracker.step(&[0.5; 4], [0.0; 3], [1.0; 3]), [0.0; 3]);
+        assert_eq!(
+            tracker.step(&[0.5; 4], [0.0; 3], [1.0; 3]),
+            ([0.0; 3], [0.0; 3])
+        );
         tracker.set_model(Some(quad()));
-        assert_eq!(tracker.step(&[0.5; 8], [0.0; 3], [1.0; 3]), [0.0; 3]);
+        assert_eq!(
+            tracker.step(&[0.5; 8], [0.0; 3], [1.0; 3]),
+            ([0.0; 3], [0.0; 3])
+        );
         assert!(TorqueModel::new(&[], 0.0, 0.0).is_err());
         assert!(TorqueModel::new(&[[f64::NAN, 0.0, 0.0]], 0.0, 0.0).is_err());
         assert!(TorqueModel::new(&[[0.0; 3]], 1.5, 0.0).is_err());

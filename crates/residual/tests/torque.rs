@@ -1,6 +1,7 @@
-//! The torque-mismatch columns through the public pipeline: a vehicle that does what its
-//! commands ask shows none, a lost rotor shows its own torque, and without a torque model the
-//! columns stay 0.
+//! The torque-mismatch and torque-innovation columns through the public pipeline: a vehicle
+//! that does what its commands ask shows none, one that does less than the airframe's model
+//! says shows a mismatch but, once its flight has taught the fit, no innovation; a lost rotor
+//! shows its own torque in both, and without a torque model the columns stay 0.
 
 use crate::common::*;
 use rotorfdi_residual::{
@@ -23,12 +24,23 @@ fn quad() -> TorqueModel {
 /// Flies 6 s of pitch oscillation asked by the commands; from `fail_at_s` rotor 1 makes
 /// nothing. Integrated at 1 kHz, sampled at 50 Hz in one control cycle's order.
 fn fly(model: Option<TorqueModel>, fail_at_s: f64) -> Vec<ResidualStep> {
+    fly_vehicle(model, 1.0, fail_at_s, 6.0)
+}
+
+/// [`fly`] for `duration_s`, on a vehicle that gets `gain` times the angular acceleration the
+/// airframe's model says its commands make (a heavier payload, a weaker battery).
+fn fly_vehicle(
+    model: Option<TorqueModel>,
+    gain: f64,
+    fail_at_s: f64,
+    duration_s: f64,
+) -> Vec<ResidualStep> {
     let mut pipeline = ResidualPipeline::new(PipelineConfig::default()).unwrap();
     pipeline.set_torque_model(model);
     let (mut pitch, mut pitch_rate) = (0.0f64, -2.0 / std::f64::consts::PI);
     let mut steps = Vec::new();
     let h = 0.001;
-    for k in 0..6000 {
+    for k in 0..(duration_s * 1000.0) as usize {
         let t = k as f64 * h;
         let wave = 0.1 * (std::f64::consts::PI * t).sin();
         let commands = [0.5 + wave, 0.5, 0.5 - wave, 0.5];
@@ -51,7 +63,7 @@ fn fly(model: Option<TorqueModel>, fail_at_s: f64) -> Vec<ResidualStep> {
         } else {
             0.0
         };
-        let accel = 10.0 * (commands[0] - commands[2]) - lost;
+        let accel = gain * (10.0 * (commands[0] - commands[2]) - lost);
         pitch_rate += accel * h;
         pitch += pitch_rate * h;
     }
@@ -102,4 +114,42 @@ fn without_a_torque_model_the_columns_are_zero_and_they_count_as_command_columns
         assert_eq!(steps[10].columns()[feature.column()], 0.0);
     }
     assert_eq!(Feature::TorqueMismatch(2).name(), "torque_mismatch_yaw");
+}
+
+#[test]
+fn a_vehicle_weaker_than_its_airframe_file_shows_a_mismatch_but_no_innovation_once_learned() {
+    let steps = fly_vehicle(Some(quad()), 0.6, f64::INFINITY, 30.0);
+    // 40 % of a 2 rad/s² oscillation is missing against the airframe's model...
+    let mismatch = largest(&steps, Feature::TorqueMismatch(1), 20.0, 30.0);
+    assert!(mismatch > 0.5, "mismatch {mismatch}");
+    // ...which the flight's own fit has learned.
+    let innovation = largest(&steps, Feature::TorqueInnovation(1), 20.0, 30.0);
+    assert!(innovation < 0.1, "innovation {innovation}");
+}
+
+#[test]
+fn a_lost_rotor_shows_its_own_torque_in_the_pitch_innovation_after_the_fit_has_learned() {
+    let steps = fly_vehicle(Some(quad()), 0.6, 20.0, 21.0);
+    let after: Vec<f32> = steps
+        .iter()
+        .filter(|s| s.time_s > 20.3 && s.time_s < 20.6)
+        .map(|s| s.get(Feature::TorqueInnovation(1)))
+        .collect();
+    // 0.6 · 10 · (rotor 1 at about half thrust): 3 rad/s² of pitch missing, nose down.
+    assert!(after.iter().all(|&m| m < -2.0), "{after:?}");
+    assert!(largest(&steps, Feature::TorqueInnovation(0), 20.0, 21.0) < 0.1);
+}
+
+#[test]
+fn without_a_torque_model_the_innovations_are_zero_too() {
+    let steps = fly(None, 3.0);
+    for feature in Feature::TORQUE_INNOVATION {
+        assert_eq!(largest(&steps, feature, 0.0, 6.0), 0.0, "{feature}");
+        assert_eq!(Feature::from_name(&feature.name()), Some(feature));
+        assert!(reads_commands(&[Feature::Roll, feature]));
+    }
+    assert_eq!(
+        Feature::TorqueInnovation(0).name(),
+        "torque_innovation_roll"
+    );
 }

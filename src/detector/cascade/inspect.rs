@@ -114,15 +114,20 @@ impl Detector {
             .flat_map(|stage| stage.members.iter().map(|m| &m.model))
     }
 
-    /// Whether any model reads the torque-mismatch columns, which only a pipeline given the
-    /// airframe's torque model computes ([`rotorfdi_residual::TorqueModel`]).
+    /// Whether any model reads the torque-mismatch or torque-innovation columns, which only a
+    /// pipeline given the airframe's torque model computes ([`rotorfdi_residual::TorqueModel`]).
     pub fn reads_torque_mismatch(&self) -> bool {
         let region = self.region.members.iter().map(|m| &m.window);
         let locators =
             (self.locators.iter()).flat_map(|stage| stage.members.iter().map(|m| &m.window));
         region.chain(locators).any(|window| {
-            (window.spec().features.iter())
-                .any(|f| matches!(f, rotorfdi_residual::Feature::TorqueMismatch(_)))
+            (window.spec().features.iter()).any(|f| {
+                matches!(
+                    f,
+                    rotorfdi_residual::Feature::TorqueMismatch(_)
+                        | rotorfdi_residual::Feature::TorqueInnovation(_)
+                )
+            })
         })
     }
 
