@@ -87,7 +87,7 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
     );
     let p50 = with_commands.latency.expect("latencies").p50_s;
     assert!(
-        p50 <= MAX_P50_LATENCY_S,
+        p50 <= MAX_P50_LATENCY_WITH_COMMANDS_S,
         "with commands: p50 latency {p50:.3} s"
     );
 
@@ -132,16 +132,20 @@ fn shipped_weights_locate_failures_and_stay_quiet_on_fault_free_flights() {
 const MIN_MOTOR_ACCURACY: f64 = 0.71;
 /// Flags before a failure or on a fault-free flight. The shipped weights: 1.
 const MAX_FALSE_ALARMS: usize = 2;
-/// The shipped weights: 0.275 s (0.221 s with commands).
+/// The shipped weights: 0.275 s.
 const MAX_P50_LATENCY_S: f64 = 0.3;
-// The with-commands set on the same flights: 29 of 32 located, 1 wrong, 2 missed, no false
-// alarm. (The set before the torque-mismatch columns located 31 of these 32, but 94.1 % of the
-// report's 512 flights against this one's 95.7 %, with 8 false flags in 10 h against 2: one
-// small set's flight more or less is noise, so the level keeps room for one more.)
-/// The shipped with-commands set: 0.906.
-const MIN_MOTOR_ACCURACY_WITH_COMMANDS: f64 = 0.87;
+// The with-commands set on the same flights: 30 of 32 located, none wrong, 2 missed, no false
+// alarm, p50 0.343 s. (The set before the torque-innovation locators: 29 located, 1 wrong,
+// p50 under 0.3 s with two locator votes where this one waits for eight, chosen on the tuning
+// seed for accuracy; the set before the torque-mismatch columns located 31, but 94.1 % of the
+// report's 512 flights against 95.7 %. One small set's flight more or less is noise, so the
+// level keeps room for one more.)
+/// The shipped with-commands set: 0.9375.
+const MIN_MOTOR_ACCURACY_WITH_COMMANDS: f64 = 0.9;
 /// The shipped with-commands set: 0.
 const MAX_FALSE_ALARMS_WITH_COMMANDS: usize = 1;
+/// The shipped with-commands set: 0.343 s.
+const MAX_P50_LATENCY_WITH_COMMANDS_S: f64 = 0.4;
 
 #[test]
 fn an_evaluation_on_one_physics_member_flies_only_it_and_names_each_flights_physics() {

@@ -43,7 +43,7 @@
 //! shown otherwise. The column is `ω̇` minus the fit's prediction before the step is folded
 //! in, low-passed over [`MISMATCH_TAU_S`]. On fault-free flights of the physics family its 99th
 //! percentile is about half the mismatch's in every scenario (stick slams 10.9 → 5.2 rad/s² in
-//! roll/pitch, 2.3 → 1.0 in yaw); a lost rotor's first 0.3 s peak at a median of 2.3–7.4.
+//! roll/pitch, 2.3 → 1.0 in yaw); a lost rotor's first 0.3 s peak at a median of 2.3–6.9.
 //!
 //! The gyroscopic term `ω × Jω` is left out: at the body rates of attitude flight it is two
 //! orders below one rotor's torque. A step without commands, or with commands for a different
