@@ -38,7 +38,7 @@
 //! filtering, spin-up against spin-down, the command's curve, the bottom rotors' wake), and
 //! none of that is the same on two vehicles. So each axis also keeps a fit, learned during the
 //! flight, of `ω̇` on the last [`INNOVATION_TAPS`] steps of `α_cmd` and a bias (the fit of
-//! [`crate::tracking`], [`crate::fit`]), that starts at the airframe's model (a first-order lag
+//! [`crate::tracking`], `src/fit.rs`), that starts at the airframe's model (a first-order lag
 //! by the motor time constant) and is pulled back to it by a ridge where the flight has not
 //! shown otherwise. The column is `ω̇` minus the fit's prediction before the step is folded
 //! in, low-passed over [`MISMATCH_TAU_S`]. On fault-free flights of the physics family its 99th

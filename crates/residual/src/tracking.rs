@@ -19,7 +19,8 @@
 //!
 //! # Cost and determinism
 //! Fixed-size arrays, no allocation: per step and axis one rank-one update of a
-//! `(TAPS + 1)²` matrix and one Cholesky solve ([`crate::fit`]), under a microsecond for all three axes. The
+//! `(TAPS + 1)²` matrix and one Cholesky solve (`src/fit.rs`, shared with the torque
+//! innovation), under a microsecond for all three axes. The
 //! fit only ever sees the samples of its own stream, so training, replay and the daemon get
 //! the same innovations bit for bit. Across a segment reset the fit is kept (the vehicle is
 //! the same) and only the setpoint-rate history is cleared.
