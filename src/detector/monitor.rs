@@ -19,6 +19,10 @@ use super::flags::FaultFlags;
 use super::severity::{SEVERITY_SETTLE_S, SeverityEstimator};
 
 /// What [`Monitor::poll`] hands out. Every time is on the samples' own clock.
+// `Step` is the large variant (a step's every column, ~350 bytes) and the one sent 50 times a
+// second: boxing it would put an allocation on the per-step path, which must have none
+// (`tests/detector_no_alloc.rs`).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum MonitorEvent {
     /// The residual segment ended (gap, clock jump, bad sample); the windows refill from the
