@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The with-commands set's leave-one-out rows: for each MEMBER, a with-commands set trained
 # without it (rotorfdi-train --hold-out-physics MEMBER, the attitude columns plus every rotor's
-# command spread and change, as scripts/train_commands.sh) at leave_one_out.sh's reduced scale
+# command spread and change and the six torque columns, as scripts/train_commands.sh; FEATURES=
+# for another list, the rows of 2026-12-22 had no torque columns) at leave_one_out.sh's reduced scale
 # (region 160 flights, locators 320, hidden 32), beside the shipped attitude set, then scored
 # on MEMBER alone with the shipped thresholds: `rotorfdi eval` prints both rows, and the
 # with-commands row is the held-out one. MEMBER `all` trains on the whole family at the same
@@ -23,7 +24,8 @@ ROTORS=${ROTORS:-$(grep -c '^\[\[rotor\]\]' "$AIRFRAME")}
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 ATTITUDE=roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,roll_setpoint_rate,pitch_setpoint_rate,yaw_setpoint_rate,roll_innovation,pitch_innovation,yaw_innovation,roll_setpoint,pitch_setpoint
 COMMANDS=$(for i in $(seq 1 "$ROTORS"); do printf ",command_%d" "$i"; done)$(for i in $(seq 1 "$ROTORS"); do printf ",command_change_%d" "$i"; done)
-FEATURES=$ATTITUDE$COMMANDS
+TORQUE=,torque_mismatch_roll,torque_mismatch_pitch,torque_mismatch_yaw,torque_innovation_roll,torque_innovation_pitch,torque_innovation_yaw
+FEATURES=${FEATURES:-$ATTITUDE$COMMANDS$TORQUE}
 [ $# -gt 0 ] || { echo "usage: $0 MEMBER ..." >&2; exit 2; }
 cargo build --release -q -p rotorfdi -p rotorfdi-train
 for member in "$@"; do
