@@ -332,11 +332,9 @@ impl Feature {
         match self {
             Feature::Command(i) => FEATURE_COUNT + i as usize,
             Feature::CommandChange(i) => FEATURE_COUNT + MAX_COMMANDS + i as usize,
-            Feature::TorqueMismatch(axis) => {
-                FEATURE_COUNT + 2 * MAX_COMMANDS + if axis < 2 { axis as usize } else { 2 }
-            }
+            Feature::TorqueMismatch(axis) => FEATURE_COUNT + 2 * MAX_COMMANDS + torque_axis(axis),
             Feature::TorqueInnovation(axis) => {
-                FEATURE_COUNT + 2 * MAX_COMMANDS + 3 + if axis < 2 { axis as usize } else { 2 }
+                FEATURE_COUNT + 2 * MAX_COMMANDS + 3 + torque_axis(axis)
             }
             other => match other.index() {
                 Some(i) => i,
@@ -344,6 +342,12 @@ impl Feature {
             },
         }
     }
+}
+
+/// A torque column's axis (0 roll, 1 pitch, 2 yaw; a larger number, which no name parses to,
+/// reads as yaw as its name does).
+const fn torque_axis(axis: u8) -> usize {
+    if axis < 2 { axis as usize } else { 2 }
 }
 
 /// Width of [`ResidualStep::columns`].
@@ -404,10 +408,10 @@ impl ResidualStep {
             Feature::Command(i) => command(&self.commands.spread, i),
             Feature::CommandChange(i) => command(&self.commands.change, i),
             Feature::TorqueMismatch(axis) if self.commands.count > 0 => {
-                self.commands.torque_mismatch[(axis as usize).min(2)]
+                self.commands.torque_mismatch[torque_axis(axis)]
             }
             Feature::TorqueInnovation(axis) if self.commands.count > 0 => {
-                self.commands.torque_innovation[(axis as usize).min(2)]
+                self.commands.torque_innovation[torque_axis(axis)]
             }
             other => other.index().map_or(0.0, |i| self.features[i]),
         }
