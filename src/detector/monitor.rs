@@ -216,7 +216,7 @@ impl Monitor {
                 expected_hz: self.detector.rate_hz(),
             });
         }
-        self.commands_need_torque = commands.reads_torque_mismatch();
+        self.commands_need_torque = commands.reads_torque_columns();
         self.commands = Some(commands);
         Ok(self)
     }

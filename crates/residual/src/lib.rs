@@ -224,6 +224,15 @@ impl Feature {
         )
     }
 
+    /// Whether the column is computed only by a pipeline given the airframe's [`TorqueModel`]
+    /// (the torque mismatches and innovations; without one they are 0).
+    pub const fn needs_torque_model(self) -> bool {
+        matches!(
+            self,
+            Feature::TorqueMismatch(_) | Feature::TorqueInnovation(_)
+        )
+    }
+
     /// The rotor (0-based) a command column reads, `None` for the attitude features.
     pub const fn rotor(self) -> Option<usize> {
         match self {

@@ -171,8 +171,6 @@ pub(crate) struct TorqueTracker {
     /// Per axis: how this vehicle's angular acceleration follows its commanded one, learned
     /// during the flight (kept across a segment break, as the vehicle is the same).
     fits: [OnlineFit<INNOVATION_N>; 3],
-    /// The fit's prior: the airframe's model, a first-order lag by the motor time constant.
-    prior: [f64; INNOVATION_N],
     lambda: f64,
 }
 
@@ -196,8 +194,8 @@ fn body_rates(angles: [f64; 3], euler_rates: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// The taps of a first-order lag by `tau` on a grid of `dt` (newest first) and a bias of 0:
-/// what the airframe's model says before the flight has taught the fit anything.
+/// The fits' prior: the taps of a first-order lag by `tau` on a grid of `dt` (newest first)
+/// and a bias of 0, what the airframe's model says before the flight has taught them anything.
 fn lag_taps(tau: f64, dt: f64) -> [f64; INNOVATION_N] {
     let a = smoothing(dt, tau);
     let mut taps = [0.0; INNOVATION_N];
@@ -215,7 +213,9 @@ const TAP_RIDGE: f64 = 50.0;
 /// Ridge of the bias: small, a vehicle's own offset (CG, rotor drag) is learned freely.
 const BIAS_RIDGE: f64 = 1e-3;
 
-fn fresh_fits(prior: [f64; INNOVATION_N]) -> [OnlineFit<INNOVATION_N>; 3] {
+/// Fits that know nothing of the flight yet: at the prior of a motor lag `motor_tau`.
+fn fresh_fits(motor_tau: f64, dt: f64) -> [OnlineFit<INNOVATION_N>; 3] {
+    let prior = lag_taps(motor_tau, dt);
     let mut ridge = [TAP_RIDGE; INNOVATION_N];
     ridge[INNOVATION_TAPS] = BIAS_RIDGE;
     [0; 3].map(|_| OnlineFit::new(prior, ridge))
@@ -223,26 +223,23 @@ fn fresh_fits(prior: [f64; INNOVATION_N]) -> [OnlineFit<INNOVATION_N>; 3] {
 
 impl TorqueTracker {
     pub(crate) fn new(rate_hz: f64) -> TorqueTracker {
-        let prior = lag_taps(0.0, 1.0 / rate_hz);
         TorqueTracker {
             model: None,
             dt: 1.0 / rate_hz,
             alphas: [1.0; 3],
             state: None,
-            fits: fresh_fits(prior),
-            prior,
+            fits: fresh_fits(0.0, 1.0 / rate_hz),
             lambda: (-1.0 / (INNOVATION_FORGETTING_S * rate_hz)).exp(),
         }
     }
 
     pub(crate) fn set_model(&mut self, model: Option<TorqueModel>) {
-        let motor_tau = model.map_or(0.0, |m| m.motor_time_constant_s);
+        self.model = model;
+        let motor_tau = self.motor_time_constant_s();
         self.alphas =
             [motor_tau, MISMATCH_TAU_S, COMMAND_CHANGE_TAU_S].map(|tau| smoothing(self.dt, tau));
-        self.model = model;
         self.state = None;
-        self.prior = lag_taps(motor_tau, self.dt);
-        self.fits = fresh_fits(self.prior);
+        self.fits = fresh_fits(motor_tau, self.dt);
     }
 
     pub(crate) fn model(&self) -> Option<&TorqueModel> {
@@ -313,7 +310,11 @@ impl TorqueTracker {
     /// Forget the filters and what the fits learned (a new flight); the model stays.
     pub(crate) fn clear(&mut self) {
         self.state = None;
-        self.fits = fresh_fits(self.prior);
+        self.fits = fresh_fits(self.motor_time_constant_s(), self.dt);
+    }
+
+    fn motor_time_constant_s(&self) -> f64 {
+        self.model.map_or(0.0, |m| m.motor_time_constant_s)
     }
 }
 

@@ -70,12 +70,19 @@ fn fly_vehicle(
     steps
 }
 
-fn largest(steps: &[ResidualStep], feature: Feature, from_s: f64, to_s: f64) -> f32 {
+/// `feature` on the steps in `[from_s, to_s)`.
+fn values(steps: &[ResidualStep], feature: Feature, from_s: f64, to_s: f64) -> Vec<f32> {
     steps
         .iter()
         .filter(|s| s.time_s >= from_s && s.time_s < to_s)
-        .map(|s| s.get(feature).abs())
-        .fold(0.0, f32::max)
+        .map(|s| s.get(feature))
+        .collect()
+}
+
+fn largest(steps: &[ResidualStep], feature: Feature, from_s: f64, to_s: f64) -> f32 {
+    values(steps, feature, from_s, to_s)
+        .iter()
+        .fold(0.0, |most, v| most.max(v.abs()))
 }
 
 #[test]
@@ -93,11 +100,7 @@ fn a_vehicle_that_does_what_it_is_told_shows_no_torque_mismatch() {
 #[test]
 fn a_lost_rotor_shows_its_own_torque_in_the_pitch_mismatch() {
     let steps = fly(Some(quad()), 3.0);
-    let after: Vec<f32> = steps
-        .iter()
-        .filter(|s| s.time_s > 3.3 && s.time_s < 3.6)
-        .map(|s| s.get(Feature::TorqueMismatch(1)))
-        .collect();
+    let after = values(&steps, Feature::TorqueMismatch(1), 3.3, 3.6);
     // Rotor 1 (front) at about half thrust: 5 rad/s² of pitch missing, nose down.
     assert!(after.iter().all(|&m| m < -3.0), "{after:?}");
     assert!(largest(&steps, Feature::TorqueMismatch(0), 3.0, 4.0) < 0.3);
@@ -130,11 +133,7 @@ fn a_vehicle_weaker_than_its_airframe_file_shows_a_mismatch_but_no_innovation_on
 #[test]
 fn a_lost_rotor_shows_its_own_torque_in_the_pitch_innovation_after_the_fit_has_learned() {
     let steps = fly_vehicle(Some(quad()), 0.6, 20.0, 21.0);
-    let after: Vec<f32> = steps
-        .iter()
-        .filter(|s| s.time_s > 20.3 && s.time_s < 20.6)
-        .map(|s| s.get(Feature::TorqueInnovation(1)))
-        .collect();
+    let after = values(&steps, Feature::TorqueInnovation(1), 20.3, 20.6);
     // 0.6 · 10 · (rotor 1 at about half thrust): 3 rad/s² of pitch missing, nose down.
     assert!(after.iter().all(|&m| m < -2.0), "{after:?}");
     assert!(largest(&steps, Feature::TorqueInnovation(0), 20.0, 21.0) < 0.1);

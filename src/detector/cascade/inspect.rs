@@ -114,21 +114,15 @@ impl Detector {
             .flat_map(|stage| stage.members.iter().map(|m| &m.model))
     }
 
-    /// Whether any model reads the torque-mismatch or torque-innovation columns, which only a
-    /// pipeline given the airframe's torque model computes ([`rotorfdi_residual::TorqueModel`]).
-    pub fn reads_torque_mismatch(&self) -> bool {
+    /// Whether any model reads a column only a pipeline given the airframe's torque model
+    /// computes ([`rotorfdi_residual::Feature::needs_torque_model`]).
+    pub fn reads_torque_columns(&self) -> bool {
         let region = self.region.members.iter().map(|m| &m.window);
         let locators =
             (self.locators.iter()).flat_map(|stage| stage.members.iter().map(|m| &m.window));
-        region.chain(locators).any(|window| {
-            (window.spec().features.iter()).any(|f| {
-                matches!(
-                    f,
-                    rotorfdi_residual::Feature::TorqueMismatch(_)
-                        | rotorfdi_residual::Feature::TorqueInnovation(_)
-                )
-            })
-        })
+        region
+            .chain(locators)
+            .any(|window| (window.spec().features.iter()).any(|f| f.needs_torque_model()))
     }
 
     /// Steps after a (segment) reset until every window is full and classification starts.
