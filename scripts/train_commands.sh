@@ -12,7 +12,8 @@ cd "$(dirname "$0")/.."
 # AIRFRAME: the airframe file the set is for (its rotor count sets the command columns);
 # TRAIN_BIN: a built rotorfdi-train to run instead of `cargo run` (so that a long run does not
 # pick up edits made meanwhile). SKIP_REGION=1 / SKIP_LOCATORS=1 leave that part out (two runs
-# into two folders use both cores; a model card has one writer at a time).
+# into two folders use both cores; a model card has one writer at a time). EXTRA: more
+# rotorfdi-train flags for every call (e.g. EXTRA="--reallocated-share 0.25").
 AIRFRAME=${AIRFRAME:-sim/airframes/hexadecarotor.toml}
 OUT=${OUT:-weights/$(basename "$AIRFRAME" .toml)/commands}
 ROTORS=${ROTORS:-$(grep -c '^\[\[rotor\]\]' "$AIRFRAME")}
@@ -27,14 +28,14 @@ step() { echo "== $* ($(date -u +%H:%M:%S))"; }
 
 if [ "${SKIP_REGION:-0}" = 1 ]; then step "region kept ($OUT/region.safetensors)"; else
 step region
-$TRAIN --seed 18 --flights 320 --region-windows 10000 4000 --only region \
+$TRAIN --seed 18 --flights 320 --region-windows 10000 4000 --only region ${EXTRA:-} \
     --region-features "$FEATURES" --yaw-steps-per-minute 0.5 3 --yaw-step-deg 10 180 \
     --region-early-windows 0.3 0.4 --region-min-post-fault-steps 3
 fi
 if [ "${SKIP_LOCATORS:-0}" = 1 ]; then step "locators kept"; else
 step locators
 $TRAIN --seed 11 --flights 800 --locator-windows 3000 --locator-no-fault-windows 3000 \
-    --locator-min-post-fault-steps 5 --locator-early-windows 0.3 0.5 --only locators \
+    --locator-min-post-fault-steps 5 --locator-early-windows 0.3 0.5 --only locators ${EXTRA:-} \
     --locator-features "$FEATURES"
 fi
 # The shipped sets' region models were then retrained on the fault-free windows the first one
@@ -43,7 +44,7 @@ if [ "${SKIP_REGION:-0}" != 1 ] && [ "${MINE:-1}" = 1 ]; then
 step "region on hard negatives mined by the first region model"
 miner=$(mktemp -d)/miner.safetensors
 cp "$OUT/region.safetensors" "$miner"
-$TRAIN --seed 9 --flights 320 --region-windows 10000 4000 --only region \
+$TRAIN --seed 9 --flights 320 --region-windows 10000 4000 --only region ${EXTRA:-} \
     --region-features "$FEATURES" --yaw-steps-per-minute 0.5 3 --yaw-step-deg 10 180 \
     --region-early-windows 0.3 0.4 --region-min-post-fault-steps 3 --hard-negative-model "$miner"
 fi

@@ -277,6 +277,13 @@ pub struct DatasetConfig {
     /// What those partial failures are drawn from.
     #[serde(default, skip_serializing_if = "is_default_partial")]
     pub partial: PartialFailureFamily,
+    /// Share of flights (faulty and fault-free) flown on a vehicle that has already lost one
+    /// other rotor, reallocated by the simulator's fault manager before the first window: the
+    /// models learn the reallocated vehicle healthy and its second failure (issue 25). The
+    /// with-commands models see which rotor is gone in its command (the autopilot drives it
+    /// to zero), so this is how they are conditioned on the failed set. 0: none, as before.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub reallocated_share: f64,
     /// The residual pipeline's grid, exactly as the detector runs it.
     pub pipeline: PipelineConfig,
     /// Threads simulating flights. The result does not depend on it.
@@ -320,6 +327,7 @@ impl Default for DatasetConfig {
             physics_held_out: Vec::new(),
             partial_failure_share: 0.0,
             partial: PartialFailureFamily::default(),
+            reallocated_share: 0.0,
             pipeline: PipelineConfig::default(),
             threads: 2,
         }
@@ -452,6 +460,12 @@ impl DatasetConfig {
             ));
         }
         self.partial.validate().map_err(TrainError::Config)?;
+        if !(0.0..=1.0).contains(&self.reallocated_share) {
+            return fail(format!(
+                "reallocated_share {} must lie in [0, 1]",
+                self.reallocated_share
+            ));
+        }
         if !(self.warmup_s.is_finite() && self.warmup_s >= 0.0) {
             return fail(format!("warmup_s {} must be >= 0", self.warmup_s));
         }

@@ -10,7 +10,7 @@ use rotorfdi_residual::{
     SetpointSample, TorqueModel, residuals_with_commands,
 };
 use rotorfdi_sim::{
-    Airframe, Effectiveness, Flight, Partition, Scenario, SimOptions, TorqueInputs,
+    Airframe, Effectiveness, FaultKind, Flight, Partition, Scenario, SimOptions, TorqueInputs,
 };
 use rotorfdi_sim::{Simulation, flight};
 use serde::Serialize;
@@ -71,7 +71,12 @@ pub struct FlightFeatures {
     pub spec: FlightSpec,
     /// The fault as injected, if any.
     pub fault: Option<FaultTiming>,
-    /// Windows must not start before this vehicle-clock time (end of the warm-up).
+    /// A stop the simulator's fault manager had already reallocated before the first window
+    /// (a second-failure flight: [`DatasetConfig::reallocated_share`]); the labelled `fault`,
+    /// if any, is the second one.
+    pub reallocated: Option<FaultTiming>,
+    /// Windows must not start before this vehicle-clock time (end of the warm-up, or the
+    /// reallocated vehicle settled).
     pub usable_from_s: f64,
     /// Residual segments in time order.
     pub segments: Vec<Segment>,
@@ -277,14 +282,23 @@ pub fn simulate_flight(
     } else {
         scenario
     };
-    let mut simulation = Simulation::new(
-        airframe,
-        scenario,
-        Vec::new(),
-        spec.seed,
-        SimOptions::default(),
-    )
-    .map_err(sim_error)?;
+    // Drawn only when asked for, so a run without reallocated flights is the one it always was.
+    let first_stop = (config.reallocated_share > 0.0)
+        .then(|| reallocated_stop(airframe.rotor_count(), spec, config.reallocated_share))
+        .flatten();
+    let options = SimOptions {
+        oracle_reallocation_delay_s: first_stop.map(|_| REALLOCATION_DELAY_S),
+        ..SimOptions::default()
+    };
+    let mut simulation =
+        Simulation::new(airframe, scenario, Vec::new(), spec.seed, options).map_err(sim_error)?;
+    let first_stop = match first_stop {
+        Some((motor, time_s)) => {
+            let drawn = simulation.inject_drawn_stop(motor, time_s);
+            Some((motor, time_s, drawn.map_err(sim_error)?.kind))
+        }
+        None => None,
+    };
     // The duration is drawn inside the simulator, so the fault time is chosen after seeing it.
     let duration_s = simulation.truth().plan.duration_s;
     let fault = match spec.fault_motor {
@@ -303,18 +317,48 @@ pub fn simulate_flight(
         None => None,
     };
     let flight = simulation.run();
-    let fault = fault.map(|(motor, flight_time_s, kind)| FaultTiming {
+    let timing = |(motor, flight_time_s, kind): (usize, f64, FaultKind)| FaultTiming {
         motor,
         flight_time_s,
         kind,
         clock_time_s: clock_seconds(flight.truth.timestamp_us(flight_time_s)),
-    });
+    };
+    let usable_from_flight_s = match first_stop {
+        Some((_, time_s, _)) => config.warmup_s.max(time_s + REALLOCATED_SETTLE_S),
+        None => config.warmup_s,
+    };
     Ok(FlightFeatures {
         spec: *spec,
-        fault,
-        usable_from_s: clock_seconds(flight.truth.timestamp_us(config.warmup_s)),
+        fault: fault.map(timing),
+        reallocated: first_stop.map(timing),
+        usable_from_s: clock_seconds(flight.truth.timestamp_us(usable_from_flight_s)),
         segments: flight_segments(&flight, config.pipeline, torque_model_of(airframe))?,
     })
+}
+
+/// The fault manager of a reallocated flight acts on the first stop this long after it, as
+/// in `rotorfdi eval --second-failure-flights`.
+pub const REALLOCATION_DELAY_S: f64 = 0.3;
+
+/// A reallocated flight's windows start this long after its first stop: a monitor rearmed 2 s
+/// after a decision (itself a few tenths after the stop) refills its windows from then on, so
+/// no window it classifies holds the first stop's transient.
+pub const REALLOCATED_SETTLE_S: f64 = 2.3;
+
+/// The already-reallocated stop of a flight drawn into `share` (motor, flight time): any
+/// rotor but the labelled one, early enough that the reallocated vehicle has settled before
+/// the labelled failure's earliest time ([`fault_time`]).
+fn reallocated_stop(rotors: usize, spec: &FlightSpec, share: f64) -> Option<(usize, f64)> {
+    let mut rng = seeds::rng(spec.seed, &[tag::REALLOCATED]);
+    if rotors < 2 || !rng.random_bool(share) {
+        return None;
+    }
+    let motor = match spec.fault_motor {
+        // Any other rotor: an offset of 1..rotors from the labelled one.
+        Some(labelled) => (labelled - 1 + rng.random_range(1..rotors)) % rotors + 1,
+        None => rng.random_range(1..=rotors),
+    };
+    Some((motor, rng.random_range(0.2..1.0)))
 }
 
 /// Fault time, uniform over the part of the flight that leaves a full pre-fault window after

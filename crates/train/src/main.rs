@@ -113,6 +113,11 @@ struct Args {
     /// Remaining effectiveness of those partial failures, drawn between the two values.
     #[arg(long, value_names = ["LO", "HI"], num_args = 2, default_values_t = [0.0, 0.7])]
     partial_remaining: Vec<f64>,
+    /// Share of flights flown on a vehicle that already lost another rotor and was
+    /// reallocated before the first window (the second-failure case; `rotorfdi eval
+    /// --second-failure-flights` scores it).
+    #[arg(long, default_value_t = 0.0)]
+    reallocated_share: f64,
     /// Threads simulating flights (the dataset does not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -340,6 +345,7 @@ fn main() -> Result<()> {
         .physics_held_out
         .extend(args.hold_out_physics.iter().copied());
     config.dataset.partial_failure_share = args.partial_failure_share;
+    config.dataset.reallocated_share = args.reallocated_share;
     if let (&[lo, hi], true) = (
         &args.partial_remaining[..],
         args.partial_failure_share > 0.0,

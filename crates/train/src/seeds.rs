@@ -14,6 +14,7 @@ pub(crate) mod tag {
     pub const BALANCE: u64 = 4;
     pub const AUGMENT: u64 = 5;
     pub const PARTIAL: u64 = 8;
+    pub const REALLOCATED: u64 = 9;
     #[cfg(feature = "training")]
     pub const INIT: u64 = 6;
     #[cfg(feature = "training")]

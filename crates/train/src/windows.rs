@@ -163,6 +163,7 @@ mod tests {
                 fault_motor: None,
             },
             fault: None,
+            reallocated: None,
             usable_from_s: 1.0,
             segments: vec![segment(0, 100), segment(200, 7), segment(300, 20)],
         };

@@ -7,4 +7,5 @@ mod common;
 mod dataset;
 mod members;
 mod parity;
+mod reallocated;
 mod training;
