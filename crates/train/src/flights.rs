@@ -286,12 +286,14 @@ pub fn simulate_flight(
     let first_stop = (config.reallocated_share > 0.0)
         .then(|| reallocated_stop(airframe.rotor_count(), spec, config.reallocated_share))
         .flatten();
-    let options = SimOptions {
-        oracle_reallocation_delay_s: first_stop.map(|_| REALLOCATION_DELAY_S),
-        ..SimOptions::default()
-    };
-    let mut simulation =
-        Simulation::new(airframe, scenario, Vec::new(), spec.seed, options).map_err(sim_error)?;
+    let mut simulation = Simulation::new(
+        airframe,
+        scenario,
+        Vec::new(),
+        spec.seed,
+        SimOptions::default(),
+    )
+    .map_err(sim_error)?;
     let first_stop = match first_stop {
         Some((motor, time_s)) => {
             let drawn = simulation.inject_drawn_stop(motor, time_s);
@@ -316,6 +318,17 @@ pub fn simulate_flight(
         }
         None => None,
     };
+    if let Some((motor, time_s, _)) = first_stop {
+        // The fault manager reallocates on the first stop only: the labelled one is the
+        // detector's to find, and the vehicle flies on it unreallocated until then, as in
+        // `rotorfdi eval --second-failure-flights`.
+        while simulation.time_s() < time_s + REALLOCATION_DELAY_S && !simulation.finished() {
+            simulation.step();
+        }
+        let mut failed = vec![false; airframe.rotor_count()];
+        failed[motor - 1] = true;
+        simulation.set_failed_mask(&failed);
+    }
     let flight = simulation.run();
     let timing = |(motor, flight_time_s, kind): (usize, f64, FaultKind)| FaultTiming {
         motor,
@@ -336,8 +349,8 @@ pub fn simulate_flight(
     })
 }
 
-/// The fault manager of a reallocated flight acts on the first stop this long after it, as
-/// in `rotorfdi eval --second-failure-flights`.
+/// The fault manager of a reallocated flight reallocates on its first stop this long after
+/// it (a detector's decision, p50).
 pub const REALLOCATION_DELAY_S: f64 = 0.3;
 
 /// A reallocated flight's windows start this long after its first stop: a monitor rearmed 2 s
