@@ -6,6 +6,7 @@
 
 use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, SetpointSample};
 use rotorfdi_sim::Flight;
+use rotorfdi_sim::flight::{self, Published};
 
 use crate::{Monitor, MonitorEvent};
 
@@ -44,35 +45,48 @@ pub fn sim_samples_with_commands(flight: &Flight) -> Vec<Sample> {
 
 /// The motor commands a simulated flight published, as samples in time order.
 pub fn sim_command_samples(flight: &Flight) -> Vec<Sample> {
-    flight
-        .motors
-        .iter()
-        .filter_map(|m| {
-            CommandSample::new(seconds(m.timestamp_us), &m.commands)
-                .ok()
-                .map(Sample::Commands)
-        })
-        .collect()
+    flight.motors.iter().filter_map(motors_sample).collect()
 }
 
 /// The attitude and setpoint samples a simulated flight published, merged in time order
 /// (measured first on ties, as an estimator publishes before the controller that consumes it).
 pub fn sim_samples(flight: &Flight) -> Vec<Sample> {
-    let measured = flight.attitude.iter().map(|a| {
-        Sample::Measured(MeasuredSample {
-            time_s: seconds(a.timestamp_us),
-            attitude: Attitude::Quaternion(a.q),
-            body_rates: Some(a.rates),
-        })
-    });
-    let setpoint = flight.setpoint.iter().map(|s| {
-        Sample::Setpoint(SetpointSample {
-            time_s: seconds(s.timestamp_us),
-            attitude: Attitude::Quaternion(s.q_d),
-            thrust: Some(s.collective_thrust()),
-        })
-    });
+    let measured = flight.attitude.iter().map(attitude_sample);
+    let setpoint = flight.setpoint.iter().map(setpoint_sample);
     merge(measured.collect(), setpoint.collect())
+}
+
+/// One message a running simulation published ([`rotorfdi_sim::Simulation::drain`]) as a
+/// sample: a closed loop (the vehicle reacting to the monitor's decisions) feeds these as
+/// they come. Motor commands the pipeline cannot take (more rotors than it holds) are none.
+pub fn published_sample(published: &Published) -> Option<Sample> {
+    match published {
+        Published::Attitude(a) => Some(attitude_sample(a)),
+        Published::Setpoint(s) => Some(setpoint_sample(s)),
+        Published::Motors(m) => motors_sample(m),
+    }
+}
+
+fn attitude_sample(a: &flight::AttitudeSample) -> Sample {
+    Sample::Measured(MeasuredSample {
+        time_s: seconds(a.timestamp_us),
+        attitude: Attitude::Quaternion(a.q),
+        body_rates: Some(a.rates),
+    })
+}
+
+fn setpoint_sample(s: &flight::SetpointSample) -> Sample {
+    Sample::Setpoint(SetpointSample {
+        time_s: seconds(s.timestamp_us),
+        attitude: Attitude::Quaternion(s.q_d),
+        thrust: Some(s.collective_thrust()),
+    })
+}
+
+fn motors_sample(m: &flight::MotorSample) -> Option<Sample> {
+    CommandSample::new(seconds(m.timestamp_us), &m.commands)
+        .ok()
+        .map(Sample::Commands)
 }
 
 /// Merges two time-ordered streams into one, stable (left first on equal times).

@@ -269,3 +269,43 @@ fn severity_estimates_of_the_octo_x_stay_within_15_points() {
         assert!(s.within_15_points >= least, "{name}: {s:?}");
     }
 }
+
+/// Regression: second failures were judged on a vehicle whose fault manager reallocated on the
+/// truth 0.3 s after *every* stop, the second one included, so the vehicle had hidden the
+/// second failure before the monitor could see it (51 % found on the 16-rotor, seed 3). The loop
+/// is closed now: the vehicle reallocates on the monitor's own decisions.
+#[test]
+fn second_failures_are_flown_on_the_vehicle_the_monitors_own_decisions_reallocated() {
+    use rotorfdi::eval::evaluate_second;
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/hexadecarotor");
+    let airframe = Airframe::from_file(&reference_airframe()).unwrap();
+    let monitor = shipped_monitor(&weights);
+    let results = evaluate_second(16, REGRESSION_SEED, &airframe, &scenarios(), &monitor).unwrap();
+    let first_right: Vec<_> = results
+        .iter()
+        .filter(|r| r.first_outcome.kind == OutcomeKind::Correct)
+        .collect();
+    let second_right = first_right
+        .iter()
+        .filter(|r| r.second.is_some() && r.second_outcome.kind == OutcomeKind::Correct)
+        .count();
+    let with_second = first_right.iter().filter(|r| r.second.is_some()).count();
+    let quiet = first_right
+        .iter()
+        .filter(|r| r.second.is_none())
+        .all(|r| r.second_outcome.kind == OutcomeKind::Quiet);
+    eprintln!(
+        "first right {} of 16, second right {second_right} of {with_second}",
+        first_right.len()
+    );
+    assert!(
+        first_right.len() >= 14,
+        "{} first decisions right",
+        first_right.len()
+    );
+    assert!(
+        second_right * 4 >= with_second * 3,
+        "{second_right} of {with_second} second failures found"
+    );
+    assert!(quiet, "a false second flag on a reallocated vehicle");
+}

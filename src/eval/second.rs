@@ -4,9 +4,12 @@
 //! it decides next: the second motor, another one, nothing, or a flag on a reallocated
 //! vehicle with no second failure (a false second flag).
 //!
-//! The reallocation is the simulator's fault manager acting on the truth
-//! ([`SimOptions::oracle_reallocation_delay_s`], 0.3 s after the first stop), so a first
-//! decision that is wrong or late does not change the vehicle the second one is judged on.
+//! The loop is closed: the simulator's fault manager reallocates on the monitor's mask at
+//! each decision, as the simulator flown as a MAVLink vehicle does on `FDI_MASK`. So the first
+//! failure is found on the vehicle that lost it (not one already reallocated under the
+//! detector), a late first decision leaves it unreallocated for longer, and a wrong one
+//! reallocates a healthy rotor while the failed one stays in the allocation. The second
+//! failure is scored on the flights whose first decision was right.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -14,15 +17,12 @@ use rotorfdi_sim::{Airframe, Fault, Scenario, SimOptions, Simulation};
 use serde::Serialize;
 
 use super::{EVAL_SEED_BASE, Outcome, OutcomeKind, judge};
-use crate::feed::{Sample, merge, push, seconds, sim_command_samples, sim_samples};
+use crate::feed::{Sample, published_sample, push, seconds};
 use crate::{Monitor, MonitorEvent};
 
 /// Seconds after the first decision the monitor is rearmed: the reallocated vehicle has
 /// settled by then (the simulator's reallocation settles within 2 s).
 pub const REARM_AFTER_S: f64 = 2.0;
-
-/// The fault manager reallocates this long after the first stop.
-const REALLOCATION_DELAY_S: f64 = 0.3;
 
 /// Seeds of the second-failure flights: a range of their own in the plan's seed space.
 const SECOND_SEED_OFFSET: u64 = 3 << 30;
@@ -106,11 +106,7 @@ fn fly(
     (first_motor, at): (usize, f64),
     second: Option<(usize, f64)>,
 ) -> Result<SecondResult, rotorfdi_sim::SimError> {
-    let options = SimOptions {
-        oracle_reallocation_delay_s: Some(REALLOCATION_DELAY_S),
-        ..SimOptions::default()
-    };
-    let mut sim = Simulation::new(airframe, scenario, vec![], seed, options)?;
+    let mut sim = Simulation::new(airframe, scenario, vec![], seed, SimOptions::default())?;
     let duration_s = sim.truth().plan.duration_s;
     let first_s = 5.0 + at * (0.3 * duration_s).max(1.0);
     let first = sim.inject_drawn_stop(first_motor, first_s)?;
@@ -121,35 +117,49 @@ fn fly(
         }
         None => None,
     };
-    let thrust_expo = sim.truth().world.sensors.command_thrust_expo;
-    let flight = sim.run();
-    let clock = |f: &Fault| seconds(flight.truth.timestamp_us(f.time_s));
-    let samples: Vec<Sample> = if prototype.commands_detector().is_some() {
-        merge(sim_samples(&flight), sim_command_samples(&flight))
-    } else {
-        sim_samples(&flight)
-    };
+    let truth = sim.truth().clone();
+    let clock = |f: &Fault| seconds(truth.timestamp_us(f.time_s));
+    let with_commands = prototype.commands_detector().is_some();
     let mut monitor = prototype.clone();
     monitor.reset();
-    monitor.set_thrust_expo(thrust_expo);
+    monitor.set_thrust_expo(truth.world.sensors.command_thrust_expo);
     let mut decisions: Vec<(usize, f64)> = Vec::new();
     let mut rearm_at: Option<f64> = None;
     let mut rearmed_from: Option<f64> = None;
-    for sample in &samples {
-        push(&mut monitor, sample, |event| {
-            if let MonitorEvent::FaultDetected(d) = event {
-                decisions.push((d.motor, d.decision_time_s));
+    // Closed loop: the vehicle's fault manager reallocates on the monitor's mask as soon as
+    // a decision comes, as the simulator flown as a MAVLink vehicle does on `FDI_MASK`.
+    let mut mask: Option<Vec<bool>> = None;
+    loop {
+        for published in sim.drain() {
+            let Some(sample) = published_sample(&published) else {
+                continue;
+            };
+            if matches!(sample, Sample::Commands(_)) && !with_commands {
+                continue;
             }
-        });
-        if rearmed_from.is_none()
-            && let Some(&(_, t)) = decisions.first()
-            && sample.time_s() >= *rearm_at.get_or_insert(t + REARM_AFTER_S)
-        {
-            monitor.rearm();
-            rearmed_from = Some(sample.time_s());
+            push(&mut monitor, &sample, |event| {
+                if let MonitorEvent::FaultDetected(d) = event {
+                    decisions.push((d.motor, d.decision_time_s));
+                    mask = Some(d.mask.as_slice().to_vec());
+                }
+            });
+            if rearmed_from.is_none()
+                && let Some(&(_, t)) = decisions.first()
+                && sample.time_s() >= *rearm_at.get_or_insert(t + REARM_AFTER_S)
+            {
+                monitor.rearm();
+                rearmed_from = Some(sample.time_s());
+            }
         }
+        if let Some(failed) = mask.take() {
+            sim.set_failed_mask(&failed);
+        }
+        if sim.finished() {
+            break;
+        }
+        sim.step();
     }
-    let end_s = seconds(flight.truth.timestamp_us(duration_s));
+    let end_s = seconds(truth.timestamp_us(duration_s));
     let second_time = second.as_ref().map(clock);
     let after_rearm: Option<(usize, f64)> =
         rearmed_from.and_then(|from| decisions.iter().skip(1).copied().find(|&(_, t)| t >= from));
