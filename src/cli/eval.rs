@@ -43,10 +43,11 @@ pub struct EvalArgs {
     /// the targets stay on the stops and fault-free flights.
     #[arg(long, default_value_t = 0)]
     pub partial_failure_flights: usize,
-    /// Flights with a second failure: a rotor stops, the simulator reallocates, the monitor
-    /// is rearmed 2 s after its decision, and on every other flight a second rotor stops 2-30
-    /// s later. Scored in a section of their own (second-motor accuracy and latency, false
-    /// second flags on the reallocated flights without one).
+    /// Flights with a second failure: a rotor stops, the simulator reallocates on each of the
+    /// monitor's decisions (a closed loop), the monitor is rearmed 2 s after its decision, and
+    /// on every other flight a second rotor stops 2-30 s later. Scored in a section of their
+    /// own (second-motor accuracy and latency, false second flags on the reallocated flights
+    /// without one).
     #[arg(long, default_value_t = 0)]
     pub second_failure_flights: usize,
     /// Offset in the evaluation seed space.
