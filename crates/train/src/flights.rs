@@ -1,5 +1,10 @@
 //! Which flights make up a dataset, simulating them, and turning each into residual features
 //! through the detector's own pipeline.
+//!
+//! A flight is the plan's entry flown once: a scenario, a seed, and at most one labelled
+//! failure. With [`DatasetConfig::reallocated_share`] some flights are flown on a vehicle that
+//! lost another rotor first and was reallocated (the second-failure case); that first stop
+//! stays out of every window and every label.
 
 use std::sync::Mutex;
 
@@ -283,7 +288,7 @@ pub fn simulate_flight(
         scenario
     };
     // Drawn only when asked for, so a run without reallocated flights is the one it always was.
-    let first_stop = (config.reallocated_share > 0.0)
+    let planned_first = (config.reallocated_share > 0.0)
         .then(|| reallocated_stop(airframe.rotor_count(), spec, config.reallocated_share))
         .flatten();
     let mut simulation = Simulation::new(
@@ -294,7 +299,7 @@ pub fn simulate_flight(
         SimOptions::default(),
     )
     .map_err(sim_error)?;
-    let first_stop = match first_stop {
+    let first_stop = match planned_first {
         Some((motor, time_s)) => {
             let drawn = simulation.inject_drawn_stop(motor, time_s);
             Some((motor, time_s, drawn.map_err(sim_error)?.kind))
