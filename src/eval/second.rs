@@ -117,12 +117,10 @@ fn fly(
         }
         None => None,
     };
-    let truth = sim.truth().clone();
-    let clock = |f: &Fault| seconds(truth.timestamp_us(f.time_s));
     let with_commands = prototype.commands_detector().is_some();
     let mut monitor = prototype.clone();
     monitor.reset();
-    monitor.set_thrust_expo(truth.world.sensors.command_thrust_expo);
+    monitor.set_thrust_expo(sim.truth().world.sensors.command_thrust_expo);
     let mut decisions: Vec<(usize, f64)> = Vec::new();
     let mut rearm_at: Option<f64> = None;
     let mut rearmed_from: Option<f64> = None;
@@ -159,6 +157,8 @@ fn fly(
         }
         sim.step();
     }
+    let truth = sim.truth();
+    let clock = |f: &Fault| seconds(truth.timestamp_us(f.time_s));
     let end_s = seconds(truth.timestamp_us(duration_s));
     let second_time = second.as_ref().map(clock);
     let after_rearm: Option<(usize, f64)> =

@@ -2,6 +2,7 @@
 //! labelling against ground truth and normalization.
 
 use crate::common;
+use common::flights;
 
 use std::collections::BTreeSet;
 
@@ -10,12 +11,6 @@ use rotorfdi_train::{
     DatasetConfig, FlightSet, Miner, Split, TaskDataset, generate_flights, locator_dataset,
     locator_dataset_mined, region_dataset, region_dataset_mined,
 };
-
-fn flights(config: &DatasetConfig) -> FlightSet {
-    let airframe = common::airframe("octax");
-    let scenarios = [common::hover(12.0), common::orbit(12.0)];
-    generate_flights(&airframe, &scenarios, config, &ProgressBar::hidden()).unwrap()
-}
 
 fn all_tasks(set: &FlightSet, config: &DatasetConfig) -> Vec<TaskDataset> {
     let mut tasks = vec![region_dataset(set, config)];

@@ -2,16 +2,10 @@
 //! already lost a rotor, for models that keep watching after the first decision.
 
 use crate::common;
+use common::flights;
 
-use indicatif::ProgressBar;
 use rotorfdi_residual::Feature;
-use rotorfdi_train::{DatasetConfig, FlightSet, generate_flights};
-
-fn flights(config: &DatasetConfig) -> FlightSet {
-    let airframe = common::airframe("octax");
-    let scenarios = [common::hover(12.0), common::orbit(12.0)];
-    generate_flights(&airframe, &scenarios, config, &ProgressBar::hidden()).unwrap()
-}
+use rotorfdi_train::DatasetConfig;
 
 #[test]
 fn a_reallocated_share_flies_that_share_on_a_vehicle_one_rotor_short_and_leaves_the_others_as_they_were()

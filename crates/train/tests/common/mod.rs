@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
+use indicatif::ProgressBar;
 use rotorfdi_sim::{Airframe, Scenario};
-use rotorfdi_train::{BalanceTargets, DatasetConfig};
+use rotorfdi_train::{BalanceTargets, DatasetConfig, FlightSet, generate_flights};
 
 pub fn airframe(name: &str) -> Airframe {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -26,6 +27,18 @@ pub fn orbit(duration_s: f64) -> Scenario {
         "name=\"orbit\"\nduration_s={duration_s:.1}\naltitude_m=[8.0, 12.0]\n[trajectory]\n\
          kind=\"orbit\"\nradius_m=[5.0, 10.0]\nspeed_m_s=[2.0, 4.0]\n"
     ))
+    .unwrap()
+}
+
+/// `config`'s flights of the octo-X over a 12 s hover and orbit: the dataset tests' fixture.
+pub fn flights(config: &DatasetConfig) -> FlightSet {
+    let scenarios = [hover(12.0), orbit(12.0)];
+    generate_flights(
+        &airframe("octax"),
+        &scenarios,
+        config,
+        &ProgressBar::hidden(),
+    )
     .unwrap()
 }
 
