@@ -6,10 +6,9 @@ use common::flights;
 
 use std::collections::BTreeSet;
 
-use indicatif::ProgressBar;
 use rotorfdi_train::{
-    DatasetConfig, FlightSet, Miner, Split, TaskDataset, generate_flights, locator_dataset,
-    locator_dataset_mined, region_dataset, region_dataset_mined,
+    DatasetConfig, FlightSet, Miner, Split, TaskDataset, locator_dataset, locator_dataset_mined,
+    region_dataset, region_dataset_mined,
 };
 
 fn all_tasks(set: &FlightSet, config: &DatasetConfig) -> Vec<TaskDataset> {
