@@ -5,9 +5,7 @@
 use rotorfdi::detector::SeverityEstimator;
 use rotorfdi::feed::{Sample, sim_samples_with_commands};
 use rotorfdi_residual::{PipelineConfig, PipelineEvent, ResidualPipeline, ResidualStep};
-use rotorfdi_sim::{
-    Airframe, Effectiveness, Fault, Randomization, Scenario, SimOptions, Simulation,
-};
+use rotorfdi_sim::{Airframe, Fault, Randomization, Scenario, SimOptions, Simulation};
 
 fn airframe(name: &str) -> Airframe {
     let path =
@@ -64,7 +62,7 @@ fn estimate_at(
     evidence_s: f64,
     at_s: f64,
 ) -> Option<f32> {
-    let mut estimator = SeverityEstimator::new(&Effectiveness::from_airframe(airframe), 50.0, expo);
+    let mut estimator = SeverityEstimator::new(airframe, 50.0, expo);
     let t0 = steps[0].time_s;
     for step in steps.iter().filter(|s| s.time_s - t0 <= at_s) {
         estimator.observe(step);
@@ -246,4 +244,54 @@ fn a_simulated_degraded_rotor_replays_from_the_cli_with_its_severity_in_the_summ
             .unwrap()
             .starts_with("motor 3 degraded, ")
     );
+}
+
+/// A vehicle that drops the flagged rotor from its allocation commands it zero: from then on
+/// the estimator keeps the steps before, says so, and estimates from them, whatever comes
+/// after; without the watch those steps would be overwritten by a rotor asked for nothing.
+#[test]
+fn a_rotor_commanded_zero_after_its_decision_is_estimated_from_the_steps_before() {
+    let frame = airframe("octax");
+    let (steps, expo) = steps_of(&frame, "5@6", &hover(10.0, 0.65));
+    let t0 = steps[0].time_s;
+    let (decided_s, evidence_s) = (t0 + 6.5, t0 + 6.05);
+    let mut estimator = SeverityEstimator::new(&frame, 50.0, expo);
+    let mut before = None;
+    // A few tenths of a second on (the monitor estimates at the first such step; the healthy
+    // baseline, 4 to 2.5 s before the evidence, stays in the history that long).
+    for step in steps.iter().filter(|s| s.time_s <= decided_s + 0.3) {
+        let mut step = *step;
+        if step.time_s > decided_s {
+            // The autopilot reallocated: rotor 5 commanded zero.
+            step.commands.spread[4] = -1.0;
+        }
+        if step.time_s > decided_s && before.is_none() {
+            before = estimator.estimate(5, evidence_s);
+        }
+        estimator.observe(&step);
+        if (step.time_s - decided_s).abs() < 1e-9 {
+            estimator.watch(5);
+            assert!(!estimator.reallocated(), "still commanded at the decision");
+        }
+    }
+    assert!(estimator.reallocated(), "commanded zero: reallocated");
+    let before = before.expect("commands flowed");
+    let after = estimator
+        .estimate(5, evidence_s)
+        .expect("the steps before are kept");
+    assert_eq!(after, before);
+    assert!(
+        after <= 0.15,
+        "a stop estimated at {:.0} % left",
+        100.0 * after
+    );
+    // Unwatched, the recent steps follow the commands again: a rotor asked for nothing has
+    // no own thrust to fit.
+    estimator.unwatch();
+    for step in steps.iter().filter(|s| s.time_s > decided_s + 0.3).take(12) {
+        let mut step = *step;
+        step.commands.spread[4] = -1.0;
+        estimator.observe(&step);
+    }
+    assert_eq!(estimator.estimate(5, evidence_s), None);
 }

@@ -233,7 +233,8 @@ fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
 /// The severity estimate's regression guard (issue 25): the octo-X set on two stops and three
 /// partial failures per motor (0–80 % left, steps, ramps, cut propellers) from the regression
 /// seed. The estimate follows every right decision; as shipped 15 of 16 stops and 17 of 17
-/// right partial decisions were within ±15 points; the levels sit one or two flights below.
+/// right partial decisions were within ±15 points (16 of 16 since the `J ω̇` term); the levels
+/// sit one or two flights below.
 #[test]
 fn severity_estimates_of_the_octo_x_stay_within_15_points() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -308,4 +309,61 @@ fn second_failures_are_flown_on_the_vehicle_the_monitors_own_decisions_reallocat
         "{second_right} of {with_second} second failures found"
     );
     assert!(quiet, "a false second flag on a reallocated vehicle");
+}
+
+/// Regression: a vehicle that acts on the flag at once (its fault manager drops the rotor from
+/// the allocation on `FDI_MASK`) never got a severity estimate: it was made half a second
+/// after the decision from the torque the commands asked of the flagged rotor, which by then
+/// was commanded zero. It is made from the steps before the reallocation now, with the torque
+/// that accelerated the body taken off. Octo-X, the regression seed, one stop per motor twice
+/// and three partial failures per motor, every one reallocated at the decision.
+#[test]
+fn a_vehicle_that_reallocates_on_the_decision_still_gets_its_severity_estimate() {
+    use rotorfdi::eval::{evaluate_reallocated_partial, evaluate_second};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let Some(monitor) = crate::replay_support::shipped_monitor_of("octax") else {
+        return;
+    };
+    let airframe = Airframe::from_file(&root.join("sim/airframes/octax.toml")).unwrap();
+    let n = airframe.rotor_count();
+    let stops = evaluate_second(2 * n, REGRESSION_SEED, &airframe, &scenarios(), &monitor).unwrap();
+    let partials = evaluate_reallocated_partial(
+        3 * n,
+        REGRESSION_SEED,
+        &airframe,
+        &scenarios(),
+        &monitor,
+        &rotorfdi_sim::PartialFailureFamily::default(),
+    )
+    .unwrap();
+    for (name, set, least) in [("stops", &stops, 0.8), ("partial failures", &partials, 0.8)] {
+        let right: Vec<_> = set
+            .iter()
+            .filter(|r| r.first_outcome.kind == OutcomeKind::Correct)
+            .collect();
+        let estimated: Vec<(f64, f64)> = right
+            .iter()
+            .filter_map(|r| Some((f64::from(r.first_severity?.0), r.first_truth_remaining?)))
+            .collect();
+        let within = estimated
+            .iter()
+            .filter(|(estimate, truth)| (estimate - truth).abs() <= 0.15)
+            .count();
+        println!(
+            "{name}: {} right, {} estimated, {within} within 15 points",
+            right.len(),
+            estimated.len()
+        );
+        assert!(!right.is_empty(), "{name}: no right decision");
+        assert_eq!(
+            estimated.len(),
+            right.len(),
+            "{name}: decisions without an estimate"
+        );
+        assert!(
+            within as f64 >= least * right.len() as f64,
+            "{name}: {within} of {} within 15 points",
+            right.len()
+        );
+    }
 }

@@ -9,8 +9,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rotorfdi::baseline::BaselineConfig;
 use rotorfdi::eval::{
     EvalPlan, SEVERITY_BINS, WindowLabelling, check_targets, detector_rows, evaluate,
-    evaluate_second, is_partial, markdown, partial_markdown, second_markdown, severity_accuracy,
-    severity_bin, stage_latencies, summarize, targets_markdown, window_markdown, window_tables,
+    evaluate_reallocated_partial, evaluate_second, is_partial, markdown, partial_markdown,
+    reallocated_partial_markdown, second_markdown, severity_accuracy, severity_bin,
+    stage_latencies, summarize, targets_markdown, window_markdown, window_tables,
 };
 use rotorfdi_sim::{Airframe, Effectiveness, PhysicsMember, Scenario};
 use rotorfdi_train::DatasetConfig;
@@ -50,6 +51,12 @@ pub struct EvalArgs {
     /// without one).
     #[arg(long, default_value_t = 0)]
     pub second_failure_flights: usize,
+    /// Flights with one partial failure (drawn as for `--partial-failure-flights`) on which
+    /// the simulator reallocates on the monitor's decision, as a vehicle acting on `FDI_MASK`
+    /// does: the severity estimate must be made on that vehicle. Scored in a section of their
+    /// own, by remaining effectiveness.
+    #[arg(long, default_value_t = 0)]
+    pub reallocated_partial_flights: usize,
     /// Offset in the evaluation seed space.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -217,6 +224,23 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     } else {
         Vec::new()
     };
+    let reallocated_partials = if args.reallocated_partial_flights > 0 {
+        eprintln!(
+            "flying {} partial failures on a reallocating vehicle ...",
+            args.reallocated_partial_flights
+        );
+        evaluate_reallocated_partial(
+            args.reallocated_partial_flights,
+            args.seed,
+            &airframe,
+            &scenarios,
+            &monitor,
+            &plan.partial,
+        )
+        .context("closed-loop partial-failure evaluation")?
+    } else {
+        Vec::new()
+    };
     // The partial section reads every flight (stops too, for their severity); the rest of
     // the report only the stops and the fault-free flights.
     let partial_section = partial_markdown(&results, &coaxial);
@@ -245,6 +269,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "targets": targets, "wall_time_s": started.elapsed().as_secs_f64(),
             "partial_failures": partial_failures_json(&partials), "severity": severity,
             "second_failures": seconds,
+            "reallocated_partial_failures": reallocated_partials,
         });
         value[extra.0] = extra.1;
         value
@@ -304,6 +329,9 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         print!("{partial_section}");
         if !seconds.is_empty() {
             print!("{}", second_markdown(&seconds));
+        }
+        if !reallocated_partials.is_empty() {
+            print!("{}", reallocated_partial_markdown(&reallocated_partials));
         }
     }
     Ok(ExitCode::SUCCESS)

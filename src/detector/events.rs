@@ -67,7 +67,7 @@ pub struct FaultDecision {
 
 /// How much thrust the flagged rotor has left ([`super::SeverityEstimator`]), estimated
 /// [`super::SEVERITY_SETTLE_S`] after the decision, once the controller has caught the lost
-/// torque.
+/// torque, or as soon as the vehicle stops commanding the rotor (it reallocated on the flag).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SeverityEstimate {
     /// The flagged motor, 1-based.

@@ -159,7 +159,8 @@ pub struct Monitor {
     step_events: bool,
     /// How much thrust a flagged rotor has left, from the commands (with the airframe).
     severity: Option<SeverityEstimator>,
-    /// The decision awaiting its severity estimate: (motor, first evidence, decision time).
+    /// The decision awaiting its severity estimate: (motor, first evidence, decision time),
+    /// due [`SEVERITY_SETTLE_S`] later or as soon as the vehicle reallocates the rotor away.
     severity_due: Option<(usize, f64, f64)>,
 }
 
@@ -240,7 +241,7 @@ impl Monitor {
         self.pipeline.set_torque_model(torque.ok());
         if b.rotor_count() == self.detector.partition().rotor_count {
             self.severity = Some(SeverityEstimator::new(
-                &b,
+                &airframe,
                 self.pipeline.config().rate_hz,
                 self.output_map.thrust_expo,
             ));
@@ -351,6 +352,9 @@ impl Monitor {
                     if let MonitorEvent::FaultDetected(d) = queued {
                         self.severity_due =
                             Some((d.motor, d.first_evidence_time_s, d.decision_time_s));
+                        if let Some(severity) = self.severity.as_mut() {
+                            severity.watch(d.motor);
+                        }
                     }
                 }
             }
@@ -374,10 +378,13 @@ impl Monitor {
         let Some((motor, evidence_s, decided_s)) = self.severity_due else {
             return;
         };
-        if step.time_s < decided_s + SEVERITY_SETTLE_S {
+        // A vehicle that reallocates on the flag stops commanding the rotor: the estimate is
+        // made then, from the steps before.
+        if step.time_s < decided_s + SEVERITY_SETTLE_S && !severity.reallocated() {
             return;
         }
         self.severity_due = None;
+        severity.unwatch();
         if let Some(remaining) = severity.estimate(motor, evidence_s) {
             self.pending
                 .push_back(MonitorEvent::SeverityEstimated(SeverityEstimate {

@@ -3,23 +3,37 @@
 //! The flight controller does not know a rotor is weak: it keeps asking every rotor for the
 //! torque it needs, and whatever torque the weak rotor fails to make shows up as an attitude
 //! error that the rate loop answers by asking the other rotors (and the weak one) for more.
-//! Once the body's angular acceleration is small again, the torque the commands *ask for*
-//! equals the torque the weak rotor *does not make*:
+//! The torque the commands *ask for* is the torque the weak rotor *does not make* plus the
+//! torque that accelerated the body:
 //!
 //! ```text
-//! Σ_j b_j u_j  =  (1 − e_i) · b_i u_i        (roll and pitch rows of B, u the thrust shares)
+//! Σ_j b_j u_j  =  (1 − e_i) · b_i u_i  +  J ω̇      (roll and pitch rows of B, u the thrust shares)
 //! ```
 //!
-//! so the lost share `1 − e_i` is the commanded torque projected on the rotor's own column,
-//! over `|b_i|² u_i`: a least-squares fit over the last [`SEVERITY_STEPS`] steps, made
-//! [`SEVERITY_SETTLE_S`] after the decision. A healthy vehicle asks for some torque too (its
-//! centre of gravity is never exactly on the rotors' centre: 3 cm on a 16-rotor asks for as
-//! much roll torque as losing a rotor), so the commanded torque of a healthy stretch before
-//! the fault ([`BASELINE_S`]) is subtracted first. Only the geometry enters, not the rotor's
-//! absolute thrust or the vehicle's inertia, and no controller gain: what holds for any
-//! multirotor and any autopilot. The yaw row is left out: its reaction-torque coefficient is
-//! the least known number of an airframe, and a stopping rotor hands its spin to the body in
-//! yaw.
+//! so the lost share `1 − e_i` is what is left of the commanded torque once `J ω̇` is taken
+//! off, projected on the rotor's own column, over `|b_i|² u_i`: a least-squares fit over the
+//! last [`SEVERITY_STEPS`] steps. A healthy vehicle asks for some torque too (its centre of
+//! gravity is never exactly on the rotors' centre: 3 cm on a 16-rotor asks for as much roll
+//! torque as losing a rotor), so the commanded torque of a healthy stretch before the fault
+//! ([`BASELINE_S`]) is subtracted first. The yaw row is left out: its reaction-torque
+//! coefficient is the least known number of an airframe, and a stopping rotor hands its spin
+//! to the body in yaw.
+//!
+//! # When it is made
+//!
+//! [`SEVERITY_SETTLE_S`] after the decision, once the rate loop has caught the lost torque and
+//! `J ω̇` is small: the estimate then rests on the geometry alone, not on the rotors' absolute
+//! thrust, the vehicle's inertia or any controller gain, which is what holds for any multirotor
+//! and any autopilot. But a vehicle that acts on the flag at once (its fault manager drops the
+//! rotor from the allocation on `FDI_MASK`) stops commanding that rotor, and then nothing says
+//! what it still makes. So after a decision the estimator watches the flagged rotor's command:
+//! once it falls below [`REALLOCATED_BELOW`] of what it was, the steps before are the last
+//! evidence, and the estimate is made from them on the spot. Those steps are the transient, in
+//! which the body still accelerates: the `J ω̇` term (the airframe file's inertia, the body
+//! rates of the measured attitude) is what makes them usable. On `rotorfdi eval`'s octo-X
+//! stops reallocated at the decision, seed 1, 40 % of the estimates were within ±15 points
+//! without the term and 88 % with it; half a second after the decision it still helps (stops
+//! 88 → 94 %, partial failures 94 → 97 %, open loop), because the loop is rarely settled then.
 //!
 //! Commands are thrust shares only through the autopilot's thrust curve: the command `c` of a
 //! share `u` solves `u = (1 − e)·c + e·c²` (ArduPilot's `MOT_THST_EXPO`, PX4's
@@ -28,14 +42,15 @@
 //!
 //! [`OutputMap::thrust_expo`]: rotorfdi_sim::OutputMap::thrust_expo
 
-use rotorfdi_residual::{CommandColumns, ResidualStep};
-use rotorfdi_sim::Effectiveness;
+use rotorfdi_residual::{CommandColumns, Feature, ResidualStep};
 use rotorfdi_sim::effectiveness::{PITCH, ROLL};
+use rotorfdi_sim::{Airframe, Effectiveness};
 
-/// Seconds after the decision the estimate is made: by then the rate loop has caught the lost
-/// torque (at the decision itself, 0.1–0.3 s after a stop, it has not: on `rotorfdi eval`'s
-/// quad flights 17 % of stops were estimated within ±15 points at the decision, 88 % half a
-/// second later).
+/// Seconds after the decision the estimate is made, unless the rotor is reallocated away
+/// sooner: by then the rate loop has caught most of the lost torque (at the decision itself,
+/// 0.1–0.3 s after a stop, it has not: on `rotorfdi eval`'s quad flights, before the `J ω̇`
+/// term, 17 % of stops were estimated within ±15 points at the decision, 88 % half a second
+/// later).
 pub const SEVERITY_SETTLE_S: f64 = 0.5;
 
 /// The autopilot parameters that give the outputs' thrust curve `e`: PX4's `THR_MDL_FAC`,
@@ -60,7 +75,7 @@ pub fn thrust_curve_of<'a>(
 /// Steps of commands the estimate reads, the newest first: 0.2 s at 50 Hz.
 pub const SEVERITY_STEPS: usize = 10;
 
-/// Fewest steps with commands an estimate needs.
+/// Fewest step-to-step differences with commands an estimate needs.
 const MIN_STEPS: usize = 5;
 
 /// The healthy baseline: the commanded torque from `BASELINE_S.0` to `BASELINE_S.1` seconds
@@ -72,6 +87,50 @@ pub const BASELINE_S: (f64, f64) = (4.0, 2.5);
 
 /// Seconds of commanded torque kept for the baseline.
 const HISTORY_S: f64 = 6.0;
+
+/// A flagged rotor commanded below this share of what it was commanded before the decision
+/// has been reallocated away by the autopilot (a failed rotor still in the allocation is asked
+/// for *more* thrust, never for a fifth of it).
+pub const REALLOCATED_BELOW: f64 = 0.2;
+
+/// One step the fit reads.
+#[derive(Debug, Clone, Copy)]
+struct Recorded {
+    time_s: f64,
+    commands: CommandColumns,
+    /// Measured roll and pitch rates, rad/s.
+    rates: [f64; 2],
+}
+
+/// The measured roll and pitch body rates of `step`, rad/s: the Euler angles and rates are
+/// setpoint minus residual (residuals are setpoint − measured), turned into body rates
+/// (ZYX: `p = φ̇ − ψ̇ sin θ`, `q = θ̇ cos φ + ψ̇ sin φ cos θ`), which matters once a vehicle
+/// that lost a rotor tilts far.
+fn body_rates(step: &ResidualStep) -> [f64; 2] {
+    let measured =
+        |setpoint: Feature, residual: Feature| f64::from(step.get(setpoint) - step.get(residual));
+    let roll = measured(Feature::RollSetpoint, Feature::Roll);
+    let pitch = measured(Feature::PitchSetpoint, Feature::Pitch);
+    let roll_rate = measured(Feature::RollSetpointRate, Feature::RollRate);
+    let pitch_rate = measured(Feature::PitchSetpointRate, Feature::PitchRate);
+    let yaw_rate = measured(Feature::YawSetpointRate, Feature::YawRate);
+    [
+        roll_rate - yaw_rate * pitch.sin(),
+        pitch_rate * roll.cos() + yaw_rate * roll.sin() * pitch.cos(),
+    ]
+}
+
+/// The flagged rotor whose commands are watched for the autopilot's reallocation.
+#[derive(Debug, Clone, Copy)]
+struct Watch {
+    /// 0-based.
+    rotor: usize,
+    /// Its mean thrust share over the steps before the decision.
+    reference: f64,
+    /// It was commanded below [`REALLOCATED_BELOW`] of `reference`: the recent steps stay
+    /// those before.
+    reallocated: bool,
+}
 
 /// The newest `capacity` items, the oldest overwritten: storage allocated once.
 #[derive(Debug, Clone)]
@@ -110,25 +169,29 @@ impl<T: Copy> Recent<T> {
     }
 }
 
-/// The last [`SEVERITY_STEPS`] steps' commands and what turns them into a remaining
-/// effectiveness. Sized once from the airframe; [`SeverityEstimator::observe`] and
-/// [`SeverityEstimator::estimate`] never allocate.
+/// The last [`SEVERITY_STEPS`] steps' commands and rates, and what turns them into a
+/// remaining effectiveness. Sized once from the airframe; [`SeverityEstimator::observe`],
+/// [`SeverityEstimator::watch`] and [`SeverityEstimator::estimate`] never allocate.
 #[derive(Debug, Clone)]
 pub struct SeverityEstimator {
-    /// Roll and pitch torque of each rotor per unit thrust share, rotor 1 first.
+    /// Roll and pitch torque of each rotor at full thrust share (N·m), rotor 1 first.
     arms: Vec<[f64; 2]>,
+    /// Roll and pitch moments of inertia, kg·m².
+    inertia: [f64; 2],
     thrust_expo: f64,
-    /// The last [`SEVERITY_STEPS`] steps' commands.
-    recent: Recent<CommandColumns>,
+    /// The last [`SEVERITY_STEPS`] + 1 steps (one more for the rates' differences).
+    recent: Recent<Recorded>,
     /// (step time, commanded roll and pitch torque per unit thrust share) of the last
     /// [`HISTORY_S`].
     history: Recent<(f64, [f64; 2])>,
+    watch: Option<Watch>,
 }
 
 impl SeverityEstimator {
-    /// An estimator for the rotors of `b` at `rate_hz` steps per second, whose commands
-    /// follow the thrust curve `thrust_expo`.
-    pub fn new(b: &Effectiveness, rate_hz: f64, thrust_expo: f64) -> SeverityEstimator {
+    /// An estimator for the rotors of `airframe` at `rate_hz` steps per second, whose
+    /// commands follow the thrust curve `thrust_expo`.
+    pub fn new(airframe: &Airframe, rate_hz: f64, thrust_expo: f64) -> SeverityEstimator {
+        let b = Effectiveness::from_airframe(airframe);
         let arms = (0..b.rotor_count())
             .map(|i| {
                 let column = b.column(i);
@@ -136,11 +199,18 @@ impl SeverityEstimator {
             })
             .collect();
         let history_steps = (HISTORY_S * rate_hz).ceil().max(1.0) as usize;
+        let filler = Recorded {
+            time_s: f64::NAN,
+            commands: CommandColumns::NONE,
+            rates: [0.0; 2],
+        };
         SeverityEstimator {
             arms,
+            inertia: [airframe.inertia_kg_m2[0], airframe.inertia_kg_m2[1]],
             thrust_expo: thrust_expo.clamp(0.0, 1.0),
-            recent: Recent::new(SEVERITY_STEPS, CommandColumns::NONE),
+            recent: Recent::new(SEVERITY_STEPS + 1, filler),
             history: Recent::new(history_steps, (f64::NAN, [0.0; 2])),
+            watch: None,
         }
     }
 
@@ -156,15 +226,58 @@ impl SeverityEstimator {
             self.reset();
             return;
         }
-        self.recent.push(step.commands);
-        let (torque, _) = self.torque(&step.commands, None);
+        let (torque, own) = self.torque(&step.commands, self.watch.map(|w| w.rotor));
         self.history.push((step.time_s, torque));
+        if let Some(watch) = self.watch.as_mut()
+            && (watch.reallocated || own < REALLOCATED_BELOW * watch.reference)
+        {
+            // The autopilot stopped asking the rotor for thrust: the steps before are the
+            // last that say what it still makes.
+            watch.reallocated = true;
+            return;
+        }
+        self.recent.push(Recorded {
+            time_s: step.time_s,
+            commands: step.commands,
+            rates: body_rates(step),
+        });
+    }
+
+    /// Watches `motor` (1-based, just flagged) for the autopilot's reallocation: once it is
+    /// commanded almost nothing, the recent steps stay those before
+    /// ([`SeverityEstimator::reallocated`]) until [`SeverityEstimator::unwatch`].
+    pub fn watch(&mut self, motor: usize) {
+        let Some(rotor) = motor.checked_sub(1).filter(|&i| i < self.arms.len()) else {
+            return;
+        };
+        let (mut sum, mut count) = (0.0, 0usize);
+        for step in self.recent.newest_first() {
+            sum += self.torque(&step.commands, Some(rotor)).1;
+            count += 1;
+        }
+        self.watch = (count > 0 && sum > 0.0).then(|| Watch {
+            rotor,
+            reference: sum / count as f64,
+            reallocated: false,
+        });
+    }
+
+    /// Whether the watched rotor has been reallocated away: nothing newer than the recent
+    /// steps will say how much thrust it has left.
+    pub fn reallocated(&self) -> bool {
+        self.watch.is_some_and(|w| w.reallocated)
+    }
+
+    /// Stops watching; the recent steps follow the commands again.
+    pub fn unwatch(&mut self) {
+        self.watch = None;
     }
 
     /// Forgets the history.
     pub fn reset(&mut self) {
         self.recent.clear();
         self.history.clear();
+        self.watch = None;
     }
 
     /// The commanded roll and pitch torque of one step per unit thrust share, and the thrust
@@ -212,7 +325,7 @@ impl SeverityEstimator {
         let i = motor.checked_sub(1)?;
         let arm = *self.arms.get(i)?;
         let arm_sq = arm[0] * arm[0] + arm[1] * arm[1];
-        if self.recent.len < MIN_STEPS || arm_sq < 1e-9 {
+        if self.recent.len <= MIN_STEPS || arm_sq < 1e-9 {
             return None;
         }
         let base = self.baseline(
@@ -220,9 +333,24 @@ impl SeverityEstimator {
             first_evidence_s - BASELINE_S.1,
         )?;
         let (mut projected, mut norm) = (0.0, 0.0);
-        for columns in self.recent.newest_first() {
-            let (torque, own) = self.torque(columns, Some(i));
-            projected += (arm[0] * (torque[0] - base[0]) + arm[1] * (torque[1] - base[1])) * own;
+        let mut steps = self.recent.newest_first();
+        let mut newer = steps.next();
+        for older in steps {
+            let Some(step) = newer.replace(older) else {
+                break;
+            };
+            let dt = step.time_s - older.time_s;
+            if dt <= 0.0 {
+                continue;
+            }
+            let (torque, own) = self.torque(&step.commands, Some(i));
+            // What the commands asked beyond the healthy baseline and beyond what turned the
+            // body: the torque the rotor did not make.
+            let lost = [0, 1].map(|axis| {
+                let angular_acceleration = (step.rates[axis] - older.rates[axis]) / dt;
+                torque[axis] - base[axis] - self.inertia[axis] * angular_acceleration
+            });
+            projected += (arm[0] * lost[0] + arm[1] * lost[1]) * own;
             norm += arm_sq * own * own;
         }
         if norm <= 0.0 || !projected.is_finite() {

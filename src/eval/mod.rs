@@ -43,7 +43,10 @@ pub use partial::{
     SEVERITY_BINS, SeverityAccuracy, is_partial, partial_markdown, severity_accuracy, severity_bin,
 };
 pub use report::{detector_rows, markdown, stop_mode_name};
-pub use second::{REARM_AFTER_S, SecondResult, evaluate_second, second_markdown};
+pub use second::{
+    REARM_AFTER_S, SecondResult, evaluate_reallocated_partial, evaluate_second,
+    reallocated_partial_markdown, second_markdown,
+};
 pub use stats::{DetectorSummary, Latency, StageLatencies, stage_latencies, summarize};
 pub use targets::{TargetCheck, check_targets, targets_markdown};
 pub use windows::{WindowLabelling, WindowTable, window_markdown, window_tables};

@@ -13,11 +13,11 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rotorfdi_sim::{Airframe, Fault, Scenario, SimOptions, Simulation};
+use rotorfdi_sim::{Airframe, Fault, PartialFailureFamily, Scenario, SimOptions, Simulation};
 use serde::Serialize;
 
 use super::{EVAL_SEED_BASE, Outcome, OutcomeKind, judge};
-use crate::feed::{Sample, published_sample, push, seconds};
+use crate::feed::{published_sample, push, seconds};
 use crate::{Monitor, MonitorEvent};
 
 /// Seconds after the first decision the monitor is rearmed: the reallocated vehicle has
@@ -26,6 +26,8 @@ pub const REARM_AFTER_S: f64 = 2.0;
 
 /// Seeds of the second-failure flights: a range of their own in the plan's seed space.
 const SECOND_SEED_OFFSET: u64 = 3 << 30;
+/// Seeds of the closed-loop partial-failure flights: another range of their own.
+const PARTIAL_SEED_OFFSET: u64 = 5 << 29;
 
 /// One second-failure flight.
 #[derive(Debug, Clone, Serialize)]
@@ -45,6 +47,12 @@ pub struct SecondResult {
     pub second_outcome: Outcome,
     /// Seconds flown rearmed (from the rearm to the end, or to the second stop).
     pub rearmed_s: f64,
+    /// The first decision's severity estimate, with the seconds from the decision to the
+    /// estimate.
+    pub first_severity: Option<(f32, f64)>,
+    /// The first failure's true remaining effectiveness when that estimate was made (0 for a
+    /// stop, whose every mode stops the rotor; of a ramp, how far it had come).
+    pub first_truth_remaining: Option<f64>,
 }
 
 /// Flies `flights` second-failure flights (motors and scenarios cycle; every other flight has
@@ -56,8 +64,40 @@ pub fn evaluate_second(
     scenarios: &[Scenario],
     monitor: &Monitor,
 ) -> Result<Vec<SecondResult>, rotorfdi_sim::SimError> {
+    evaluate_closed_loop(flights, seed, airframe, scenarios, monitor, None)
+}
+
+/// Flies `flights` closed-loop flights whose one failure is a loss of effectiveness drawn
+/// from `partial` (motors and scenarios cycle), from `seed`'s own seed range: the vehicle
+/// reallocates on each decision, and the severity estimate has to be made on that vehicle.
+pub fn evaluate_reallocated_partial(
+    flights: usize,
+    seed: u64,
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    monitor: &Monitor,
+    partial: &PartialFailureFamily,
+) -> Result<Vec<SecondResult>, rotorfdi_sim::SimError> {
+    evaluate_closed_loop(flights, seed, airframe, scenarios, monitor, Some(partial))
+}
+
+/// The closed-loop flights: the first failure a stop with every other flight a second one,
+/// or (with `partial`) a drawn loss of effectiveness and nothing more.
+fn evaluate_closed_loop(
+    flights: usize,
+    seed: u64,
+    airframe: &Airframe,
+    scenarios: &[Scenario],
+    monitor: &Monitor,
+    partial: Option<&PartialFailureFamily>,
+) -> Result<Vec<SecondResult>, rotorfdi_sim::SimError> {
     let n = airframe.rotor_count();
-    let base = EVAL_SEED_BASE | (seed << 32) | SECOND_SEED_OFFSET;
+    let offset = if partial.is_some() {
+        PARTIAL_SEED_OFFSET
+    } else {
+        SECOND_SEED_OFFSET
+    };
+    let base = EVAL_SEED_BASE | (seed << 32) | offset;
     let mut rng = ChaCha8Rng::seed_from_u64(base);
     let plan: Vec<Planned> = (0..flights)
         .map(|i| {
@@ -71,8 +111,7 @@ pub fn evaluate_second(
                 scenario: (i / n) % scenarios.len().max(1),
                 first: (first, at),
                 // Every other flight has no second failure.
-                second: i
-                    .is_multiple_of(2)
+                second: (partial.is_none() && i.is_multiple_of(2))
                     .then_some((if second == 0 { n } else { second }, gap)),
             }
         })
@@ -85,6 +124,7 @@ pub fn evaluate_second(
             monitor,
             p.first,
             p.second,
+            partial,
         )
     })
 }
@@ -105,11 +145,15 @@ fn fly(
     prototype: &Monitor,
     (first_motor, at): (usize, f64),
     second: Option<(usize, f64)>,
+    partial: Option<&PartialFailureFamily>,
 ) -> Result<SecondResult, rotorfdi_sim::SimError> {
     let mut sim = Simulation::new(airframe, scenario, vec![], seed, SimOptions::default())?;
     let duration_s = sim.truth().plan.duration_s;
     let first_s = 5.0 + at * (0.3 * duration_s).max(1.0);
-    let first = sim.inject_drawn_stop(first_motor, first_s)?;
+    let first = match partial {
+        Some(family) => sim.inject_drawn_partial(first_motor, first_s, family)?,
+        None => sim.inject_drawn_stop(first_motor, first_s)?,
+    };
     let second = match second {
         Some((motor, gap)) => {
             let room = (duration_s - first_s - 5.0).clamp(2.0, 30.0);
@@ -117,7 +161,6 @@ fn fly(
         }
         None => None,
     };
-    let with_commands = prototype.commands_detector().is_some();
     let mut monitor = prototype.clone();
     monitor.reset();
     monitor.set_thrust_expo(sim.truth().world.sensors.command_thrust_expo);
@@ -127,19 +170,24 @@ fn fly(
     // Closed loop: the vehicle's fault manager reallocates on the monitor's mask as soon as
     // a decision comes, as the simulator flown as a MAVLink vehicle does on `FDI_MASK`.
     let mut mask: Option<Vec<bool>> = None;
+    let mut first_severity: Option<(f32, f64)> = None;
     loop {
         for published in sim.drain() {
             let Some(sample) = published_sample(&published) else {
                 continue;
             };
-            if matches!(sample, Sample::Commands(_)) && !with_commands {
-                continue;
-            }
-            push(&mut monitor, &sample, |event| {
-                if let MonitorEvent::FaultDetected(d) = event {
+            push(&mut monitor, &sample, |event| match event {
+                MonitorEvent::FaultDetected(d) => {
                     decisions.push((d.motor, d.decision_time_s));
                     mask = Some(d.mask.as_slice().to_vec());
                 }
+                MonitorEvent::SeverityEstimated(e)
+                    if first_severity.is_none()
+                        && decisions.first() == Some(&(e.motor, e.decision_time_s)) =>
+                {
+                    first_severity = Some((e.remaining, e.time_s - e.decision_time_s));
+                }
+                _ => {}
             });
             if rearmed_from.is_none()
                 && let Some(&(_, t)) = decisions.first()
@@ -175,6 +223,15 @@ fn fly(
         ),
         second_outcome: judge(second.map(|f| f.motor), second_time, after_rearm),
         rearmed_s: rearmed_from.map_or(0.0, |from| (second_time.unwrap_or(end_s) - from).max(0.0)),
+        first_severity,
+        first_truth_remaining: first_severity.map(|(_, after)| {
+            if first.kind.is_stop() {
+                return 0.0;
+            }
+            let estimated_at = decisions.first().map_or(0.0, |&(_, t)| t) + after;
+            let flight_time_s = estimated_at - (clock(&first) - first.time_s);
+            first.effect(flight_time_s, 0.0).effectiveness
+        }),
     })
 }
 
@@ -227,5 +284,85 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
         count(&without, OutcomeKind::FalseAlarm),
         hours
     );
+    let right: Vec<&SecondResult> = results.iter().filter(first_right).collect();
+    let estimates: Vec<(f32, f64)> = right.iter().filter_map(|r| r.first_severity).collect();
+    let within = estimates
+        .iter()
+        .filter(|(remaining, _)| *remaining <= SEVERITY_TOLERANCE)
+        .count();
+    let mut after: Vec<f64> = estimates.iter().map(|&(_, after)| after).collect();
+    after.sort_by(f64::total_cmp);
+    let _ = writeln!(
+        out,
+        "\nSeverity of the right first decisions (stops: 0 % left, on the reallocated vehicle): \
+         {} of {} estimated, {} within ±{:.0} points{}.",
+        estimates.len(),
+        right.len(),
+        within,
+        100.0 * SEVERITY_TOLERANCE,
+        super::stats::latency_of(&after).map_or(String::new(), |l| format!(
+            ", made {:.3} / {:.3} s (p50 / p95) after the decision",
+            l.p50_s, l.p95_s
+        ))
+    );
+    out
+}
+
+/// How far an estimate may miss the truth and count as right: the issue's ±15 points.
+const SEVERITY_TOLERANCE: f32 = 0.15;
+
+/// The closed-loop partial-failure section: by bin of remaining effectiveness, how many first
+/// decisions were right and how close their severity estimates, made on the vehicle that
+/// reallocated on the decision, came to the truth.
+pub fn reallocated_partial_markdown(results: &[SecondResult]) -> String {
+    use std::fmt::Write;
+    let mut out = format!(
+        "\n### Partial failures on a vehicle that reallocates on the decision ({} flights)\n\n\
+         | remaining effectiveness | flights | right motor | severity estimated | within ±15 points | error p50 / p90 (points) |\n|---|---|---|---|---|---|",
+        results.len()
+    );
+    for (_, label) in super::SEVERITY_BINS {
+        let mine: Vec<&SecondResult> = results
+            .iter()
+            .filter(|r| super::severity_bin(r.first.kind.remaining()) == label)
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let right: Vec<&&SecondResult> = mine
+            .iter()
+            .filter(|r| r.first_outcome.kind == OutcomeKind::Correct)
+            .collect();
+        let mut errors: Vec<f64> = right
+            .iter()
+            .filter_map(|r| Some((r.first_severity?.0, r.first_truth_remaining?)))
+            .map(|(estimate, truth)| 100.0 * (f64::from(estimate) - truth).abs())
+            .collect();
+        errors.sort_by(f64::total_cmp);
+        let within = errors
+            .iter()
+            .filter(|e| **e <= 100.0 * f64::from(SEVERITY_TOLERANCE))
+            .count();
+        let spread = if errors.is_empty() {
+            "– / –".to_string()
+        } else {
+            format!(
+                "{:.1} / {:.1}",
+                super::stats::percentile(&errors, 50.0),
+                super::stats::percentile(&errors, 90.0)
+            )
+        };
+        let _ = write!(
+            out,
+            "\n| {label} | {} | {} ({:.1} %) | {} | {} ({:.1} %) | {spread} |",
+            mine.len(),
+            right.len(),
+            100.0 * right.len() as f64 / mine.len() as f64,
+            errors.len(),
+            within,
+            100.0 * within as f64 / errors.len().max(1) as f64,
+        );
+    }
+    out.push('\n');
     out
 }

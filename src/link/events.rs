@@ -219,8 +219,9 @@ pub enum DaemonEvent {
         /// Vehicle time of the decision.
         decision_time_s: f64,
     },
-    /// How much thrust the flagged motor has left, half a second after the decision (only
-    /// when the vehicle streams its motor outputs). Also sent as a `STATUSTEXT` and, with
+    /// How much thrust the flagged motor has left, half a second after the decision or once
+    /// the vehicle stops commanding the motor (only when the vehicle streams its motor
+    /// outputs). Also sent as a `STATUSTEXT` and, with
     /// every `FDI_MASK`, as `NAMED_VALUE_FLOAT "FDI_LEFTn"` (see docs/daemon.md).
     SeverityEstimated {
         /// Wall clock.

@@ -117,7 +117,8 @@ pub fn statustext_fault(motor: usize, region: usize) -> MavMessage {
     })
 }
 
-/// The STATUSTEXT that qualifies a decision half a second later: `FDI: motor 5 degraded,
+/// The STATUSTEXT that qualifies a decision half a second later (sooner on a vehicle that
+/// drops the motor): `FDI: motor 5 degraded,
 /// 40 % left` (warning) or `FDI: motor 5 stopped, 0 % left` (critical).
 pub fn statustext_severity(estimate: &SeverityEstimate) -> MavMessage {
     MavMessage::STATUSTEXT(STATUSTEXT_DATA {
