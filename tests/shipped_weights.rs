@@ -367,3 +367,61 @@ fn a_vehicle_that_reallocates_on_the_decision_still_gets_its_severity_estimate()
         );
     }
 }
+
+/// `rotorfdi eval` end to end on the closed-loop sections: second failures and partial
+/// failures on a vehicle that reallocates on the decision, each flight with the first
+/// decision's severity estimate and the truth it is judged against, in the JSON and the
+/// Markdown report.
+#[test]
+fn eval_from_the_cli_scores_severity_on_a_reallocating_vehicle() {
+    use crate::replay_support::{rotorfdi, text};
+    if crate::replay_support::shipped_monitor_of("octax").is_none() {
+        return;
+    }
+    let common = [
+        "eval",
+        "--airframe",
+        "sim/airframes/octax.toml",
+        "--attitude-only",
+        "--seed",
+        "77",
+        "--failure-flights",
+        "0",
+        "--fault-free-hours",
+        "0",
+        "--window-flights",
+        "0",
+        "--second-failure-flights",
+        "2",
+        "--reallocated-partial-flights",
+        "4",
+    ];
+    let json = rotorfdi(&[&common[..], &["--json"]].concat());
+    assert!(json.status.success(), "{}", text(&json.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let partials = report["reallocated_partial_failures"].as_array().unwrap();
+    assert_eq!(partials.len(), 4);
+    assert_eq!(report["second_failures"].as_array().unwrap().len(), 2);
+    let estimated = partials
+        .iter()
+        .filter(|r| r["first_outcome"]["kind"] == "correct")
+        .inspect(|r| {
+            let truth = r["first_truth_remaining"]
+                .as_f64()
+                .expect("judged on its truth");
+            assert!((0.0..=1.0).contains(&truth), "{r}");
+        })
+        .count();
+    assert!(estimated > 0, "no right decision among {partials:?}");
+    let markdown = rotorfdi(&common);
+    assert!(markdown.status.success(), "{}", text(&markdown.stderr));
+    let out = text(&markdown.stdout);
+    assert!(
+        out.contains("Partial failures on a vehicle that reallocates on the decision (4 flights)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("Severity of the right first decisions"),
+        "{out}"
+    );
+}
