@@ -239,3 +239,62 @@ fn a_vehicle_streaming_its_outputs_hears_how_much_thrust_the_flagged_motor_has_l
     assert_eq!(estimated[0]["motor"], motor);
     assert_eq!(estimated[0]["degraded"], true);
 }
+
+/// Regression: a vehicle whose fault manager drops the flagged motor on `FDI_MASK` at once never
+/// heard how much thrust it had left (the estimate waited half a second, by when the motor was
+/// commanded zero). The estimate now comes from the steps before the drop, as soon as it shows.
+#[test]
+fn a_vehicle_that_drops_the_flagged_motor_on_fdi_mask_still_hears_its_severity() {
+    if let Err(reason) = pymavlink_available() {
+        println!("skipping: {reason}");
+        return;
+    }
+    let rig = Rig::hexadecarotor();
+    let motor = 13;
+    let Run { seen, events, .. } = run_against_pymavlink(
+        &rig,
+        motor,
+        &[
+            "--outputs",
+            "16",
+            "--fault-motor",
+            "13",
+            "--fault-command",
+            "0.8333",
+            "--healthy-s",
+            "5",
+            "--fault-s",
+            "4",
+            "--statustexts",
+            "2",
+            "--drop-on-mask",
+        ],
+    );
+    assert!(
+        !seen["dropped_step"].is_null(),
+        "the mask never flagged 13: {seen}"
+    );
+    let texts: Vec<&str> = seen["statustext"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|t| t["text"].as_str())
+        .collect();
+    assert_eq!(texts.len(), 2, "{seen} {events:?}");
+    assert!(texts[1].starts_with("FDI: motor 13 degraded"), "{texts:?}");
+    let estimated: Vec<&Value> = events
+        .iter()
+        .filter(|e| e["event"] == "severity_estimated")
+        .collect();
+    assert_eq!(estimated.len(), 1, "{events:#?}");
+    // 60 % left; the steps before the drop reach back past this step fault's onset (it is
+    // decided within a few tenths of a second), and those read as healthy.
+    let remaining = estimated[0]["remaining"].as_f64().unwrap();
+    assert!((remaining - 0.6).abs() <= 0.1, "{remaining} left");
+    let after = estimated[0]["vehicle_time_s"].as_f64().unwrap()
+        - estimated[0]["decision_time_s"].as_f64().unwrap();
+    assert!(
+        after < rotorfdi::detector::SEVERITY_SETTLE_S,
+        "estimated {after:.3} s after the decision, not when the motor was dropped"
+    );
+}

@@ -6,8 +6,10 @@ residuals), answers SET_MESSAGE_INTERVAL like PX4, and collects what the daemon 
 First `--healthy-s` seconds of the healthy residual, then the fault residual until
 `--statustexts` STATUSTEXTs arrived (plus a short tail) or `--fault-s` runs out. With
 `--outputs N` it also streams SERVO_OUTPUT_RAW for N motors (all at 1500 us; from the fault on
-`--fault-motor` at `--fault-command`, a weak rotor the controller asks more of). Prints one
-JSON object with what it saw.
+`--fault-motor` at `--fault-command`, a weak rotor the controller asks more of). With
+`--drop-on-mask` it plays a fault manager that acts on `FDI_MASK`: once the mask flags the
+fault motor, that motor is commanded zero (reallocated away). Prints one JSON object with
+what it saw.
 """
 import argparse
 import json
@@ -48,6 +50,7 @@ def main():
     parser.add_argument("--outputs", type=int, default=0)
     parser.add_argument("--fault-motor", type=int, default=0)
     parser.add_argument("--fault-command", type=float, default=0.5)
+    parser.add_argument("--drop-on-mask", action="store_true")
     args = parser.parse_args()
 
     mav = mavutil.mavlink_connection(
@@ -65,6 +68,7 @@ def main():
         "heartbeats": 0,
         "sent_steps": 0,
         "fault_step": None,
+        "dropped_step": None,
     }
     start = time.monotonic()
     next_heartbeat = start
@@ -98,7 +102,8 @@ def main():
         if args.outputs:
             commands = [0.5] * args.outputs
             if faulty and args.fault_motor:
-                commands[args.fault_motor - 1] = args.fault_command
+                dropped = seen["dropped_step"] is not None
+                commands[args.fault_motor - 1] = 0.0 if dropped else args.fault_command
             pwm = [int(round(1000 + 1000 * c)) for c in commands] + [0] * (16 - args.outputs)
             mav.mav.servo_output_raw_send(boot_ms * 1000, 0, *pwm)
         seen["sent_steps"] += 1
@@ -124,6 +129,9 @@ def main():
                 seen["fdi_left"].append({"name": msg.name, "value": msg.value})
             elif kind == "NAMED_VALUE_INT" and msg.name == "FDI_MASK":
                 seen["fdi_mask"].append({"time_boot_ms": msg.time_boot_ms, "value": msg.value})
+                flagged = args.fault_motor and msg.value & (1 << (args.fault_motor - 1))
+                if args.drop_on_mask and flagged and seen["dropped_step"] is None:
+                    seen["dropped_step"] = step
             elif (
                 kind == "COMMAND_LONG"
                 and msg.command == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL
