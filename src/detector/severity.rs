@@ -33,7 +33,9 @@
 //! rates of the measured attitude) is what makes them usable. On `rotorfdi eval`'s octo-X
 //! stops reallocated at the decision, seed 1, 40 % of the estimates were within ±15 points
 //! without the term and 88 % with it; half a second after the decision it still helps (stops
-//! 88 → 94 %, partial failures 94 → 97 %, open loop), because the loop is rarely settled then.
+//! 88 → 93 %, partial failures 94 → 97 %, open loop), because the loop is rarely settled then.
+//! Euler rates standing in for the body rates did as well on the simulator's flights but read
+//! a stop on a real quad that tilted far (RflyMAD) as 35 % left; with body rates, 2 %.
 //!
 //! Commands are thrust shares only through the autopilot's thrust curve: the command `c` of a
 //! share `u` solves `u = (1 − e)·c + e·c²` (ArduPilot's `MOT_THST_EXPO`, PX4's

@@ -10,6 +10,12 @@
 //! detector), a late first decision leaves it unreallocated for longer, and a wrong one
 //! reallocates a healthy rotor while the failed one stays in the allocation. The second
 //! failure is scored on the flights whose first decision was right.
+//!
+//! The same loop flies partial failures ([`evaluate_reallocated_partial`]): one loss of
+//! effectiveness, no second failure, and the question is the first decision's severity
+//! estimate, which has to be made on a vehicle that stops commanding the flagged rotor as
+//! soon as it is flagged. Every flight records that estimate and the truth it is judged
+//! against.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
