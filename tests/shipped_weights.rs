@@ -309,6 +309,16 @@ fn second_failures_are_flown_on_the_vehicle_the_monitors_own_decisions_reallocat
         "{second_right} of {with_second} second failures found"
     );
     assert!(quiet, "a false second flag on a reallocated vehicle");
+    // The second decision is qualified too, on the vehicle reallocated twice.
+    let qualified = first_right
+        .iter()
+        .filter(|r| r.second.is_some() && r.second_outcome.kind == OutcomeKind::Correct)
+        .filter(|r| r.second_severity.is_some())
+        .count();
+    assert_eq!(
+        qualified, second_right,
+        "right second decisions without a severity estimate"
+    );
 }
 
 /// Regression: a vehicle that acts on the flag at once (its fault manager drops the rotor from

@@ -59,6 +59,9 @@ pub struct SecondResult {
     /// The first failure's true remaining effectiveness when that estimate was made (0 for a
     /// stop, whose every mode stops the rotor; of a ramp, how far it had come).
     pub first_truth_remaining: Option<f64>,
+    /// The severity estimate of the decision after the rearm, if any, with the seconds from
+    /// that decision to the estimate.
+    pub second_severity: Option<(f32, f64)>,
 }
 
 /// Flies `flights` second-failure flights (motors and scenarios cycle; every other flight has
@@ -176,7 +179,8 @@ fn fly(
     // Closed loop: the vehicle's fault manager reallocates on the monitor's mask as soon as
     // a decision comes, as the simulator flown as a MAVLink vehicle does on `FDI_MASK`.
     let mut mask: Option<Vec<bool>> = None;
-    let mut first_severity: Option<(f32, f64)> = None;
+    // (motor, decision time, remaining, seconds after the decision) of every estimate.
+    let mut severities: Vec<(usize, f64, f32, f64)> = Vec::new();
     loop {
         for published in sim.drain() {
             let Some(sample) = published_sample(&published) else {
@@ -187,12 +191,12 @@ fn fly(
                     decisions.push((d.motor, d.decision_time_s));
                     mask = Some(d.mask.as_slice().to_vec());
                 }
-                MonitorEvent::SeverityEstimated(e)
-                    if first_severity.is_none()
-                        && decisions.first() == Some(&(e.motor, e.decision_time_s)) =>
-                {
-                    first_severity = Some((e.remaining, e.time_s - e.decision_time_s));
-                }
+                MonitorEvent::SeverityEstimated(e) => severities.push((
+                    e.motor,
+                    e.decision_time_s,
+                    e.remaining,
+                    e.time_s - e.decision_time_s,
+                )),
                 _ => {}
             });
             if rearmed_from.is_none()
@@ -217,6 +221,14 @@ fn fly(
     let second_time = second.as_ref().map(clock);
     let after_rearm: Option<(usize, f64)> =
         rearmed_from.and_then(|from| decisions.iter().skip(1).copied().find(|&(_, t)| t >= from));
+    let severity_of = |decision: Option<(usize, f64)>| {
+        let (motor, decided_s) = decision?;
+        severities
+            .iter()
+            .find(|&&(m, t, _, _)| m == motor && t == decided_s)
+            .map(|&(_, _, remaining, after)| (remaining, after))
+    };
+    let first_severity = severity_of(decisions.first().copied());
     Ok(SecondResult {
         seed,
         scenario: scenario.name.clone(),
@@ -238,6 +250,7 @@ fn fly(
             let flight_time_s = estimated_at - (clock(&first) - first.time_s);
             first.effect(flight_time_s, 0.0).effectiveness
         }),
+        second_severity: severity_of(after_rearm),
     })
 }
 
@@ -289,6 +302,26 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
         without.len(),
         count(&without, OutcomeKind::FalseAlarm),
         hours
+    );
+    let second_right: Vec<&&SecondResult> = with
+        .iter()
+        .filter(|r| r.second_outcome.kind == OutcomeKind::Correct)
+        .collect();
+    let second_within = second_right
+        .iter()
+        .filter_map(|r| r.second_severity)
+        .filter(|(remaining, _)| *remaining <= SEVERITY_TOLERANCE)
+        .count();
+    let _ = writeln!(
+        out,
+        "\nSeverity of the right second decisions (stops, on the vehicle reallocated twice): \
+         {} of {} estimated, {second_within} within ±{:.0} points.",
+        second_right
+            .iter()
+            .filter(|r| r.second_severity.is_some())
+            .count(),
+        second_right.len(),
+        100.0 * SEVERITY_TOLERANCE,
     );
     let right: Vec<&SecondResult> = results.iter().filter(first_right).collect();
     let estimates: Vec<(f32, f64)> = right.iter().filter_map(|r| r.first_severity).collect();
