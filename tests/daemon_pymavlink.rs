@@ -187,41 +187,52 @@ fn pymavlink_vehicle_gets_statustext_and_mask_from_the_daemon() {
     assert_eq!(decisions[0].2["motor"], motor);
 }
 
-#[test]
-fn a_vehicle_streaming_its_outputs_hears_how_much_thrust_the_flagged_motor_has_left() {
+/// Motor 13 of the 16-rotor left with 60 % of its thrust, on a vehicle streaming its outputs:
+/// all sixteen at 1500 us; from the fault on the controller asks motor 13 for 0.5 / 0.6 of that
+/// (its torque balance says 60 % of its thrust is left). Five healthy seconds give the estimate
+/// its baseline from before the fault. The run and its STATUSTEXTs; `None` without pymavlink.
+fn weak_motor_13(extra_args: &[&str]) -> Option<(Run, Vec<String>)> {
     if let Err(reason) = pymavlink_available() {
         println!("skipping: {reason}");
-        return;
+        return None;
     }
-    let rig = Rig::hexadecarotor();
-    let motor = 13;
-    // All sixteen outputs at 1500 us; from the fault on the controller asks motor 13 for
-    // 0.5 / 0.6 of that (its torque balance says 60 % of its thrust is left). Five healthy
-    // seconds give the estimate its baseline from before the fault.
-    let Run { seen, events, .. } = run_against_pymavlink(
-        &rig,
-        motor,
-        &[
-            "--outputs",
-            "16",
-            "--fault-motor",
-            "13",
-            "--fault-command",
-            "0.8333",
-            "--healthy-s",
-            "5",
-            "--fault-s",
-            "4",
-            "--statustexts",
-            "2",
-        ],
-    );
-    let texts: Vec<&str> = seen["statustext"]
+    let args = [
+        "--outputs",
+        "16",
+        "--fault-motor",
+        "13",
+        "--fault-command",
+        "0.8333",
+        "--healthy-s",
+        "5",
+        "--fault-s",
+        "4",
+        "--statustexts",
+        "2",
+    ];
+    let run = run_against_pymavlink(&Rig::hexadecarotor(), 13, &[&args[..], extra_args].concat());
+    let texts = run.seen["statustext"]
         .as_array()
         .unwrap()
         .iter()
-        .filter_map(|t| t["text"].as_str())
+        .filter_map(|t| t["text"].as_str().map(str::to_owned))
         .collect();
+    Some((run, texts))
+}
+
+/// The run's `severity_estimated` events.
+fn severity_events(events: &[Value]) -> Vec<&Value> {
+    events
+        .iter()
+        .filter(|e| e["event"] == "severity_estimated")
+        .collect()
+}
+
+#[test]
+fn a_vehicle_streaming_its_outputs_hears_how_much_thrust_the_flagged_motor_has_left() {
+    let Some((Run { seen, events, .. }, texts)) = weak_motor_13(&[]) else {
+        return;
+    };
     assert_eq!(texts.len(), 2, "{seen} {events:?}");
     assert!(texts[0].starts_with("FDI: motor 13 failed"), "{texts:?}");
     assert_eq!(texts[1], "FDI: motor 13 degraded, 60 % left");
@@ -231,12 +242,9 @@ fn a_vehicle_streaming_its_outputs_hears_how_much_thrust_the_flagged_motor_has_l
     assert!(left.iter().all(|l| l["name"] == "FDI_LEFT13"), "{left:?}");
     let value = left[0]["value"].as_f64().unwrap();
     assert!((value - 0.6).abs() < 0.01, "FDI_LEFT13 = {value}");
-    let estimated: Vec<&Value> = events
-        .iter()
-        .filter(|e| e["event"] == "severity_estimated")
-        .collect();
+    let estimated = severity_events(&events);
     assert_eq!(estimated.len(), 1, "{events:#?}");
-    assert_eq!(estimated[0]["motor"], motor);
+    assert_eq!(estimated[0]["motor"], 13);
     assert_eq!(estimated[0]["degraded"], true);
 }
 
@@ -245,47 +253,16 @@ fn a_vehicle_streaming_its_outputs_hears_how_much_thrust_the_flagged_motor_has_l
 /// commanded zero). The estimate now comes from the steps before the drop, as soon as it shows.
 #[test]
 fn a_vehicle_that_drops_the_flagged_motor_on_fdi_mask_still_hears_its_severity() {
-    if let Err(reason) = pymavlink_available() {
-        println!("skipping: {reason}");
+    let Some((Run { seen, events, .. }, texts)) = weak_motor_13(&["--drop-on-mask"]) else {
         return;
-    }
-    let rig = Rig::hexadecarotor();
-    let motor = 13;
-    let Run { seen, events, .. } = run_against_pymavlink(
-        &rig,
-        motor,
-        &[
-            "--outputs",
-            "16",
-            "--fault-motor",
-            "13",
-            "--fault-command",
-            "0.8333",
-            "--healthy-s",
-            "5",
-            "--fault-s",
-            "4",
-            "--statustexts",
-            "2",
-            "--drop-on-mask",
-        ],
-    );
+    };
     assert!(
         !seen["dropped_step"].is_null(),
         "the mask never flagged 13: {seen}"
     );
-    let texts: Vec<&str> = seen["statustext"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter_map(|t| t["text"].as_str())
-        .collect();
     assert_eq!(texts.len(), 2, "{seen} {events:?}");
     assert!(texts[1].starts_with("FDI: motor 13 degraded"), "{texts:?}");
-    let estimated: Vec<&Value> = events
-        .iter()
-        .filter(|e| e["event"] == "severity_estimated")
-        .collect();
+    let estimated = severity_events(&events);
     assert_eq!(estimated.len(), 1, "{events:#?}");
     // 60 % left; the steps before the drop reach back past this step fault's onset (it is
     // decided within a few tenths of a second), and those read as healthy.

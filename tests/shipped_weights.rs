@@ -230,6 +230,13 @@ fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
     }
 }
 
+/// The shipped octo-X monitor and its airframe; `None` (the reason printed) without its set.
+fn shipped_octax() -> Option<(rotorfdi::Monitor, Airframe)> {
+    let monitor = crate::replay_support::shipped_monitor_of("octax")?;
+    let path = crate::detector_support::airframe_path("octax");
+    Some((monitor, Airframe::from_file(&path).unwrap()))
+}
+
 /// The severity estimate's regression guard (issue 25): the octo-X set on two stops and three
 /// partial failures per motor (0–80 % left, steps, ramps, cut propellers) from the regression
 /// seed. The estimate follows every right decision; as shipped 15 of 16 stops and 17 of 17
@@ -237,11 +244,9 @@ fn every_airframes_shipped_set_loads_for_its_airframe_and_locates() {
 /// sit one or two flights below.
 #[test]
 fn severity_estimates_of_the_octo_x_stay_within_15_points() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let Some(monitor) = crate::replay_support::shipped_monitor_of("octax") else {
+    let Some((monitor, airframe)) = shipped_octax() else {
         return;
     };
-    let airframe = Airframe::from_file(&root.join("sim/airframes/octax.toml")).unwrap();
     let plan = EvalPlan {
         failure_flights: 2 * airframe.rotor_count(),
         fault_free_hours: 0.0,
@@ -330,11 +335,9 @@ fn second_failures_are_flown_on_the_vehicle_the_monitors_own_decisions_reallocat
 #[test]
 fn a_vehicle_that_reallocates_on_the_decision_still_gets_its_severity_estimate() {
     use rotorfdi::eval::{evaluate_reallocated_partial, evaluate_second};
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let Some(monitor) = crate::replay_support::shipped_monitor_of("octax") else {
+    let Some((monitor, airframe)) = shipped_octax() else {
         return;
     };
-    let airframe = Airframe::from_file(&root.join("sim/airframes/octax.toml")).unwrap();
     let n = airframe.rotor_count();
     let stops = evaluate_second(2 * n, REGRESSION_SEED, &airframe, &scenarios(), &monitor).unwrap();
     let partials = evaluate_reallocated_partial(

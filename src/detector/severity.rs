@@ -335,12 +335,12 @@ impl SeverityEstimator {
             first_evidence_s - BASELINE_S.1,
         )?;
         let (mut projected, mut norm) = (0.0, 0.0);
-        let mut steps = self.recent.newest_first();
-        let mut newer = steps.next();
-        for older in steps {
-            let Some(step) = newer.replace(older) else {
-                break;
-            };
+        // Each step with the one before it, for the rates' difference.
+        let pairs = self
+            .recent
+            .newest_first()
+            .zip(self.recent.newest_first().skip(1));
+        for (step, older) in pairs {
             let dt = step.time_s - older.time_s;
             if dt <= 0.0 {
                 continue;

@@ -40,7 +40,8 @@ use crate::feed::{Sample, drive, merge, seconds, sim_command_samples, sim_sample
 use crate::{Monitor, MonitorEvent};
 
 pub use partial::{
-    SEVERITY_BINS, SeverityAccuracy, is_partial, partial_markdown, severity_accuracy, severity_bin,
+    SEVERITY_BINS, SeverityAccuracy, is_partial, partial_markdown, severity_accuracy,
+    severity_accuracy_of, severity_bin,
 };
 pub use report::{detector_rows, markdown, stop_mode_name};
 pub use second::{

@@ -59,15 +59,27 @@ pub struct SeverityAccuracy {
 
 /// The severity estimates of `results`' right decisions against their faults' truth.
 pub fn severity_accuracy(results: &[FlightResult]) -> Option<SeverityAccuracy> {
-    let right: Vec<&FlightResult> = results
-        .iter()
-        .filter(|r| r.cascade.kind == OutcomeKind::Correct)
-        .collect();
+    severity_accuracy_of(
+        results
+            .iter()
+            .filter(|r| r.cascade.kind == OutcomeKind::Correct)
+            .map(|r| Some((r.remaining_estimate?, r.remaining_truth?))),
+    )
+}
+
+/// The same for any set of right decisions, one item each: its (estimate, truth), or `None`
+/// without an estimate; `None` for no decision at all.
+pub fn severity_accuracy_of(
+    right: impl IntoIterator<Item = Option<(f64, f64)>>,
+) -> Option<SeverityAccuracy> {
+    let mut decisions = 0;
     let mut errors: Vec<f64> = right
-        .iter()
-        .filter_map(|r| Some(100.0 * (r.remaining_estimate? - r.remaining_truth?).abs()))
+        .into_iter()
+        .inspect(|_| decisions += 1)
+        .flatten()
+        .map(|(estimate, truth)| 100.0 * (estimate - truth).abs())
         .collect();
-    if right.is_empty() {
+    if decisions == 0 {
         return None;
     }
     errors.sort_by(f64::total_cmp);
@@ -78,17 +90,25 @@ pub fn severity_accuracy(results: &[FlightResult]) -> Option<SeverityAccuracy> {
             super::stats::percentile(&errors, p)
         }
     };
+    let within = errors.iter().filter(|e| **e <= 15.0).count();
     Some(SeverityAccuracy {
         estimated: errors.len(),
-        unestimated: right.len() - errors.len(),
+        unestimated: decisions - errors.len(),
         within_15_points: if errors.is_empty() {
             0.0
         } else {
-            errors.iter().filter(|e| **e <= 15.0).count() as f64 / errors.len() as f64
+            within as f64 / errors.len() as f64
         },
         p50_error_points: at(50.0),
         p90_error_points: at(90.0),
     })
+}
+
+impl SeverityAccuracy {
+    /// How many estimates were within ±15 points.
+    pub fn within_15_count(&self) -> usize {
+        (self.within_15_points * self.estimated as f64).round() as usize
+    }
 }
 
 /// The partial-failure section: by remaining effectiveness, by onset, and the severity

@@ -179,7 +179,7 @@ fn fly(
     // Closed loop: the vehicle's fault manager reallocates on the monitor's mask as soon as
     // a decision comes, as the simulator flown as a MAVLink vehicle does on `FDI_MASK`.
     let mut mask: Option<Vec<bool>> = None;
-    // (motor, decision time, remaining, seconds after the decision) of every estimate.
+    // (motor, decision time, remaining, estimate time) of every estimate.
     let mut severities: Vec<(usize, f64, f32, f64)> = Vec::new();
     loop {
         for published in sim.drain() {
@@ -191,12 +191,9 @@ fn fly(
                     decisions.push((d.motor, d.decision_time_s));
                     mask = Some(d.mask.as_slice().to_vec());
                 }
-                MonitorEvent::SeverityEstimated(e) => severities.push((
-                    e.motor,
-                    e.decision_time_s,
-                    e.remaining,
-                    e.time_s - e.decision_time_s,
-                )),
+                MonitorEvent::SeverityEstimated(e) => {
+                    severities.push((e.motor, e.decision_time_s, e.remaining, e.time_s))
+                }
                 _ => {}
             });
             if rearmed_from.is_none()
@@ -221,14 +218,16 @@ fn fly(
     let second_time = second.as_ref().map(clock);
     let after_rearm: Option<(usize, f64)> =
         rearmed_from.and_then(|from| decisions.iter().skip(1).copied().find(|&(_, t)| t >= from));
-    let severity_of = |decision: Option<(usize, f64)>| {
+    // The estimate of a decision: (remaining, estimate time).
+    let estimate_of = |decision: Option<(usize, f64)>| {
         let (motor, decided_s) = decision?;
         severities
             .iter()
             .find(|&&(m, t, _, _)| m == motor && t == decided_s)
-            .map(|&(_, _, remaining, after)| (remaining, after))
+            .map(|&(_, decided_s, remaining, at_s)| (remaining, decided_s, at_s))
     };
-    let first_severity = severity_of(decisions.first().copied());
+    let after = |(remaining, decided_s, at_s): (f32, f64, f64)| (remaining, at_s - decided_s);
+    let first_estimate = estimate_of(decisions.first().copied());
     Ok(SecondResult {
         seed,
         scenario: scenario.name.clone(),
@@ -241,16 +240,15 @@ fn fly(
         ),
         second_outcome: judge(second.map(|f| f.motor), second_time, after_rearm),
         rearmed_s: rearmed_from.map_or(0.0, |from| (second_time.unwrap_or(end_s) - from).max(0.0)),
-        first_severity,
-        first_truth_remaining: first_severity.map(|(_, after)| {
+        first_severity: first_estimate.map(after),
+        first_truth_remaining: first_estimate.map(|(_, _, at_s)| {
             if first.kind.is_stop() {
                 return 0.0;
             }
-            let estimated_at = decisions.first().map_or(0.0, |&(_, t)| t) + after;
-            let flight_time_s = estimated_at - (clock(&first) - first.time_s);
+            let flight_time_s = at_s - (clock(&first) - first.time_s);
             first.effect(flight_time_s, 0.0).effectiveness
         }),
-        second_severity: severity_of(after_rearm),
+        second_severity: estimate_of(after_rearm).map(after),
     })
 }
 
@@ -303,42 +301,36 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
         count(&without, OutcomeKind::FalseAlarm),
         hours
     );
-    let second_right: Vec<&&SecondResult> = with
+    let second_right = with
         .iter()
-        .filter(|r| r.second_outcome.kind == OutcomeKind::Correct)
-        .collect();
-    let second_within = second_right
-        .iter()
-        .filter_map(|r| r.second_severity)
-        .filter(|(remaining, _)| *remaining <= SEVERITY_TOLERANCE)
-        .count();
+        .filter(|r| r.second_outcome.kind == OutcomeKind::Correct);
+    // Second failures are stops: 0 left.
+    let s = estimated_of(second_right.map(|r| {
+        r.second_severity
+            .map(|(remaining, _)| (f64::from(remaining), 0.0))
+    }));
     let _ = writeln!(
         out,
         "\nSeverity of the right second decisions (stops, on the vehicle reallocated twice): \
-         {} of {} estimated, {second_within} within ±{:.0} points.",
-        second_right
-            .iter()
-            .filter(|r| r.second_severity.is_some())
-            .count(),
-        second_right.len(),
-        100.0 * SEVERITY_TOLERANCE,
+         {} of {} estimated, {} within ±15 points.",
+        s.estimated,
+        s.estimated + s.unestimated,
+        s.within_15_count(),
     );
     let right: Vec<&SecondResult> = results.iter().filter(first_right).collect();
-    let estimates: Vec<(f32, f64)> = right.iter().filter_map(|r| r.first_severity).collect();
-    let within = estimates
+    let mut after: Vec<f64> = right
         .iter()
-        .filter(|(remaining, _)| *remaining <= SEVERITY_TOLERANCE)
-        .count();
-    let mut after: Vec<f64> = estimates.iter().map(|&(_, after)| after).collect();
+        .filter_map(|r| r.first_severity.map(|(_, after)| after))
+        .collect();
     after.sort_by(f64::total_cmp);
+    let s = estimated_of(right.iter().map(|r| first_estimate(r)));
     let _ = writeln!(
         out,
         "\nSeverity of the right first decisions (stops: 0 % left, on the reallocated vehicle): \
-         {} of {} estimated, {} within ±{:.0} points{}.",
-        estimates.len(),
+         {} of {} estimated, {} within ±15 points{}.",
+        s.estimated,
         right.len(),
-        within,
-        100.0 * SEVERITY_TOLERANCE,
+        s.within_15_count(),
         super::stats::latency_of(&after).map_or(String::new(), |l| format!(
             ", made {:.3} / {:.3} s (p50 / p95) after the decision",
             l.p50_s, l.p95_s
@@ -347,8 +339,21 @@ pub fn second_markdown(results: &[SecondResult]) -> String {
     out
 }
 
-/// How far an estimate may miss the truth and count as right: the issue's ±15 points.
-const SEVERITY_TOLERANCE: f32 = 0.15;
+/// [`super::severity_accuracy_of`], with nothing estimated for no decision at all.
+fn estimated_of(right: impl IntoIterator<Item = Option<(f64, f64)>>) -> super::SeverityAccuracy {
+    super::severity_accuracy_of(right).unwrap_or(super::SeverityAccuracy {
+        estimated: 0,
+        unestimated: 0,
+        within_15_points: 0.0,
+        p50_error_points: f64::NAN,
+        p90_error_points: f64::NAN,
+    })
+}
+
+/// The first decision's (estimate, truth), if it was estimated.
+fn first_estimate(r: &SecondResult) -> Option<(f64, f64)> {
+    Some((f64::from(r.first_severity?.0), r.first_truth_remaining?))
+}
 
 /// The closed-loop partial-failure section: by bin of remaining effectiveness, how many first
 /// decisions were right and how close their severity estimates, made on the vehicle that
@@ -372,24 +377,11 @@ pub fn reallocated_partial_markdown(results: &[SecondResult]) -> String {
             .iter()
             .filter(|r| r.first_outcome.kind == OutcomeKind::Correct)
             .collect();
-        let mut errors: Vec<f64> = right
-            .iter()
-            .filter_map(|r| Some((r.first_severity?.0, r.first_truth_remaining?)))
-            .map(|(estimate, truth)| 100.0 * (f64::from(estimate) - truth).abs())
-            .collect();
-        errors.sort_by(f64::total_cmp);
-        let within = errors
-            .iter()
-            .filter(|e| **e <= 100.0 * f64::from(SEVERITY_TOLERANCE))
-            .count();
-        let spread = if errors.is_empty() {
+        let s = estimated_of(right.iter().map(|r| first_estimate(r)));
+        let spread = if s.estimated == 0 {
             "– / –".to_string()
         } else {
-            format!(
-                "{:.1} / {:.1}",
-                super::stats::percentile(&errors, 50.0),
-                super::stats::percentile(&errors, 90.0)
-            )
+            format!("{:.1} / {:.1}", s.p50_error_points, s.p90_error_points)
         };
         let _ = write!(
             out,
@@ -397,9 +389,9 @@ pub fn reallocated_partial_markdown(results: &[SecondResult]) -> String {
             mine.len(),
             right.len(),
             100.0 * right.len() as f64 / mine.len() as f64,
-            errors.len(),
-            within,
-            100.0 * within as f64 / errors.len().max(1) as f64,
+            s.estimated,
+            s.within_15_count(),
+            100.0 * s.within_15_points,
         );
     }
     out.push('\n');
