@@ -12,7 +12,7 @@ mod support;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use rotorfdi::detector::{Detector, DetectorConfig, Monitor, MonitorEvent};
+use rotorfdi::detector::{Detector, DetectorConfig, Monitor, MonitorEvent, TorqueBalanceConfig};
 use rotorfdi_residual::{Attitude, CommandSample, MeasuredSample, PipelineConfig, SetpointSample};
 use support::*;
 
@@ -295,7 +295,14 @@ fn the_with_commands_path_never_allocates_either() {
     };
     let mut monitor = Monitor::new(attitude.detector(never_decide), PipelineConfig::default())
         .unwrap()
-        .with_commands(commands.detector(never_decide))
+        .with_commands(commands.detector(DetectorConfig {
+            // The torque-balance check too, armed soon enough to weigh suspects here.
+            torque_balance: Some(TorqueBalanceConfig {
+                warm_up_s: 0.5,
+                ..TorqueBalanceConfig::default()
+            }),
+            ..never_decide
+        }))
         .unwrap()
         .with_airframe(hexadecarotor());
     monitor.set_step_events(true);

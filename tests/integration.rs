@@ -45,3 +45,4 @@ mod replay_sim_tlog;
 mod replay_sim_ulog;
 mod severity;
 mod shipped_weights;
+mod torque_balance;

@@ -485,6 +485,52 @@ impl Detector {
             .is_some_and(|motor| self.flags.is_failed(motor))
     }
 
+    /// Takes back the decision just made for `motor` (the torque balance did not bear it out,
+    /// see [`super::TorqueBalanceConfig::confirm_lost_share`]): its flag is cleared, the latch
+    /// released and the windows restart. Nothing happens unless latched on that motor.
+    pub(super) fn retract(&mut self, motor: usize) {
+        if self.phase != Phase::Latched || self.decision.as_ref().map(|d| d.motor) != Some(motor) {
+            return;
+        }
+        self.flags.set_healthy(motor);
+        self.decision = None;
+        self.counters.retracted += 1;
+        self.restart();
+    }
+
+    /// Decides `found` from the torque-balance check ([`super::TorqueBalanceCheck`]) at
+    /// `time_s` and latches, unless the detector is latched already or the motor is flagged or
+    /// outside the airframe. The monitor calls it only while the cascade is silent.
+    pub(super) fn decide_by_balance(
+        &mut self,
+        found: &super::BalanceDecision,
+        time_s: f64,
+    ) -> Option<FaultDecision> {
+        if self.phase == Phase::Latched || self.flags.is_failed(found.motor) {
+            return None;
+        }
+        let region = self.partition.region_of(found.motor)?;
+        let (number, name) = (region.number, region.name);
+        self.flags.set_failed(found.motor).ok()?;
+        let decision = FaultDecision {
+            region: number,
+            region_name: name.to_string(),
+            motor: found.motor,
+            mask: self.flags.clone(),
+            basis: DecisionBasis::TorqueBalance,
+            region_probabilities: self.region_probabilities.as_slice().to_vec(),
+            locator_probabilities: Vec::new(),
+            first_evidence_time_s: found.first_evidence_time_s,
+            region_confirmed_time_s: time_s,
+            decision_time_s: time_s,
+            locator_runs: 0,
+        };
+        self.counters.decisions += 1;
+        self.decision = Some(decision.clone());
+        self.phase = Phase::Latched;
+        Some(decision)
+    }
+
     /// Sets the flag and builds the decision (the only allocation of the hot path).
     fn decide(
         &mut self,
@@ -514,6 +560,7 @@ impl Detector {
                     .collect()
             }
             DecisionBasis::OnlyRotorInRegion => vec![1.0],
+            DecisionBasis::TorqueBalance => Vec::new(),
         };
         let decision = FaultDecision {
             region: region.number,

@@ -59,6 +59,9 @@ pub struct DetectorConfig {
     /// What a locator that stayed unconfident for `locator_max_wait_steps` runs leads to
     /// (default: decide by mean probability).
     pub locator_undecided: LocatorUndecided,
+    /// The torque-balance check beside the cascade (with motor commands and the airframe only;
+    /// default: off). See [`super::TorqueBalanceCheck`].
+    pub torque_balance: Option<super::TorqueBalanceConfig>,
 }
 
 /// What the cascade does when a confirmed region's locator never named a motor with
@@ -90,6 +93,7 @@ impl Default for DetectorConfig {
             locator_steady_confidence: 0.5,
             locator_max_wait_steps: 25,
             locator_undecided: LocatorUndecided::MeanProbability,
+            torque_balance: None,
         }
     }
 }

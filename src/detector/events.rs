@@ -32,6 +32,9 @@ pub enum DecisionBasis {
     /// The confirmed region has one rotor (a quadrotor's regions, a hexa's rotors on the
     /// y axis): the region model named it, and no locator exists for it.
     OnlyRotorInRegion,
+    /// The cascade was silent, and the torque the commands asked beyond what turned the body
+    /// pointed at this rotor for long enough ([`super::TorqueBalanceCheck`]).
+    TorqueBalance,
 }
 
 /// The one decision a detector makes before it latches.
@@ -226,4 +229,8 @@ pub struct DetectorCounters {
     /// window run costs its length, a staggered-stream update its live stream count).
     #[serde(default)]
     pub lstm_steps: u64,
+    /// Decisions taken back because the torque balance did not bear them out
+    /// ([`super::TorqueBalanceConfig::confirm_lost_share`]).
+    #[serde(default)]
+    pub retracted: u64,
 }

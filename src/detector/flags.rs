@@ -60,6 +60,21 @@ impl FaultFlags {
         Ok(())
     }
 
+    /// Marks 1-based `motor` healthy again (numbers outside `1..=len()` are ignored).
+    pub fn set_healthy(&mut self, motor: usize) {
+        if let Some(slot) = motor.checked_sub(1).and_then(|i| self.failed.get_mut(i)) {
+            *slot = false;
+        }
+    }
+
+    /// Copies `other`'s flags without allocating; `other` must be for as many rotors (extra or
+    /// missing entries are left alone).
+    pub fn copy_from(&mut self, other: &FaultFlags) {
+        for (mine, theirs) in self.failed.iter_mut().zip(&other.failed) {
+            *mine = *theirs;
+        }
+    }
+
     /// Marks every rotor healthy again.
     pub fn clear(&mut self) {
         self.failed.fill(false);

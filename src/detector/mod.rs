@@ -114,6 +114,19 @@
 //! 780 LSTM steps or about 1 ms for the shipped region model) and votes from the step it takes
 //! over: the with-commands path costs one cascade, not two, and the hand-over loses no window.
 //!
+//! # The torque balance beside the cascade
+//!
+//! With commands and the airframe, a set's thresholds may switch on a [`TorqueBalanceCheck`]
+//! (`torque_balance` in its `detector.json`): Newton's balance of the torque the commands ask
+//! for against the torque that turned the body, a rule of physics rather than a model. It
+//! does two things the windows cannot. It *decides* a rotor the cascade never flagged (a stop
+//! hidden in a stick slam stays a torque deficit for the rest of the flight, long after the
+//! transient the models read has passed; [`DecisionBasis::TorqueBalance`]), and it *holds* a
+//! cascade decision whose rotor the balance does not show as losing torque
+//! (`confirm_lost_share`), taking it back after `confirm_within_s` if it never does: what the
+//! models read as a failure in a manoeuvre shaped unlike their training is rarely a lost
+//! rotor's torque. While a decision is held, [`Monitor::flags`] shows the flags before it.
+//!
 //! # The injected clock, one path for every front end
 //!
 //! The detector never reads a clock. Every time it reports is the time of a residual step,
@@ -140,6 +153,7 @@
 //!
 //! [`Partition`]: rotorfdi_sim::Partition
 
+mod balance;
 mod build;
 mod cascade;
 mod config;
@@ -153,6 +167,7 @@ mod shipped;
 mod stages;
 mod votes;
 
+pub use balance::{BalanceDecision, TorqueBalanceCheck, TorqueBalanceConfig};
 pub use cascade::Detector;
 pub use config::{DetectorConfig, LocatorUndecided};
 pub use error::DetectorError;

@@ -8,6 +8,7 @@ use rotorfdi_residual::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::balance::TorqueBalanceCheck;
 use super::build::rates_match;
 use super::cascade::Detector;
 use super::error::DetectorError;
@@ -162,6 +163,14 @@ pub struct Monitor {
     /// The decision awaiting its severity estimate: (motor, first evidence, decision time),
     /// due [`SEVERITY_SETTLE_S`] later or as soon as the vehicle reallocates the rotor away.
     severity_due: Option<(usize, f64, f64)>,
+    /// The torque-balance check, when the with-commands set's thresholds ask for it and the
+    /// airframe is known: it decides where the cascade stayed silent.
+    balance: Option<TorqueBalanceCheck>,
+    /// A decision of the cascade the torque balance has not borne out yet, and until when it
+    /// may ([`super::TorqueBalanceConfig::confirm_lost_share`]).
+    held: Option<(FaultDecision, f64)>,
+    /// The flags as reported while a decision is held: those before it.
+    shown_flags: FaultFlags,
 }
 
 impl Monitor {
@@ -178,19 +187,22 @@ impl Monitor {
         }
         Ok(Monitor {
             pipeline,
-            detector,
             commands: None,
             commands_fed: false,
             commands_need_torque: false,
             active: InputSet::Attitude,
             output_map: rotorfdi_sim::OutputMap::default(),
             airframe: None,
-            // A step event, a severity estimate, an inputs change and whatever the deciding
-            // set made of that step.
-            pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 3),
+            // A step event, a severity estimate, an inputs change, whatever the deciding set
+            // made of that step, and a torque-balance decision with its estimate.
+            pending: VecDeque::with_capacity(MAX_EVENTS_PER_UPDATE + 5),
             step_events: false,
             severity: None,
             severity_due: None,
+            balance: None,
+            held: None,
+            shown_flags: detector.flags().clone(),
+            detector,
         })
     }
 
@@ -219,6 +231,7 @@ impl Monitor {
         }
         self.commands_need_torque = commands.reads_torque_columns();
         self.commands = Some(commands);
+        self.refresh_balance();
         Ok(self)
     }
 
@@ -247,7 +260,25 @@ impl Monitor {
             ));
         }
         self.airframe = Some(std::sync::Arc::new(airframe));
+        self.refresh_balance();
         self
+    }
+
+    /// Builds the torque-balance check from the with-commands set's thresholds and the
+    /// airframe, or drops it when either is missing.
+    fn refresh_balance(&mut self) {
+        let config = self
+            .commands
+            .as_ref()
+            .and_then(|c| c.config().torque_balance);
+        self.balance = match (config, self.airframe.as_deref()) {
+            (Some(config), Some(airframe)) => Some(TorqueBalanceCheck::new(
+                airframe,
+                config,
+                self.output_map.thrust_expo,
+            )),
+            _ => None,
+        };
     }
 
     /// The airframe the models were trained for, if the monitor was told
@@ -299,6 +330,7 @@ impl Monitor {
             ));
         };
         commands.set_config(config)?;
+        self.refresh_balance();
         self.reset();
         Ok(())
     }
@@ -347,9 +379,13 @@ impl Monitor {
             self.estimate_severity(&event);
             let before = self.pending.len();
             self.dispatch(&event);
+            self.check_balance(&event, before);
             if self.severity.is_some() {
                 for queued in self.pending.iter().skip(before) {
-                    if let MonitorEvent::FaultDetected(d) = queued {
+                    // A balance decision carries its own estimate, already queued.
+                    if let MonitorEvent::FaultDetected(d) = queued
+                        && d.basis != super::DecisionBasis::TorqueBalance
+                    {
                         self.severity_due =
                             Some((d.motor, d.first_evidence_time_s, d.decision_time_s));
                         if let Some(severity) = self.severity.as_mut() {
@@ -393,6 +429,95 @@ impl Monitor {
                     decision_time_s: decided_s,
                     time_s: step.time_s,
                 }));
+        }
+    }
+
+    /// Feeds the torque-balance check: holds the cascade's new decisions (queued from
+    /// `before` on) that the balance does not bear out, lets a held one go or takes it back,
+    /// and decides a rotor the balance found while the deciding set is silent.
+    fn check_balance(&mut self, event: &PipelineEvent, before: usize) {
+        let Some(balance) = self.balance.as_mut() else {
+            return;
+        };
+        let step = match event {
+            PipelineEvent::Step(step) => step,
+            PipelineEvent::SegmentReset { .. } => {
+                balance.reset();
+                // Nothing left to bear a held decision out: it stands.
+                if let Some((decision, _)) = self.held.take() {
+                    self.pending
+                        .push_back(MonitorEvent::FaultDetected(decision));
+                }
+                return;
+            }
+        };
+        let commands_decide = self.active == InputSet::Commands && self.commands.is_some();
+        let flags = match (commands_decide, self.commands.as_ref()) {
+            (true, Some(commands)) => commands.flags(),
+            _ => self.detector.flags(),
+        };
+        let found = balance.observe(step, flags);
+        let gate = balance.config().confirm_lost_share > 0.0;
+        let within_s = balance.config().confirm_within_s;
+        if let Some((decision, until_s)) = self.held.take() {
+            match balance.bears_out(decision.motor) {
+                Some(false) if step.time_s < until_s => self.held = Some((decision, until_s)),
+                Some(false) => {
+                    let deciding = match (commands_decide, self.commands.as_mut()) {
+                        (true, Some(commands)) => commands,
+                        _ => &mut self.detector,
+                    };
+                    deciding.retract(decision.motor);
+                    self.pending.push_back(MonitorEvent::RegionReleased {
+                        region: decision.region,
+                        time_s: step.time_s,
+                    });
+                }
+                _ => {
+                    let decision = FaultDecision {
+                        decision_time_s: step.time_s,
+                        ..decision
+                    };
+                    self.pending
+                        .push_back(MonitorEvent::FaultDetected(decision));
+                }
+            }
+        }
+        if gate {
+            let new = (before..self.pending.len()).find(|&k| {
+                matches!(&self.pending[k], MonitorEvent::FaultDetected(d)
+                    if d.basis != super::DecisionBasis::TorqueBalance
+                        && balance.bears_out(d.motor) == Some(false))
+            });
+            if let Some(k) = new
+                && let Some(MonitorEvent::FaultDetected(decision)) = self.pending.remove(k)
+            {
+                self.shown_flags.copy_from(&decision.mask);
+                self.shown_flags.set_healthy(decision.motor);
+                self.held = Some((decision, step.time_s + within_s));
+            }
+        }
+        let Some(found) = found else {
+            return;
+        };
+        let deciding = match (commands_decide, self.commands.as_mut()) {
+            (true, Some(commands)) => commands,
+            _ => &mut self.detector,
+        };
+        if let Some(decision) = deciding.decide_by_balance(&found, step.time_s) {
+            self.pending
+                .push_back(MonitorEvent::FaultDetected(decision));
+            // The balance that decided is the settled one the severity estimate waits for,
+            // and its baseline was learned before the rotor was suspected: it is the estimate.
+            if self.severity.is_some() {
+                self.pending
+                    .push_back(MonitorEvent::SeverityEstimated(SeverityEstimate {
+                        motor: found.motor,
+                        remaining: (1.0 - found.lost_share).clamp(0.0, 1.0) as f32,
+                        decision_time_s: step.time_s,
+                        time_s: step.time_s,
+                    }));
+            }
         }
     }
 
@@ -486,6 +611,10 @@ impl Monitor {
             severity.reset();
         }
         self.severity_due = None;
+        if let Some(balance) = self.balance.as_mut() {
+            balance.reset();
+        }
+        self.held = None;
     }
 
     /// Watches for a second failure after a decision (both sets; see [`Detector::rearm`]): the
@@ -500,6 +629,10 @@ impl Monitor {
             commands.flags = flags;
             commands.rearm();
         }
+        // The reallocated vehicle flies another balance: learn it afresh.
+        if let Some(balance) = self.balance.as_mut() {
+            balance.reset();
+        }
     }
 
     /// Sets the thrust curve of the vehicle's motor commands (`u = (1 − e)·c + e·c²`, see
@@ -511,10 +644,17 @@ impl Monitor {
         if let Some(severity) = self.severity.as_mut() {
             severity.set_thrust_expo(thrust_expo);
         }
+        if let Some(balance) = self.balance.as_mut() {
+            balance.set_thrust_expo(thrust_expo);
+        }
     }
 
-    /// The fault flags (of the set that decided, once one has).
+    /// The fault flags (of the set that decided, once one has); while a decision waits for
+    /// the torque balance to bear it out, the flags before it.
     pub fn flags(&self) -> &FaultFlags {
+        if self.held.is_some() {
+            return &self.shown_flags;
+        }
         self.detector().flags()
     }
 

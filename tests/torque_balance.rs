@@ -1,0 +1,298 @@
+//! The torque-balance check (`rotorfdi::detector::TorqueBalanceCheck`): a rotor the cascade did
+//! not flag is found from the torque the commands keep asking beyond what turns the body, on
+//! simulated flights whose truth is known, and through the monitor when the cascade is silent.
+
+use rotorfdi::detector::{DecisionBasis, FaultFlags, TorqueBalanceCheck, TorqueBalanceConfig};
+use rotorfdi::feed::{Sample, sim_samples_with_commands};
+use rotorfdi_residual::{PipelineConfig, PipelineEvent, ResidualPipeline, ResidualStep};
+use rotorfdi_sim::{Airframe, Fault, Randomization, Scenario, SimOptions, Simulation};
+
+fn airframe(name: &str) -> Airframe {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sim/airframes/{name}.toml"));
+    Airframe::from_file(&path).expect("shipped airframe")
+}
+
+/// A hover of `duration_s`; `randomized` keeps the scenario's randomization (wind, noise, a
+/// centre of gravity off the rotors' centre, motors that differ), otherwise none.
+fn hover(duration_s: f64, randomized: bool) -> Scenario {
+    let mut s = Scenario::from_toml(&format!(
+        "name = \"hover\"\nduration_s = {duration_s}\naltitude_m = 10.0\n[trajectory]\nkind = \"hold\"\n"
+    ))
+    .expect("inline scenario parses");
+    if !randomized {
+        s.randomization = Randomization::none();
+    }
+    s
+}
+
+/// The residual steps (with commands) of a flight, and the flight's thrust curve.
+fn steps_of(
+    airframe: &Airframe,
+    faults: &[&str],
+    scenario: &Scenario,
+    seed: u64,
+) -> (Vec<ResidualStep>, f64) {
+    let faults = faults
+        .iter()
+        .map(|f| Fault::parse(f).expect("fault parses"))
+        .collect();
+    let sim = Simulation::new(airframe, scenario, faults, seed, SimOptions::default())
+        .expect("valid flight");
+    let expo = sim.truth().world.sensors.command_thrust_expo;
+    let flight = sim.run();
+    let mut pipeline = ResidualPipeline::new(PipelineConfig::default()).expect("pipeline");
+    let mut steps = Vec::new();
+    for sample in sim_samples_with_commands(&flight) {
+        match &sample {
+            Sample::Measured(m) => pipeline.push_measured(m),
+            Sample::Setpoint(s) => pipeline.push_setpoint(s),
+            Sample::Commands(c) => pipeline.push_commands(c),
+        }
+        while let Some(event) = pipeline.poll() {
+            if let PipelineEvent::Step(step) = event {
+                steps.push(step);
+            }
+        }
+    }
+    (steps, expo)
+}
+
+/// The check's first decision on `steps` (times from the first step), with `flagged` set.
+fn first_decision(
+    airframe: &Airframe,
+    steps: &[ResidualStep],
+    expo: f64,
+    flagged: &[usize],
+) -> Option<(usize, f64, f64)> {
+    let mut check = TorqueBalanceCheck::new(airframe, TorqueBalanceConfig::default(), expo);
+    let mut flags = FaultFlags::healthy(airframe.rotor_count()).unwrap();
+    for &motor in flagged {
+        flags.set_failed(motor).unwrap();
+    }
+    let t0 = steps[0].time_s;
+    steps.iter().find_map(|step| {
+        check
+            .observe(step, &flags)
+            .map(|d| (d.motor, d.first_evidence_time_s - t0, d.lost_share))
+    })
+}
+
+#[test]
+fn a_stopped_rotor_is_found_from_the_balance_on_every_redundant_airframe_and_both_of_a_pair() {
+    // Both rotors of one coaxial arm: their roll and pitch columns are one, only the yaw
+    // deviation's sign tells them apart.
+    for (name, motor) in [
+        ("hexadecarotor", 5),
+        ("hexadecarotor", 13),
+        ("octaquad", 1),
+        ("octaquad", 5),
+        ("dodecarotor", 2),
+        ("octax", 3),
+        ("hexax", 4),
+    ] {
+        let frame = airframe(name);
+        let (steps, expo) = steps_of(&frame, &[&format!("{motor}@12")], &hover(20.0, true), 5);
+        let (found, evidence_s, lost) =
+            first_decision(&frame, &steps, expo, &[]).expect("the stop is found");
+        assert_eq!(found, motor, "{name}");
+        assert!(
+            (12.0..13.5).contains(&evidence_s),
+            "{name} motor {motor}: first suspected at {evidence_s:.2} s"
+        );
+        assert!(
+            (0.6..=1.6).contains(&lost),
+            "{name} motor {motor}: lost share {lost:.2}"
+        );
+    }
+}
+
+#[test]
+fn healthy_randomized_hovers_and_a_flagged_rotor_are_never_decided() {
+    let frame = airframe("hexadecarotor");
+    for seed in 0..4 {
+        let (steps, expo) = steps_of(&frame, &[], &hover(60.0, true), seed);
+        assert_eq!(
+            first_decision(&frame, &steps, expo, &[]),
+            None,
+            "healthy seed {seed}"
+        );
+    }
+    // A rotor already flagged (and still commanded: a vehicle that did not reallocate) is not
+    // decided again, and nothing else is in its place.
+    let (steps, expo) = steps_of(&frame, &["5@12"], &hover(20.0, true), 5);
+    assert_eq!(first_decision(&frame, &steps, expo, &[5]), None);
+}
+
+#[test]
+fn steps_without_commands_start_the_check_over() {
+    let frame = airframe("octax");
+    let (steps, expo) = steps_of(&frame, &["3@12"], &hover(20.0, true), 2);
+    assert_eq!(
+        first_decision(&frame, &steps, expo, &[]).map(|d| d.0),
+        Some(3)
+    );
+    // The commands stop a second after the failure and come back: the baseline is learned
+    // again from the steps after the gap (which already hold the failure), so nothing is found.
+    let gapped: Vec<ResidualStep> = steps
+        .iter()
+        .map(|s| {
+            let t = s.time_s - steps[0].time_s;
+            if (12.5..13.0).contains(&t) {
+                ResidualStep::new(s.time_s, s.features)
+            } else {
+                *s
+            }
+        })
+        .collect();
+    assert_eq!(first_decision(&frame, &gapped, expo, &[]), None);
+}
+
+#[test]
+fn with_the_cascade_silent_the_monitor_decides_from_the_balance_and_estimates_its_severity() {
+    use rotorfdi::MonitorEvent;
+    let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octaquad") else {
+        return;
+    };
+    // Thresholds the models can never meet: only the balance can decide.
+    let mut config = *monitor
+        .commands_detector()
+        .expect("a commands set")
+        .config();
+    config.region_confidence = 1.0;
+    config.region_consecutive = 500;
+    config.torque_balance = Some(TorqueBalanceConfig::default());
+    monitor.set_commands_detector_config(config).unwrap();
+    let frame = airframe("octaquad");
+    let sim = Simulation::new(
+        &frame,
+        &hover(20.0, false),
+        vec![Fault::parse("6@12").expect("fault parses")],
+        4,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
+    let expo = sim.truth().world.sensors.command_thrust_expo;
+    let flight = sim.run();
+    monitor.set_thrust_expo(expo);
+    let (mut decision, mut severity) = (None, None);
+    rotorfdi::feed::drive(
+        &mut monitor,
+        &sim_samples_with_commands(&flight),
+        |event| match event {
+            MonitorEvent::FaultDetected(d) => decision = Some(d),
+            MonitorEvent::SeverityEstimated(s) => severity = Some(s),
+            _ => {}
+        },
+    );
+    let decision = decision.expect("the balance decides");
+    assert_eq!(decision.motor, 6);
+    assert_eq!(decision.basis, DecisionBasis::TorqueBalance);
+    assert!(decision.mask.is_failed(6));
+    assert!(decision.decision_time_s >= decision.first_evidence_time_s + 1.0);
+    let severity = severity.expect("commands flowed, so the severity follows");
+    assert_eq!(severity.motor, 6);
+    assert!(severity.remaining <= 0.2, "{}", severity.describe());
+    // Without the check in the thresholds, the same flight flags nothing.
+    config.torque_balance = None;
+    monitor.set_commands_detector_config(config).unwrap();
+    let mut any = false;
+    rotorfdi::feed::drive(&mut monitor, &sim_samples_with_commands(&flight), |event| {
+        any |= matches!(event, MonitorEvent::FaultDetected(_))
+    });
+    assert!(!any);
+}
+
+#[test]
+fn a_cascade_decision_the_balance_does_not_bear_out_is_held_and_taken_back() {
+    use rotorfdi::MonitorEvent;
+    let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octaquad") else {
+        return;
+    };
+    let frame = airframe("octaquad");
+    let sim = Simulation::new(
+        &frame,
+        &hover(20.0, false),
+        vec![Fault::parse("6@12").expect("fault parses")],
+        4,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
+    let expo = sim.truth().world.sensors.command_thrust_expo;
+    let flight = sim.run();
+    let shipped = *monitor
+        .commands_detector()
+        .expect("a commands set")
+        .config();
+    let mut run =
+        |confirm_lost_share: f64| {
+            let gate = TorqueBalanceConfig {
+                confirm_lost_share,
+                ..TorqueBalanceConfig::default()
+            };
+            monitor
+                .set_commands_detector_config(rotorfdi::DetectorConfig {
+                    torque_balance: Some(gate),
+                    ..shipped
+                })
+                .unwrap();
+            monitor.set_thrust_expo(expo);
+            let retracted_before = monitor.counters().detector.retracted;
+            let (mut decisions, mut released) = (Vec::new(), 0);
+            rotorfdi::feed::drive(&mut monitor, &sim_samples_with_commands(&flight), |event| {
+                match event {
+                    MonitorEvent::FaultDetected(d) => decisions.push(d),
+                    MonitorEvent::RegionReleased { .. } => released += 1,
+                    _ => {}
+                }
+            });
+            let retracted = monitor.counters().detector.retracted - retracted_before;
+            (decisions, released, retracted)
+        };
+    // A gate no loss can pass: the cascade's decision is held, taken back, and the stop is
+    // decided by the balance itself once the cascade lets go.
+    let (decisions, released, retracted) = run(5.0);
+    assert_eq!(decisions.len(), 1, "{decisions:?}");
+    assert_eq!(decisions[0].motor, 6);
+    assert_eq!(decisions[0].basis, DecisionBasis::TorqueBalance);
+    assert!(released >= 1 && retracted >= 1, "{released} {retracted}");
+    // A gate a stop passes: the cascade's own decision stands, within a second.
+    let (decisions, released, retracted) = run(0.3);
+    assert_eq!(decisions.iter().map(|d| d.motor).collect::<Vec<_>>(), [6]);
+    assert_ne!(decisions[0].basis, DecisionBasis::TorqueBalance);
+    assert_eq!((released, retracted), (0, 0));
+    assert!(decisions[0].decision_time_s - decisions[0].first_evidence_time_s < 1.0);
+}
+
+#[test]
+fn the_gate_bears_out_the_stopped_rotor_and_not_its_coaxial_partner_or_its_neighbour() {
+    let frame = airframe("hexadecarotor");
+    let (steps, expo) = steps_of(&frame, &["5@12"], &hover(20.0, true), 5);
+    let gate = |confirm_yaw: bool| TorqueBalanceConfig {
+        confirm_lost_share: 0.45,
+        confirm_max_angle_deg: 30.0,
+        confirm_yaw,
+        ..TorqueBalanceConfig::default()
+    };
+    let flags = FaultFlags::healthy(16).unwrap();
+    // Half a second after the stop, where the cascade decides.
+    let at = steps[0].time_s + 12.5;
+    let verdicts = |config: TorqueBalanceConfig| {
+        let mut check = TorqueBalanceCheck::new(&frame, config, expo);
+        for step in steps.iter().filter(|s| s.time_s <= at) {
+            check.observe(step, &flags);
+        }
+        // Motor 5, its partner 13 (same arm, other spin), and 6 on the next arm.
+        [5, 13, 6].map(|motor| check.bears_out(motor))
+    };
+    assert_eq!(verdicts(gate(true)), [Some(true), Some(false), Some(false)]);
+    assert_eq!(verdicts(gate(false)), [Some(true), Some(true), Some(false)]);
+    // Before the stop nothing is borne out, and during the warm-up nothing is said.
+    let mut check = TorqueBalanceCheck::new(&frame, gate(true), expo);
+    for step in steps.iter().filter(|s| s.time_s <= steps[0].time_s + 11.0) {
+        check.observe(step, &flags);
+    }
+    assert_eq!(check.bears_out(5), Some(false));
+    check.reset();
+    assert_eq!(check.bears_out(5), None);
+}
