@@ -24,6 +24,11 @@ if [ "${SET:-attitude}" = commands ]; then SETFLAGS="--commands-detector-config"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 base='"region_every": 1, "region_stream_spacing": 26, "locator_max_wait_steps": 50, "locator_lead_votes": 1, "locator_undecided": "release"'
+# The set's own torque-balance table (docs/torque-balance.md) stays on for every row;
+# TORQUE_BALANCE='{...}' replaces it, TORQUE_BALANCE=null switches it off.
+if [ "${SET:-attitude}" = commands ]; then own="$WEIGHTS/commands/detector.json"; else own="$WEIGHTS/detector.json"; fi
+balance=${TORQUE_BALANCE:-$(python3 -c 'import json, sys; print(json.dumps(json.load(open(sys.argv[1])).get("torque_balance")))' "$own")}
+base="$base, \"torque_balance\": $balance"
 SECONDFLAGS=""; HEAD=""; RULE=""
 if [ "${SECOND:-0}" -gt 0 ]; then
     SECONDFLAGS="--second-failure-flights $SECOND"; HEAD=" second motor right | false second flags |"; RULE="---|---|"

@@ -296,3 +296,46 @@ fn the_gate_bears_out_the_stopped_rotor_and_not_its_coaxial_partner_or_its_neigh
     check.reset();
     assert_eq!(check.bears_out(5), None);
 }
+
+#[test]
+fn a_set_without_commands_models_carries_the_balance_in_its_own_thresholds() {
+    use rotorfdi::MonitorEvent;
+    // The octo-X ships attitude models only; the balance reads the commands, not the models.
+    let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octax") else {
+        return;
+    };
+    assert!(monitor.commands_detector().is_none());
+    let silent = rotorfdi::DetectorConfig {
+        region_confidence: 1.0,
+        region_consecutive: 500,
+        torque_balance: Some(TorqueBalanceConfig::default()),
+        ..*monitor.detector().config()
+    };
+    monitor.set_detector_config(silent).unwrap();
+    let frame = airframe("octax");
+    let sim = Simulation::new(
+        &frame,
+        &hover(20.0, false),
+        vec![Fault::parse("4@12").expect("fault parses")],
+        4,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
+    monitor.set_thrust_expo(sim.truth().world.sensors.command_thrust_expo);
+    let flight = sim.run();
+    let mut decisions = Vec::new();
+    rotorfdi::feed::drive(&mut monitor, &sim_samples_with_commands(&flight), |event| {
+        if let MonitorEvent::FaultDetected(d) = event {
+            decisions.push((d.motor, d.basis));
+        }
+    });
+    assert_eq!(decisions, [(4, DecisionBasis::TorqueBalance)]);
+    // From the attitude alone (no commands in the stream) the balance has nothing to read.
+    let mut any = false;
+    rotorfdi::feed::drive(
+        &mut monitor,
+        &rotorfdi::feed::sim_samples(&flight),
+        |event| any |= matches!(event, MonitorEvent::FaultDetected(_)),
+    );
+    assert!(!any);
+}

@@ -161,6 +161,15 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             .set_commands_detector_config(read_config(path)?)
             .context("the --commands-detector-config thresholds")?;
     }
+    if args.attitude_only {
+        // Attitude only: nothing decides from the commands, though they still reach the
+        // severity estimate; an attitude set's torque balance is left out too.
+        let config = rotorfdi::DetectorConfig {
+            torque_balance: None,
+            ..*monitor.detector().config()
+        };
+        monitor.set_detector_config(config)?;
+    }
     let plan = EvalPlan {
         failure_flights: args.failure_flights,
         fault_free_hours: args.fault_free_hours,

@@ -264,13 +264,14 @@ impl Monitor {
         self
     }
 
-    /// Builds the torque-balance check from the with-commands set's thresholds and the
-    /// airframe, or drops it when either is missing.
+    /// Builds the torque-balance check from the with-commands set's thresholds (or, for a
+    /// monitor without one, the attitude set's: the check reads the commands, not the models)
+    /// and the airframe, or drops it when neither asks for it or the airframe is missing.
     fn refresh_balance(&mut self) {
-        let config = self
-            .commands
-            .as_ref()
-            .and_then(|c| c.config().torque_balance);
+        let config = match self.commands.as_ref() {
+            Some(commands) => commands.config().torque_balance,
+            None => self.detector.config().torque_balance,
+        };
         self.balance = match (config, self.airframe.as_deref()) {
             (Some(config), Some(airframe)) => Some(TorqueBalanceCheck::new(
                 airframe,
@@ -315,6 +316,7 @@ impl Monitor {
         config: super::DetectorConfig,
     ) -> Result<(), DetectorError> {
         self.detector.set_config(config)?;
+        self.refresh_balance();
         self.reset();
         Ok(())
     }
