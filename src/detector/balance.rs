@@ -33,6 +33,17 @@
 //! only speaks where it stayed silent. Flagged rotors are never suspects, and the check starts
 //! over (baseline included) on a segment reset, a gap in the commands and a rearm: a vehicle
 //! that reallocated flies another balance.
+//!
+//! The same deviation is also a *gate* on the cascade ([`TorqueBalanceCheck::bears_out`]): with
+//! [`TorqueBalanceConfig::confirm_lost_share`] set, the monitor holds a cascade decision until
+//! the deviation gives the decided rotor that lost share, within
+//! [`TorqueBalanceConfig::confirm_max_angle_deg`] of its column and (with
+//! [`TorqueBalanceConfig::confirm_yaw`]) with the yaw of its reaction torque's sign, and takes
+//! it back after [`TorqueBalanceConfig::confirm_within_s`] if that never comes. What the models
+//! mistake for a failure in a manoeuvre unlike their training is rarely a rotor's worth of
+//! missing torque, and a coaxial partner named for the failed rotor has the wrong yaw. Measured
+//! in `docs/torque-balance.md`: on the 16-rotor's report seed the with-commands set went from
+//! 97.46 % and 2 false flags in 10 h to 99.80 % and none.
 
 use rotorfdi_residual::{Feature, ResidualStep};
 use rotorfdi_sim::{Airframe, TorqueInputs};
