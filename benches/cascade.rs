@@ -10,7 +10,8 @@
 //!   region window re-run on every step) beside the shipped staggered streams. The `_commands`
 //!   variants stream the flight's motor commands too: the with-commands set (`weights/commands`)
 //!   decides, while the attitude set keeps running beside it as the fallback, so they cost
-//!   both sets (their counts are the deciding set's).
+//!   both sets (their counts are the deciding set's), and the torque balance
+//!   (`fault_free_commands_no_balance` leaves it out).
 //! * `pipeline/resample`: the residual pipeline alone (resampling to the 50 Hz grid, residuals)
 //!   over the fault-free flight.
 //! * `window/push_region`, `window/push_locator`: one step into a model-input window.
@@ -107,10 +108,27 @@ fn window_mode(shipped: &Monitor) -> Monitor {
     Monitor::new(detector, *shipped.pipeline_config()).expect("monitor")
 }
 
+/// The shipped monitor with the with-commands set's torque balance switched off: what the
+/// check costs per step is the difference to `fault_free_commands`.
+fn without_balance(shipped: &Monitor) -> Monitor {
+    let mut monitor = shipped.clone();
+    if let Some(commands) = shipped.commands_detector() {
+        let config = DetectorConfig {
+            torque_balance: None,
+            ..*commands.config()
+        };
+        monitor
+            .set_commands_detector_config(config)
+            .expect("valid config");
+    }
+    monitor
+}
+
 /// Every monitor bench: name, flight, monitor.
 fn monitor_cases<'a>(
     shipped: &'a Monitor,
     window: &'a Monitor,
+    unbalanced: &'a Monitor,
     flights: &'a Flights,
 ) -> Vec<(&'static str, &'a FlightInput, &'a Monitor)> {
     let mut cases = vec![
@@ -126,6 +144,11 @@ fn monitor_cases<'a>(
             &flights.failure_commands,
             shipped,
         ));
+        cases.push((
+            "fault_free_commands_no_balance",
+            &flights.fault_free_commands,
+            unbalanced,
+        ));
     }
     cases
 }
@@ -133,6 +156,7 @@ fn monitor_cases<'a>(
 fn cascade(c: &mut Criterion) {
     let shipped = shipped_monitor();
     let window = window_mode(&shipped);
+    let unbalanced = without_balance(&shipped);
     let prototype = &shipped;
     let flights = flights();
     let mut group = c.benchmark_group("monitor");
@@ -140,7 +164,7 @@ fn cascade(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(3));
-    for (name, flight, prototype) in monitor_cases(&shipped, &window, &flights) {
+    for (name, flight, prototype) in monitor_cases(&shipped, &window, &unbalanced, &flights) {
         let steps = drive_once(prototype, &flight.samples).steps;
         group.throughput(Throughput::Elements(steps));
         group.bench_function(name, |b| {
@@ -211,6 +235,7 @@ fn cascade(c: &mut Criterion) {
 fn print_table(since: SystemTime) {
     let shipped = shipped_monitor();
     let window = window_mode(&shipped);
+    let unbalanced = without_balance(&shipped);
     let prototype = &shipped;
     let flights = flights();
     let grid_step_ns = 1e9 / GRID_HZ;
@@ -233,7 +258,7 @@ fn print_table(since: SystemTime) {
         "| what | flight s | steps | region runs | locator runs | LSTM steps | decided | time per iteration | per 50 Hz step | x real time |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    for (name, flight, prototype) in monitor_cases(&shipped, &window, &flights) {
+    for (name, flight, prototype) in monitor_cases(&shipped, &window, &unbalanced, &flights) {
         let drive = drive_once(prototype, &flight.samples);
         let timing = measured("monitor", name, "", since);
         let steps = drive.steps as f64;
