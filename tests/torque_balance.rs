@@ -339,3 +339,51 @@ fn a_set_without_commands_models_carries_the_balance_in_its_own_thresholds() {
     );
     assert!(!any);
 }
+
+#[test]
+fn a_weak_rotor_the_models_miss_is_flagged_by_the_balance_through_the_replay_cli() {
+    use crate::replay_support::{root, rotorfdi, text};
+    if !root().join("weights/octax/region.safetensors").is_file() {
+        println!("skipping: no octax weights");
+        return;
+    }
+    let dir = crate::daemon_support::temp_dir("balance-cli");
+    let log = dir.path().join("f.ulg");
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_owned();
+    let airframe = path(&root().join("sim/airframes/octax.toml"));
+    let scenario = path(&root().join("sim/scenarios/hover_low.toml"));
+    // 55 % left: the shipped octo-X models do not vote on this one; its torque deficit stays.
+    let sim = rotorfdi(&[
+        "sim",
+        "--airframe",
+        &airframe,
+        "--scenario",
+        &scenario,
+        "--fault",
+        "3@12:0.55",
+        "--seed",
+        "3",
+        "--out",
+        &path(&log),
+    ]);
+    assert!(sim.status.success(), "{}", text(&sim.stderr));
+    let replay = rotorfdi(&["replay", "--airframe", &airframe, "--json", &path(&log)]);
+    assert!(replay.status.success(), "{}", text(&replay.stderr));
+    let stdout = text(&replay.stdout);
+    let events: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let decisions: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["event"] == "fault_detected")
+        .collect();
+    assert_eq!(decisions.len(), 1, "{stdout}");
+    assert_eq!(decisions[0]["motor"], 3);
+    assert_eq!(decisions[0]["basis"], "TorqueBalance");
+    let summary = events.last().unwrap();
+    let left = summary["faults"][0]["remaining_estimate"]
+        .as_f64()
+        .expect("the balance's own estimate");
+    assert!((left - 0.55).abs() <= 0.15, "{left}");
+}
