@@ -387,3 +387,35 @@ fn a_weak_rotor_the_models_miss_is_flagged_by_the_balance_through_the_replay_cli
         .expect("the balance's own estimate");
     assert!((left - 0.55).abs() <= 0.15, "{left}");
 }
+
+/// The second-failure eval's wrong motors came 16 of 19 within 5 s of the rearm: the rearm
+/// started the balance over, and its gate said nothing until a new baseline was learned.
+#[test]
+fn regression_a_rearm_keeps_the_balance_armed_so_a_second_failure_right_after_it_is_gated() {
+    use rotorfdi::MonitorEvent;
+    let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octaquad") else {
+        return;
+    };
+    let frame = airframe("octaquad");
+    let sim = Simulation::new(
+        &frame,
+        &hover(20.0, false),
+        vec![Fault::parse("6@12").expect("fault parses")],
+        4,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
+    monitor.set_thrust_expo(sim.truth().world.sensors.command_thrust_expo);
+    let flight = sim.run();
+    let mut decided = false;
+    rotorfdi::feed::drive(&mut monitor, &sim_samples_with_commands(&flight), |event| {
+        decided |= matches!(event, MonitorEvent::FaultDetected(_))
+    });
+    assert!(decided);
+    let armed = |m: &rotorfdi::Monitor| m.torque_balance().expect("shipped").bears_out(2);
+    assert!(armed(&monitor).is_some(), "armed before the rearm");
+    monitor.rearm();
+    assert!(armed(&monitor).is_some(), "still armed after it");
+    monitor.reset();
+    assert_eq!(armed(&monitor), None, "a reset starts it over");
+}

@@ -31,8 +31,10 @@
 //!
 //! It is slow by design (seconds): the cascade decides first wherever it can, and this check
 //! only speaks where it stayed silent. Flagged rotors are never suspects, and the check starts
-//! over (baseline included) on a segment reset, a gap in the commands and a rearm: a vehicle
-//! that reallocated flies another balance.
+//! over (baseline included) on a segment reset and a gap in the commands. A rearm keeps the
+//! baseline: a vehicle that reallocated no longer commands the flagged rotor, so its deficit is
+//! gone from the commands too, while the vehicle's own offset is still its own (starting over
+//! there left the gate silent for the warm-up, when 16 of 19 wrong second decisions came).
 //!
 //! The same deviation is also a *gate* on the cascade ([`TorqueBalanceCheck::bears_out`]): with
 //! [`TorqueBalanceConfig::confirm_lost_share`] set, the monitor holds a cascade decision until
@@ -189,6 +191,11 @@ impl TorqueBalanceCheck {
     /// The thrust curve of the vehicle's commands.
     pub fn set_thrust_expo(&mut self, thrust_expo: f64) {
         self.thrust_expo = thrust_expo.clamp(0.0, 1.0);
+    }
+
+    /// Forgets the rotor being suspected, keeping the baseline and filters.
+    pub fn forget_suspect(&mut self) {
+        self.suspect = None;
     }
 
     /// Starts over: baseline, filters and suspect forgotten.

@@ -300,6 +300,11 @@ impl Monitor {
         self.commands.is_some() || self.severity.is_some()
     }
 
+    /// The torque-balance check, if a set's thresholds switched it on and the airframe is known.
+    pub fn torque_balance(&self) -> Option<&TorqueBalanceCheck> {
+        self.balance.as_ref()
+    }
+
     /// The with-commands set, if the monitor has one.
     pub fn commands_detector(&self) -> Option<&Detector> {
         self.commands.as_ref()
@@ -631,9 +636,12 @@ impl Monitor {
             commands.flags = flags;
             commands.rearm();
         }
-        // The reallocated vehicle flies another balance: learn it afresh.
+        // The balance carries on: a vehicle that reallocated no longer commands the flagged
+        // rotor, so the deficit it left is gone from the commands too, and the baseline (the
+        // vehicle's own offset) is still the vehicle's. Learning it afresh would leave the
+        // first seconds after the rearm without a gate.
         if let Some(balance) = self.balance.as_mut() {
-            balance.reset();
+            balance.forget_suspect();
         }
     }
 
