@@ -7,7 +7,8 @@ use rotorfdi::feed::{Sample, sim_samples_with_commands};
 use rotorfdi_residual::{PipelineConfig, PipelineEvent, ResidualPipeline, ResidualStep};
 use rotorfdi_sim::{Airframe, Fault, Randomization, Scenario, SimOptions, Simulation};
 
-fn airframe(name: &str) -> Airframe {
+/// A shipped airframe file (shared with the torque-balance tests).
+pub(crate) fn airframe(name: &str) -> Airframe {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sim/airframes/{name}.toml"));
     Airframe::from_file(&path).expect("shipped airframe")
@@ -24,16 +25,20 @@ fn hover(duration_s: f64, expo: f64) -> Scenario {
     s
 }
 
-/// The residual steps of a windless hover of `airframe` with `fault`, and its thrust curve.
-fn steps_of(airframe: &Airframe, fault: &str, scenario: &Scenario) -> (Vec<ResidualStep>, f64) {
-    let sim = Simulation::new(
-        airframe,
-        scenario,
-        vec![Fault::parse(fault).expect("fault parses")],
-        3,
-        SimOptions::default(),
-    )
-    .expect("valid flight");
+/// The residual steps (with commands) of a flight of `airframe` with `faults` on `scenario`,
+/// and the flight's thrust curve (shared with the torque-balance tests).
+pub(crate) fn steps_of(
+    airframe: &Airframe,
+    faults: &[&str],
+    scenario: &Scenario,
+    seed: u64,
+) -> (Vec<ResidualStep>, f64) {
+    let faults = faults
+        .iter()
+        .map(|f| Fault::parse(f).expect("fault parses"))
+        .collect();
+    let sim = Simulation::new(airframe, scenario, faults, seed, SimOptions::default())
+        .expect("valid flight");
     let expo = sim.truth().world.sensors.command_thrust_expo;
     let flight = sim.run();
     let mut pipeline = ResidualPipeline::new(PipelineConfig::default()).expect("pipeline");
@@ -80,7 +85,7 @@ fn a_rotor_left_with_40_percent_is_estimated_within_10_points_on_every_airframe(
         ("hexadecarotor", 0.65),
     ] {
         let frame = airframe(name);
-        let (steps, expo) = steps_of(&frame, "2@6:0.4", &hover(10.0, curve));
+        let (steps, expo) = steps_of(&frame, &["2@6:0.4"], &hover(10.0, curve), 3);
         assert_eq!(expo, curve);
         let estimate = estimate_at(&frame, &steps, expo, 2, 6.05, 6.6).expect("commands flowed");
         assert!(
@@ -99,7 +104,7 @@ fn a_rotor_left_with_40_percent_is_estimated_within_10_points_on_every_airframe(
 #[test]
 fn a_stopped_rotor_is_estimated_near_zero_left() {
     let frame = airframe("octax");
-    let (steps, expo) = steps_of(&frame, "5@6", &hover(10.0, 0.65));
+    let (steps, expo) = steps_of(&frame, &["5@6"], &hover(10.0, 0.65), 3);
     let estimate = estimate_at(&frame, &steps, expo, 5, 6.05, 6.5).expect("commands flowed");
     assert!(
         estimate <= 0.15,
@@ -111,7 +116,7 @@ fn a_stopped_rotor_is_estimated_near_zero_left() {
 #[test]
 fn no_commands_or_no_healthy_baseline_gives_no_estimate() {
     let frame = airframe("octax");
-    let (steps, expo) = steps_of(&frame, "2@6:0.4", &hover(10.0, 0.65));
+    let (steps, expo) = steps_of(&frame, &["2@6:0.4"], &hover(10.0, 0.65), 3);
     let bare: Vec<ResidualStep> = steps
         .iter()
         .map(|s| ResidualStep::new(s.time_s, s.features))
@@ -252,7 +257,7 @@ fn a_simulated_degraded_rotor_replays_from_the_cli_with_its_severity_in_the_summ
 #[test]
 fn a_rotor_commanded_zero_after_its_decision_is_estimated_from_the_steps_before() {
     let frame = airframe("octax");
-    let (steps, expo) = steps_of(&frame, "5@6", &hover(10.0, 0.65));
+    let (steps, expo) = steps_of(&frame, &["5@6"], &hover(10.0, 0.65), 3);
     let t0 = steps[0].time_s;
     let (decided_s, evidence_s) = (t0 + 6.5, t0 + 6.05);
     let mut estimator = SeverityEstimator::new(&frame, 50.0, expo);

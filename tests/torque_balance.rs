@@ -3,15 +3,11 @@
 //! simulated flights whose truth is known, and through the monitor when the cascade is silent.
 
 use rotorfdi::detector::{DecisionBasis, FaultFlags, TorqueBalanceCheck, TorqueBalanceConfig};
-use rotorfdi::feed::{Sample, sim_samples_with_commands};
-use rotorfdi_residual::{PipelineConfig, PipelineEvent, ResidualPipeline, ResidualStep};
+use rotorfdi::feed::sim_samples_with_commands;
+use rotorfdi_residual::ResidualStep;
 use rotorfdi_sim::{Airframe, Fault, Randomization, Scenario, SimOptions, Simulation};
 
-fn airframe(name: &str) -> Airframe {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sim/airframes/{name}.toml"));
-    Airframe::from_file(&path).expect("shipped airframe")
-}
+use crate::severity::{airframe, steps_of};
 
 /// A hover of `duration_s`; `randomized` keeps the scenario's randomization (wind, noise, a
 /// centre of gravity off the rotors' centre, motors that differ), otherwise none.
@@ -26,36 +22,19 @@ fn hover(duration_s: f64, randomized: bool) -> Scenario {
     s
 }
 
-/// The residual steps (with commands) of a flight, and the flight's thrust curve.
-fn steps_of(
-    airframe: &Airframe,
-    faults: &[&str],
-    scenario: &Scenario,
-    seed: u64,
-) -> (Vec<ResidualStep>, f64) {
-    let faults = faults
-        .iter()
-        .map(|f| Fault::parse(f).expect("fault parses"))
-        .collect();
-    let sim = Simulation::new(airframe, scenario, faults, seed, SimOptions::default())
-        .expect("valid flight");
+/// A 20 s windless, noise-free hover of the shipped airframe `name` with `fault` (seed 4), and
+/// its thrust curve.
+fn windless_flight(name: &str, fault: &str) -> (rotorfdi_sim::Flight, f64) {
+    let sim = Simulation::new(
+        &airframe(name),
+        &hover(20.0, false),
+        vec![Fault::parse(fault).expect("fault parses")],
+        4,
+        SimOptions::default(),
+    )
+    .expect("valid flight");
     let expo = sim.truth().world.sensors.command_thrust_expo;
-    let flight = sim.run();
-    let mut pipeline = ResidualPipeline::new(PipelineConfig::default()).expect("pipeline");
-    let mut steps = Vec::new();
-    for sample in sim_samples_with_commands(&flight) {
-        match &sample {
-            Sample::Measured(m) => pipeline.push_measured(m),
-            Sample::Setpoint(s) => pipeline.push_setpoint(s),
-            Sample::Commands(c) => pipeline.push_commands(c),
-        }
-        while let Some(event) = pipeline.poll() {
-            if let PipelineEvent::Step(step) = event {
-                steps.push(step);
-            }
-        }
-    }
-    (steps, expo)
+    (sim.run(), expo)
 }
 
 /// The check's first decision on `steps` (times from the first step), with `flagged` set.
@@ -163,17 +142,7 @@ fn with_the_cascade_silent_the_monitor_decides_from_the_balance_and_estimates_it
     config.region_consecutive = 500;
     config.torque_balance = Some(TorqueBalanceConfig::default());
     monitor.set_commands_detector_config(config).unwrap();
-    let frame = airframe("octaquad");
-    let sim = Simulation::new(
-        &frame,
-        &hover(20.0, false),
-        vec![Fault::parse("6@12").expect("fault parses")],
-        4,
-        SimOptions::default(),
-    )
-    .expect("valid flight");
-    let expo = sim.truth().world.sensors.command_thrust_expo;
-    let flight = sim.run();
+    let (flight, expo) = windless_flight("octaquad", "6@12");
     monitor.set_thrust_expo(expo);
     let (mut decision, mut severity) = (None, None);
     rotorfdi::feed::drive(
@@ -209,17 +178,7 @@ fn a_cascade_decision_the_balance_does_not_bear_out_is_held_and_taken_back() {
     let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octaquad") else {
         return;
     };
-    let frame = airframe("octaquad");
-    let sim = Simulation::new(
-        &frame,
-        &hover(20.0, false),
-        vec![Fault::parse("6@12").expect("fault parses")],
-        4,
-        SimOptions::default(),
-    )
-    .expect("valid flight");
-    let expo = sim.truth().world.sensors.command_thrust_expo;
-    let flight = sim.run();
+    let (flight, expo) = windless_flight("octaquad", "6@12");
     let shipped = *monitor
         .commands_detector()
         .expect("a commands set")
@@ -312,17 +271,8 @@ fn a_set_without_commands_models_carries_the_balance_in_its_own_thresholds() {
         ..*monitor.detector().config()
     };
     monitor.set_detector_config(silent).unwrap();
-    let frame = airframe("octax");
-    let sim = Simulation::new(
-        &frame,
-        &hover(20.0, false),
-        vec![Fault::parse("4@12").expect("fault parses")],
-        4,
-        SimOptions::default(),
-    )
-    .expect("valid flight");
-    monitor.set_thrust_expo(sim.truth().world.sensors.command_thrust_expo);
-    let flight = sim.run();
+    let (flight, expo) = windless_flight("octax", "4@12");
+    monitor.set_thrust_expo(expo);
     let mut decisions = Vec::new();
     rotorfdi::feed::drive(&mut monitor, &sim_samples_with_commands(&flight), |event| {
         if let MonitorEvent::FaultDetected(d) = event {
@@ -396,17 +346,8 @@ fn regression_a_rearm_keeps_the_balance_armed_so_a_second_failure_right_after_it
     let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octaquad") else {
         return;
     };
-    let frame = airframe("octaquad");
-    let sim = Simulation::new(
-        &frame,
-        &hover(20.0, false),
-        vec![Fault::parse("6@12").expect("fault parses")],
-        4,
-        SimOptions::default(),
-    )
-    .expect("valid flight");
-    monitor.set_thrust_expo(sim.truth().world.sensors.command_thrust_expo);
-    let flight = sim.run();
+    let (flight, expo) = windless_flight("octaquad", "6@12");
+    monitor.set_thrust_expo(expo);
     let mut decided = false;
     rotorfdi::feed::drive(&mut monitor, &sim_samples_with_commands(&flight), |event| {
         decided |= matches!(event, MonitorEvent::FaultDetected(_))

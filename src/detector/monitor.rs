@@ -439,13 +439,24 @@ impl Monitor {
         }
     }
 
-    /// Feeds the torque-balance check: holds the cascade's new decisions (queued from
-    /// `before` on) that the balance does not bear out, lets a held one go or takes it back,
-    /// and decides a rotor the balance found while the deciding set is silent.
+    /// Feeds the torque-balance check, if there is one (see [`Monitor::run_balance`]). It is
+    /// taken out of the monitor for the step, so the deciding set can be borrowed beside it.
     fn check_balance(&mut self, event: &PipelineEvent, before: usize) {
-        let Some(balance) = self.balance.as_mut() else {
-            return;
-        };
+        if let Some(mut balance) = self.balance.take() {
+            self.run_balance(&mut balance, event, before);
+            self.balance = Some(balance);
+        }
+    }
+
+    /// Holds the cascade's new decisions (queued from `before` on) that the balance does not
+    /// bear out, lets a held one go or takes it back, and decides a rotor the balance found
+    /// while the deciding set is silent.
+    fn run_balance(
+        &mut self,
+        balance: &mut TorqueBalanceCheck,
+        event: &PipelineEvent,
+        before: usize,
+    ) {
         let step = match event {
             PipelineEvent::Step(step) => step,
             PipelineEvent::SegmentReset { .. } => {
@@ -458,23 +469,12 @@ impl Monitor {
                 return;
             }
         };
-        let commands_decide = self.active == InputSet::Commands && self.commands.is_some();
-        let flags = match (commands_decide, self.commands.as_ref()) {
-            (true, Some(commands)) => commands.flags(),
-            _ => self.detector.flags(),
-        };
-        let found = balance.observe(step, flags);
-        let gate = balance.config().confirm_lost_share > 0.0;
-        let within_s = balance.config().confirm_within_s;
+        let found = balance.observe(step, self.detector().flags());
         if let Some((decision, until_s)) = self.held.take() {
             match balance.bears_out(decision.motor) {
                 Some(false) if step.time_s < until_s => self.held = Some((decision, until_s)),
                 Some(false) => {
-                    let deciding = match (commands_decide, self.commands.as_mut()) {
-                        (true, Some(commands)) => commands,
-                        _ => &mut self.detector,
-                    };
-                    deciding.retract(decision.motor);
+                    self.detector_mut().retract(decision.motor);
                     self.pending.push_back(MonitorEvent::RegionReleased {
                         region: decision.region,
                         time_s: step.time_s,
@@ -490,7 +490,7 @@ impl Monitor {
                 }
             }
         }
-        if gate {
+        if balance.config().confirm_lost_share > 0.0 {
             let new = (before..self.pending.len()).find(|&k| {
                 matches!(&self.pending[k], MonitorEvent::FaultDetected(d)
                     if d.basis != super::DecisionBasis::TorqueBalance
@@ -501,17 +501,14 @@ impl Monitor {
             {
                 self.shown_flags.copy_from(&decision.mask);
                 self.shown_flags.set_healthy(decision.motor);
-                self.held = Some((decision, step.time_s + within_s));
+                let until_s = step.time_s + balance.config().confirm_within_s;
+                self.held = Some((decision, until_s));
             }
         }
         let Some(found) = found else {
             return;
         };
-        let deciding = match (commands_decide, self.commands.as_mut()) {
-            (true, Some(commands)) => commands,
-            _ => &mut self.detector,
-        };
-        if let Some(decision) = deciding.decide_by_balance(&found, step.time_s) {
+        if let Some(decision) = self.detector_mut().decide_by_balance(&found, step.time_s) {
             self.pending
                 .push_back(MonitorEvent::FaultDetected(decision));
             // The balance that decided is the settled one the severity estimate waits for,
@@ -677,6 +674,14 @@ impl Monitor {
         match (self.active, self.commands.as_ref()) {
             (InputSet::Commands, Some(commands)) => commands,
             _ => &self.detector,
+        }
+    }
+
+    /// The set that decides now, to decide or take back a decision for it.
+    fn detector_mut(&mut self) -> &mut Detector {
+        match (self.active, self.commands.as_mut()) {
+            (InputSet::Commands, Some(commands)) => commands,
+            _ => &mut self.detector,
         }
     }
 

@@ -44,7 +44,7 @@
 //!
 //! [`OutputMap::thrust_expo`]: rotorfdi_sim::OutputMap::thrust_expo
 
-use rotorfdi_residual::{CommandColumns, Feature, ResidualStep};
+use rotorfdi_residual::{CommandColumns, ResidualStep};
 use rotorfdi_sim::effectiveness::{PITCH, ROLL};
 use rotorfdi_sim::{Airframe, Effectiveness};
 
@@ -104,22 +104,11 @@ struct Recorded {
     rates: [f64; 2],
 }
 
-/// The measured roll and pitch body rates of `step`, rad/s: the Euler angles and rates are
-/// setpoint minus residual (residuals are setpoint − measured), turned into body rates
-/// (ZYX: `p = φ̇ − ψ̇ sin θ`, `q = θ̇ cos φ + ψ̇ sin φ cos θ`), which matters once a vehicle
-/// that lost a rotor tilts far.
+/// The measured roll and pitch body rates of `step`, rad/s ([`super::balance::body_rates`]:
+/// Euler rates turned into body rates, which matters once a vehicle that lost a rotor tilts far).
 fn body_rates(step: &ResidualStep) -> [f64; 2] {
-    let measured =
-        |setpoint: Feature, residual: Feature| f64::from(step.get(setpoint) - step.get(residual));
-    let roll = measured(Feature::RollSetpoint, Feature::Roll);
-    let pitch = measured(Feature::PitchSetpoint, Feature::Pitch);
-    let roll_rate = measured(Feature::RollSetpointRate, Feature::RollRate);
-    let pitch_rate = measured(Feature::PitchSetpointRate, Feature::PitchRate);
-    let yaw_rate = measured(Feature::YawSetpointRate, Feature::YawRate);
-    [
-        roll_rate - yaw_rate * pitch.sin(),
-        pitch_rate * roll.cos() + yaw_rate * roll.sin() * pitch.cos(),
-    ]
+    let [p, q, _] = super::balance::body_rates(step);
+    [p, q]
 }
 
 /// The flagged rotor whose commands are watched for the autopilot's reallocation.
