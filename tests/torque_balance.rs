@@ -360,3 +360,80 @@ fn regression_a_rearm_keeps_the_balance_armed_so_a_second_failure_right_after_it
     monitor.reset();
     assert_eq!(armed(&monitor), None, "a reset starts it over");
 }
+
+/// The check's first decision on `steps` with `config`: (motor, first evidence, decision time,
+/// both from the first step).
+fn decision_with(
+    frame: &Airframe,
+    steps: &[ResidualStep],
+    expo: f64,
+    config: TorqueBalanceConfig,
+) -> Option<(usize, f64, f64)> {
+    decision_flagged(frame, steps, expo, config, &[])
+}
+
+/// As [`decision_with`], with the rotors of `flagged` flagged from the start.
+fn decision_flagged(
+    frame: &Airframe,
+    steps: &[ResidualStep],
+    expo: f64,
+    config: TorqueBalanceConfig,
+    flagged: &[usize],
+) -> Option<(usize, f64, f64)> {
+    let mut check = TorqueBalanceCheck::new(frame, config, expo);
+    let mut flags = FaultFlags::healthy(frame.rotor_count()).unwrap();
+    for &motor in flagged {
+        flags.set_failed(motor).unwrap();
+    }
+    let t0 = steps[0].time_s;
+    steps.iter().find_map(|step| {
+        check
+            .observe(step, &flags)
+            .map(|d| (d.motor, d.first_evidence_time_s - t0, step.time_s - t0))
+    })
+}
+
+#[test]
+fn a_rotor_left_with_65_percent_is_decided_by_a_weak_suspect_once_it_has_lasted_on_a_whole_vehicle()
+{
+    let frame = airframe("hexadecarotor");
+    let weak = TorqueBalanceConfig {
+        weak_lost_share: 0.25,
+        weak_persist_s: 2.0,
+        ..TorqueBalanceConfig::default()
+    };
+    // 35 % lost: short of the lost share a suspect needs, so without weak suspects nothing.
+    let (steps, expo) = steps_of(&frame, &["5@12:0.65"], &hover(30.0, true), 5);
+    assert_eq!(
+        decision_with(&frame, &steps, expo, TorqueBalanceConfig::default()),
+        None
+    );
+    let (motor, evidence_s, decided_s) =
+        decision_with(&frame, &steps, expo, weak).expect("the weak suspect is decided");
+    assert_eq!(motor, 5);
+    assert!(evidence_s >= 12.0, "first suspected at {evidence_s:.2} s");
+    assert!(
+        decided_s - evidence_s >= 2.0,
+        "decided {:.2} s after its first evidence",
+        decided_s - evidence_s
+    );
+    // Not on a vehicle that already lost a rotor: its shares moved off its baseline's.
+    assert_eq!(decision_flagged(&frame, &steps, expo, weak, &[12]), None);
+    // A stop is still decided after the ordinary second, not the weak suspects' two.
+    let (steps, expo) = steps_of(&frame, &["5@12"], &hover(20.0, true), 5);
+    let (motor, evidence_s, decided_s) = decision_with(&frame, &steps, expo, weak).unwrap();
+    assert_eq!(motor, 5);
+    assert!(
+        decided_s - evidence_s < 1.5,
+        "{evidence_s:.2} → {decided_s:.2} s"
+    );
+    // And healthy randomized hovers stay undecided.
+    for seed in 0..4 {
+        let (steps, expo) = steps_of(&frame, &[], &hover(60.0, true), seed);
+        assert_eq!(
+            decision_with(&frame, &steps, expo, weak),
+            None,
+            "seed {seed}"
+        );
+    }
+}

@@ -74,6 +74,14 @@ pub struct TorqueBalanceConfig {
     pub min_yaw_ratio: f64,
     /// Seconds the same rotor must be suspected on every step to be decided.
     pub persist_s: f64,
+    /// A weaker lost share that also makes a suspect (0: none), decided only after
+    /// [`TorqueBalanceConfig::weak_persist_s`]: a rotor left with 50–70 % of its thrust, whose
+    /// deviation is no larger than what a manoeuvre leaves for a second, but lasts. Only while
+    /// no rotor is flagged.
+    pub weak_lost_share: f64,
+    /// Seconds a suspect that fell short of [`TorqueBalanceConfig::lost_share`] must last to be
+    /// decided.
+    pub weak_persist_s: f64,
     /// Lowest mean command (0–1) at which the balance is read: below it the vehicle is on the
     /// ground or idling, and the ground holds what the commands ask.
     pub min_mean_command: f64,
@@ -101,6 +109,8 @@ impl Default for TorqueBalanceConfig {
             lost_share: (0.4, 1.6),
             min_yaw_ratio: 0.3,
             persist_s: 1.0,
+            weak_lost_share: 0.0,
+            weak_persist_s: 2.0,
             min_mean_command: 0.15,
             confirm_lost_share: 0.0,
             confirm_within_s: 1.0,
@@ -119,6 +129,18 @@ pub struct BalanceDecision {
     pub first_evidence_time_s: f64,
     /// Lost share of its torque, 1 − remaining effectiveness.
     pub lost_share: f64,
+}
+
+/// The deviation from the baseline read as a loss of one rotor ([`TorqueBalanceCheck::reading`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BalanceReading {
+    /// Lost share of the rotor's torque along its roll/pitch column.
+    pub lost_share: f64,
+    /// Cosine of the angle between the roll/pitch deviation and the column.
+    pub cos: f64,
+    /// The yaw deviation over the reaction torque of that lost share (positive: the sign of a
+    /// loss of this rotor).
+    pub yaw_ratio: f64,
 }
 
 /// The measured body rates (p, q, r), rad/s, of `step`: setpoint minus residual turned from
@@ -143,6 +165,10 @@ pub(super) fn body_rates(step: &ResidualStep) -> [f64; 3] {
 struct Suspect {
     rotor: usize,
     since_s: f64,
+    /// The first step of the newest run of steps with at least the lost share of
+    /// [`TorqueBalanceConfig::lost_share`] (a suspect from
+    /// [`TorqueBalanceConfig::weak_lost_share`] on may fall short of it).
+    strong_since_s: Option<f64>,
 }
 
 /// The torque-balance check for one airframe. Sized once; [`TorqueBalanceCheck::observe`]
@@ -263,7 +289,21 @@ impl TorqueBalanceCheck {
                 None
             }
             (Some((rotor, lost)), Some(held)) if held.rotor == rotor => {
-                (step.time_s - held.since_s >= self.config.persist_s).then(|| {
+                let strong = lost >= self.config.lost_share.0;
+                let held = Suspect {
+                    strong_since_s: match held.strong_since_s {
+                        Some(since) if strong => Some(since),
+                        _ if strong => Some(step.time_s),
+                        _ => None,
+                    },
+                    ..held
+                };
+                self.suspect = Some(held);
+                let persisted = held
+                    .strong_since_s
+                    .is_some_and(|since| step.time_s - since >= self.config.persist_s)
+                    || step.time_s - held.since_s >= self.config.weak_persist_s;
+                persisted.then(|| {
                     self.suspect = None;
                     BalanceDecision {
                         motor: rotor + 1,
@@ -272,10 +312,11 @@ impl TorqueBalanceCheck {
                     }
                 })
             }
-            (Some((rotor, _)), _) => {
+            (Some((rotor, lost)), _) => {
                 self.suspect = Some(Suspect {
                     rotor,
                     since_s: step.time_s,
+                    strong_since_s: (lost >= self.config.lost_share.0).then_some(step.time_s),
                 });
                 None
             }
@@ -290,6 +331,20 @@ impl TorqueBalanceCheck {
         if self.read_s < self.config.warm_up_s {
             return None;
         }
+        let reading = self.reading(motor)?;
+        let cos_limit = self.config.confirm_max_angle_deg.to_radians().cos();
+        let yaw_agrees = !self.config.confirm_yaw || reading.yaw_ratio > 0.0;
+        Some(
+            reading.lost_share >= self.config.confirm_lost_share
+                && reading.cos >= cos_limit
+                && yaw_agrees,
+        )
+    }
+
+    /// How the deviation from the baseline reads as a loss of `motor` (1-based): for
+    /// inspection, and what the gate reads. `None` for a rotor without a roll/pitch arm or
+    /// without thrust.
+    pub fn reading(&self, motor: usize) -> Option<BalanceReading> {
         let i = motor.checked_sub(1)?;
         let (a, u) = (self.accel.get(i)?, self.shares.get(i)?);
         let column = [a[0] * u, a[1] * u];
@@ -297,14 +352,15 @@ impl TorqueBalanceCheck {
         if norm_sq <= 0.0 {
             return None;
         }
-        let d = [0, 1].map(|axis| self.deficit[axis] - self.baseline[axis]);
+        let d = [0, 1, 2].map(|axis| self.deficit[axis] - self.baseline[axis]);
         let along = d[0] * column[0] + d[1] * column[1];
-        let lost = along / norm_sq;
-        let cos = along / (norm_sq.sqrt() * d[0].hypot(d[1])).max(f64::MIN_POSITIVE);
-        let cos_limit = self.config.confirm_max_angle_deg.to_radians().cos();
-        let yaw = self.deficit[2] - self.baseline[2];
-        let yaw_agrees = !self.config.confirm_yaw || yaw * a[2] > 0.0;
-        Some(lost >= self.config.confirm_lost_share && cos >= cos_limit && yaw_agrees)
+        let lost_share = along / norm_sq;
+        let yaw_expected = a[2] * u * lost_share.abs().max(f64::MIN_POSITIVE);
+        Some(BalanceReading {
+            lost_share,
+            cos: along / (norm_sq.sqrt() * d[0].hypot(d[1])).max(f64::MIN_POSITIVE),
+            yaw_ratio: d[2] / yaw_expected,
+        })
     }
 
     /// The rotor the deviation from the baseline points at, with its lost share, if one does.
@@ -316,6 +372,14 @@ impl TorqueBalanceCheck {
         }
         let cos_limit = self.config.max_angle_deg.to_radians().cos();
         let (lo, hi) = self.config.lost_share;
+        // Weak suspects only on a vehicle with every rotor: one that lost a rotor (and
+        // reallocated, or is about to) flies on other shares than its baseline was learned on,
+        // and a 2 s deviation of a third of a rotor is what that leaves.
+        let whole = !flagged.as_slice().contains(&true);
+        let lo = match self.config.weak_lost_share {
+            weak if weak > 0.0 && whole => weak.min(lo),
+            _ => lo,
+        };
         // The best-aligned rotor by roll/pitch, then among those sharing its direction the one
         // the yaw deviation's sign agrees with.
         let mut best: Option<(usize, f64, f64)> = None;

@@ -167,7 +167,7 @@ mod shipped;
 mod stages;
 mod votes;
 
-pub use balance::{BalanceDecision, TorqueBalanceCheck, TorqueBalanceConfig};
+pub use balance::{BalanceDecision, BalanceReading, TorqueBalanceCheck, TorqueBalanceConfig};
 pub use cascade::Detector;
 pub use config::{DetectorConfig, LocatorUndecided};
 pub use error::DetectorError;
