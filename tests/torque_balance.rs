@@ -372,7 +372,8 @@ fn decision_with(
     decision_flagged(frame, steps, expo, config, &[])
 }
 
-/// As [`decision_with`], with the rotors of `flagged` flagged from the start.
+/// As [`decision_with`], on a check rearmed from the start with the rotors of `flagged`
+/// flagged (a vehicle that lost them and was rearmed).
 fn decision_flagged(
     frame: &Airframe,
     steps: &[ResidualStep],
@@ -384,6 +385,7 @@ fn decision_flagged(
     let mut flags = FaultFlags::healthy(frame.rotor_count()).unwrap();
     for &motor in flagged {
         flags.set_failed(motor).unwrap();
+        check.rearm();
     }
     let t0 = steps[0].time_s;
     steps.iter().find_map(|step| {
@@ -394,8 +396,8 @@ fn decision_flagged(
 }
 
 #[test]
-fn a_rotor_left_with_65_percent_is_decided_by_a_weak_suspect_once_it_has_lasted_on_a_whole_vehicle()
-{
+fn a_rotor_left_with_65_percent_is_decided_by_a_weak_suspect_once_it_has_lasted_and_not_after_a_rearm()
+ {
     let frame = airframe("hexadecarotor");
     let weak = TorqueBalanceConfig {
         weak_lost_share: 0.25,
@@ -417,7 +419,7 @@ fn a_rotor_left_with_65_percent_is_decided_by_a_weak_suspect_once_it_has_lasted_
         "decided {:.2} s after its first evidence",
         decided_s - evidence_s
     );
-    // Not on a vehicle that already lost a rotor: its shares moved off its baseline's.
+    // Not after a rearm: a vehicle that lost a rotor flies off its baseline's shares.
     assert_eq!(decision_flagged(&frame, &steps, expo, weak, &[12]), None);
     // A stop is still decided after the ordinary second, not the weak suspects' two.
     let (steps, expo) = steps_of(&frame, &["5@12"], &hover(20.0, true), 5);

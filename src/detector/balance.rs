@@ -27,7 +27,11 @@
 //!    are told apart by the yaw part's sign, which must be at least
 //!    [`TorqueBalanceConfig::min_yaw_ratio`] of what that share of the rotor's reaction torque
 //!    would be;
-//! 4. the same rotor for [`TorqueBalanceConfig::persist_s`] decides it.
+//! 4. the same rotor for [`TorqueBalanceConfig::persist_s`] decides it; with
+//!    [`TorqueBalanceConfig::weak_lost_share`] set, a smaller lost share also makes a suspect,
+//!    decided only after [`TorqueBalanceConfig::weak_persist_s`] (a rotor left with 50–70 %:
+//!    a manoeuvre's deviation of that size does not last 2 s, a derated rotor's does), and
+//!    not after a rearm.
 //!
 //! It is slow by design (seconds): the cascade decides first wherever it can, and this check
 //! only speaks where it stayed silent. Flagged rotors are never suspects, and the check starts
@@ -76,8 +80,8 @@ pub struct TorqueBalanceConfig {
     pub persist_s: f64,
     /// A weaker lost share that also makes a suspect (0: none), decided only after
     /// [`TorqueBalanceConfig::weak_persist_s`]: a rotor left with 50–70 % of its thrust, whose
-    /// deviation is no larger than what a manoeuvre leaves for a second, but lasts. Only while
-    /// no rotor is flagged.
+    /// deviation is no larger than what a manoeuvre leaves for a second, but lasts. Not after a
+    /// rearm ([`TorqueBalanceCheck::rearm`]).
     pub weak_lost_share: f64,
     /// Seconds a suspect that fell short of [`TorqueBalanceConfig::lost_share`] must last to be
     /// decided.
@@ -189,6 +193,8 @@ pub struct TorqueBalanceCheck {
     /// Seconds of steps read since the start.
     read_s: f64,
     suspect: Option<Suspect>,
+    /// [`TorqueBalanceCheck::rearm`] was called since the check last started over.
+    rearmed: bool,
 }
 
 impl TorqueBalanceCheck {
@@ -206,6 +212,7 @@ impl TorqueBalanceCheck {
             previous: None,
             read_s: 0.0,
             suspect: None,
+            rearmed: false,
         }
     }
 
@@ -219,9 +226,14 @@ impl TorqueBalanceCheck {
         self.thrust_expo = thrust_expo.clamp(0.0, 1.0);
     }
 
-    /// Forgets the rotor being suspected, keeping the baseline and filters.
-    pub fn forget_suspect(&mut self) {
+    /// The detector was rearmed after a decision: forgets the rotor being suspected, keeping
+    /// the baseline and filters, and suspects no more weak losses until the check starts over.
+    /// A vehicle that reallocated flies its rotors on other shares than the baseline was
+    /// learned on, and a third of a rotor's torque for 2 s is what that leaves (on seed 3's
+    /// second failures weak suspects after the rearm flagged two flights that were not failing).
+    pub fn rearm(&mut self) {
         self.suspect = None;
+        self.rearmed = true;
     }
 
     /// Starts over: baseline, filters and suspect forgotten.
@@ -232,6 +244,7 @@ impl TorqueBalanceCheck {
         self.previous = None;
         self.read_s = 0.0;
         self.suspect = None;
+        self.rearmed = false;
     }
 
     /// Takes one step; returns a decision once a rotor not in `flagged` has been suspected for
@@ -372,12 +385,8 @@ impl TorqueBalanceCheck {
         }
         let cos_limit = self.config.max_angle_deg.to_radians().cos();
         let (lo, hi) = self.config.lost_share;
-        // Weak suspects only on a vehicle with every rotor: one that lost a rotor (and
-        // reallocated, or is about to) flies on other shares than its baseline was learned on,
-        // and a 2 s deviation of a third of a rotor is what that leaves.
-        let whole = !flagged.as_slice().contains(&true);
         let lo = match self.config.weak_lost_share {
-            weak if weak > 0.0 && whole => weak.min(lo),
+            weak if weak > 0.0 && !self.rearmed => weak.min(lo),
             _ => lo,
         };
         // The best-aligned rotor by roll/pitch, then among those sharing its direction the one

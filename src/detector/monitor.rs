@@ -638,7 +638,7 @@ impl Monitor {
         // vehicle's own offset) is still the vehicle's. Learning it afresh would leave the
         // first seconds after the rearm without a gate.
         if let Some(balance) = self.balance.as_mut() {
-            balance.forget_suspect();
+            balance.rearm();
         }
     }
 
