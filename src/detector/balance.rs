@@ -372,7 +372,12 @@ impl TorqueBalanceCheck {
         Some(BalanceReading {
             lost_share,
             cos: along / (norm_sq.sqrt() * d[0].hypot(d[1])).max(f64::MIN_POSITIVE),
-            yaw_ratio: d[2] / yaw_expected,
+            // A rotor without a reaction torque has no yaw side to agree with.
+            yaw_ratio: if yaw_expected != 0.0 {
+                d[2] / yaw_expected
+            } else {
+                0.0
+            },
         })
     }
 
