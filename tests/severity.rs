@@ -14,6 +14,28 @@ pub(crate) fn airframe(name: &str) -> Airframe {
     Airframe::from_file(&path).expect("shipped airframe")
 }
 
+/// The last decision and the last severity estimate `monitor` makes on `flight` (shared with
+/// the torque-balance tests).
+pub(crate) fn decision_and_severity(
+    monitor: &mut rotorfdi::Monitor,
+    flight: &rotorfdi_sim::Flight,
+) -> (
+    Option<rotorfdi::detector::FaultDecision>,
+    Option<rotorfdi::detector::SeverityEstimate>,
+) {
+    let (mut decision, mut severity) = (None, None);
+    rotorfdi::feed::drive(
+        monitor,
+        &sim_samples_with_commands(flight),
+        |event| match event {
+            rotorfdi::MonitorEvent::FaultDetected(d) => decision = Some(d),
+            rotorfdi::MonitorEvent::SeverityEstimated(s) => severity = Some(s),
+            _ => {}
+        },
+    );
+    (decision, severity)
+}
+
 /// A windless, noise-free hover whose autopilot publishes commands on the thrust curve `expo`.
 fn hover(duration_s: f64, expo: f64) -> Scenario {
     let mut s = Scenario::from_toml(&format!(
@@ -130,7 +152,6 @@ fn no_commands_or_no_healthy_baseline_gives_no_estimate() {
 
 #[test]
 fn the_shipped_octos_decision_is_followed_half_a_second_later_by_its_severity() {
-    use rotorfdi::MonitorEvent;
     // An octo-X: a quad left with 30 % of one rotor is not controllable (yaw saturates and it
     // comes down), so there is no steady state to read.
     let Some(mut monitor) = crate::replay_support::shipped_monitor_of("octax") else {
@@ -149,16 +170,7 @@ fn the_shipped_octos_decision_is_followed_half_a_second_later_by_its_severity() 
         let flight = sim.run();
         monitor.reset();
         monitor.set_thrust_expo(0.65);
-        let (mut decision, mut severity) = (None, None);
-        rotorfdi::feed::drive(
-            &mut monitor,
-            &sim_samples_with_commands(&flight),
-            |event| match event {
-                MonitorEvent::FaultDetected(d) => decision = Some(d),
-                MonitorEvent::SeverityEstimated(s) => severity = Some(s),
-                _ => {}
-            },
-        );
+        let (decision, severity) = decision_and_severity(&mut monitor, &flight);
         let decision = decision.expect("the octo flags its failure");
         assert_eq!(decision.motor, 3, "{fault}");
         let severity = severity.expect("commands flowed, so the severity follows");

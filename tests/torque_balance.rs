@@ -37,24 +37,54 @@ fn windless_flight(name: &str, fault: &str) -> (rotorfdi_sim::Flight, f64) {
     (sim.run(), expo)
 }
 
-/// The check's first decision on `steps` (times from the first step), with `flagged` set.
+/// The check's first decision on `steps` with `config` and `flagged` set (rearmed from the
+/// start, as a vehicle that lost those rotors, if `rearmed`), and the step it came on; times
+/// from the first step.
+fn run_check(
+    airframe: &Airframe,
+    steps: &[ResidualStep],
+    expo: f64,
+    config: TorqueBalanceConfig,
+    flagged: &[usize],
+    rearmed: bool,
+) -> Option<(rotorfdi::detector::BalanceDecision, f64)> {
+    let mut check = TorqueBalanceCheck::new(airframe, config, expo);
+    let mut flags = FaultFlags::healthy(airframe.rotor_count()).unwrap();
+    for &motor in flagged {
+        flags.set_failed(motor).unwrap();
+    }
+    if rearmed {
+        check.rearm();
+    }
+    let t0 = steps[0].time_s;
+    steps.iter().find_map(|step| {
+        check.observe(step, &flags).map(|d| {
+            let decision = rotorfdi::detector::BalanceDecision {
+                first_evidence_time_s: d.first_evidence_time_s - t0,
+                ..d
+            };
+            (decision, step.time_s - t0)
+        })
+    })
+}
+
+/// The check's first decision on `steps` with the default thresholds and `flagged` set:
+/// (motor, first evidence from the first step, lost share).
 fn first_decision(
     airframe: &Airframe,
     steps: &[ResidualStep],
     expo: f64,
     flagged: &[usize],
 ) -> Option<(usize, f64, f64)> {
-    let mut check = TorqueBalanceCheck::new(airframe, TorqueBalanceConfig::default(), expo);
-    let mut flags = FaultFlags::healthy(airframe.rotor_count()).unwrap();
-    for &motor in flagged {
-        flags.set_failed(motor).unwrap();
-    }
-    let t0 = steps[0].time_s;
-    steps.iter().find_map(|step| {
-        check
-            .observe(step, &flags)
-            .map(|d| (d.motor, d.first_evidence_time_s - t0, d.lost_share))
-    })
+    run_check(
+        airframe,
+        steps,
+        expo,
+        TorqueBalanceConfig::default(),
+        flagged,
+        false,
+    )
+    .map(|(d, _)| (d.motor, d.first_evidence_time_s, d.lost_share))
 }
 
 #[test]
@@ -144,16 +174,7 @@ fn with_the_cascade_silent_the_monitor_decides_from_the_balance_and_estimates_it
     monitor.set_commands_detector_config(config).unwrap();
     let (flight, expo) = windless_flight("octaquad", "6@12");
     monitor.set_thrust_expo(expo);
-    let (mut decision, mut severity) = (None, None);
-    rotorfdi::feed::drive(
-        &mut monitor,
-        &sim_samples_with_commands(&flight),
-        |event| match event {
-            MonitorEvent::FaultDetected(d) => decision = Some(d),
-            MonitorEvent::SeverityEstimated(s) => severity = Some(s),
-            _ => {}
-        },
-    );
+    let (decision, severity) = crate::severity::decision_and_severity(&mut monitor, &flight);
     let decision = decision.expect("the balance decides");
     assert_eq!(decision.motor, 6);
     assert_eq!(decision.basis, DecisionBasis::TorqueBalance);
@@ -381,18 +402,8 @@ fn decision_flagged(
     config: TorqueBalanceConfig,
     flagged: &[usize],
 ) -> Option<(usize, f64, f64)> {
-    let mut check = TorqueBalanceCheck::new(frame, config, expo);
-    let mut flags = FaultFlags::healthy(frame.rotor_count()).unwrap();
-    for &motor in flagged {
-        flags.set_failed(motor).unwrap();
-        check.rearm();
-    }
-    let t0 = steps[0].time_s;
-    steps.iter().find_map(|step| {
-        check
-            .observe(step, &flags)
-            .map(|d| (d.motor, d.first_evidence_time_s - t0, step.time_s - t0))
-    })
+    run_check(frame, steps, expo, config, flagged, !flagged.is_empty())
+        .map(|(d, decided_s)| (d.motor, d.first_evidence_time_s, decided_s))
 }
 
 #[test]

@@ -304,11 +304,7 @@ impl TorqueBalanceCheck {
             (Some((rotor, lost)), Some(held)) if held.rotor == rotor => {
                 let strong = lost >= self.config.lost_share.0;
                 let held = Suspect {
-                    strong_since_s: match held.strong_since_s {
-                        Some(since) if strong => Some(since),
-                        _ if strong => Some(step.time_s),
-                        _ => None,
-                    },
+                    strong_since_s: strong.then(|| held.strong_since_s.unwrap_or(step.time_s)),
                     ..held
                 };
                 self.suspect = Some(held);
